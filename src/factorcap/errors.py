@@ -1,0 +1,34 @@
+"""Exceptions raised by factorcap.
+
+Every error a user can cause is a :class:`FactorcapError` (a ``ValueError``) whose message is one
+line naming the file or argument, what is wrong and how to fix it. The command line prints that line
+and exits with status 2; it never shows a traceback for one.
+"""
+
+from __future__ import annotations
+
+__all__ = ["FactorcapError", "InputError", "DegenerateError"]
+
+
+class FactorcapError(ValueError):
+    """Base class of the errors a user can cause (bad input, degenerate data)."""
+
+
+class InputError(FactorcapError):
+    """A file or argument that cannot be used as given.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong and how to fix it.
+    path : str or os.PathLike, optional
+        The file concerned; it is put at the front of the message.
+    """
+
+    def __init__(self, message: str, path=None):
+        self.path = None if path is None else str(path)
+        super().__init__(f"{self.path}: {message}" if self.path else message)
+
+
+class DegenerateError(FactorcapError):
+    """The data cannot determine the answer (too few cameras, collinear points, ...)."""

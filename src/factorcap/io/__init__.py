@@ -1,0 +1,12 @@
+"""Reading and writing files: one reader and one writer per format, chosen by file extension.
+
+Motions: C3D (ezc3d), TRC, BVH (read), CSV. Tracks: native long CSV, OpenPose JSON folders,
+DeepLabCut CSV. Cameras: TOML. Every reader converts to the canonical layouts of
+:class:`factorcap.Motion` and :class:`factorcap.Tracks`; every writer is atomic.
+"""
+
+from __future__ import annotations
+
+from ._registry import read_motion, read_tracks, write_motion, write_tracks
+
+__all__ = ["read_motion", "write_motion", "read_tracks", "write_tracks"]

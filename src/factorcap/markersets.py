@@ -1,0 +1,193 @@
+"""Knowledge of common marker and keypoint sets: sides, body directions, canonical names.
+
+Works on the label conventions found in practice (Plug-in Gait ``LASI``, the CMU/HDM05 41-marker set
+``Male:LFHD``, OpenPose ``LShoulder``, COCO ``left_shoulder``, OpenSim ``R.ASIS``, OpenCap
+``r_knee``/``L_knee``, BVH ``Hand_R``, suffixes ``ASISr``) without a table per set: a label is split
+into an optional subject prefix, a side and a *role*; roles are matched to body regions by patterns.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["LabelInfo", "parse_label", "strip_prefix", "side_pairs", "body_axes", "handedness_score"]
+
+_SIDE_PATTERNS = [
+    # (regex, side) applied to the label without subject prefix; group 'role' is the rest
+    (re.compile(r"^(?:left|Left|LEFT)[_\s.\-]?(?P<role>.+)$"), "L"),
+    (re.compile(r"^(?:right|Right|RIGHT)[_\s.\-]?(?P<role>.+)$"), "R"),
+    (re.compile(r"^(?P<role>.+?)[_\s.\-]?(?:left|Left|LEFT)$"), "L"),
+    (re.compile(r"^(?P<role>.+?)[_\s.\-]?(?:right|Right|RIGHT)$"), "R"),
+    (re.compile(r"^[Ll][_\s.\-](?P<role>.+)$"), "L"),
+    (re.compile(r"^[Rr][_\s.\-](?P<role>.+)$"), "R"),
+    (re.compile(r"^(?P<role>.+?)[_\-][Ll]$"), "L"),
+    (re.compile(r"^(?P<role>.+?)[_\-][Rr]$"), "R"),
+    (re.compile(r"^L(?P<role>[A-Z][A-Za-z0-9_]*)$"), "L"),
+    (re.compile(r"^R(?P<role>[A-Z][A-Za-z0-9_]*)$"), "R"),
+    (re.compile(r"^(?P<role>[A-Z]{2,}[A-Za-z0-9]*?)l$"), "L"),
+    (re.compile(r"^(?P<role>[A-Z]{2,}[A-Za-z0-9]*?)r$"), "R"),
+]
+
+# roles that a bare "L"/"R" prefix would wrongly split (e.g. "RBAC" is right back, but "LARM..." in
+# some sets means lower arm); kept short on purpose.
+_NOT_SIDED = {"LARMm", "LARMl", "LARM_elb", "LARM_ant"}
+
+
+def strip_prefix(label: str) -> str:
+    """Remove a subject prefix such as ``Male:`` or ``Derrick:`` (everything up to the last colon)."""
+    return label.rsplit(":", 1)[-1].strip()
+
+
+@dataclass(frozen=True)
+class LabelInfo:
+    """A label split into its parts.
+
+    Attributes
+    ----------
+    label : str
+        The label as given.
+    side : str
+        ``"L"``, ``"R"`` or ``""`` (midline or unknown).
+    role : str
+        Lower-case name of the body landmark without side and prefix (``"asi"``, ``"shoulder"``).
+    """
+
+    label: str
+    side: str
+    role: str
+
+
+def parse_label(label: str) -> LabelInfo:
+    """Split ``label`` into side and role (see the module docstring)."""
+    core = strip_prefix(label)
+    if core not in _NOT_SIDED:
+        for pattern, side in _SIDE_PATTERNS:
+            m = pattern.match(core)
+            if m:
+                return LabelInfo(label, side, _norm_role(m.group("role")))
+    return LabelInfo(label, "", _norm_role(core))
+
+
+def _norm_role(role: str) -> str:
+    return re.sub(r"[^a-z0-9]", "", role.lower())
+
+
+def side_pairs(labels) -> list[tuple[int, int]]:
+    """Pairs ``(left_index, right_index)`` of labels with the same role on both sides."""
+    infos = [parse_label(x) for x in labels]
+    left = {i.role: k for k, i in enumerate(infos) if i.side == "L"}
+    right = {i.role: k for k, i in enumerate(infos) if i.side == "R"}
+    return [(left[r], right[r]) for r in sorted(left) if r in right]
+
+
+# --- body directions -------------------------------------------------------------------------
+# back -> front cues (role regexes); each pair is matched within one side (or on the midline)
+_FORWARD_CUES = [
+    (r"^(hee|heel|calc|fcc)$", r"^(toe|toes|toetip|bigtoe|mt5|met|meta|5meta|fm1|fm2|fm5|ft1)$"),
+    (r"^(psi|psis|bwt|ips|ips1)$", r"^(asi|asis|fwt|ias)$"),
+    (r"^(bhd|lbhd|rbhd)$", r"^(fhd)$"),
+    (r"^(ear)$", r"^(eye|nose)$"),
+    (r"^(foot)$", r"^(toes|toe)$"),
+]
+_UPPER = r"^(sho|shoulder|acromium|acromion|acro|fhd|bhd|head|ear|eye|neck|clav|c7|cv7|temple|tophead|nose|upperarm|uparm)$"
+_LOWER = r"^(asi|asis|psi|psis|hip|fwt|bwt|ias|ips|kne|knee|ank|ankle|hee|heel|toe|upperleg|lowerleg|thi|hjc)$"
+
+
+def _role_mask(infos, pattern, side=None):
+    rx = re.compile(pattern)
+    return np.array([bool(rx.match(i.role)) and (side is None or i.side == side) for i in infos])
+
+
+def _mean_of(points, mask):
+    if not mask.any():
+        return None
+    with np.errstate(invalid="ignore"):
+        sub = points[:, mask]
+        n = np.sum(~np.isnan(sub[..., 0]), axis=1)
+        m = np.nansum(sub, axis=1) / np.where(n > 0, n, 1)[:, None]
+    m[n == 0] = np.nan
+    return m
+
+
+def body_axes(labels, points) -> dict[str, np.ndarray | None]:
+    """Body directions per frame from labelled points.
+
+    Parameters
+    ----------
+    labels : list of str, length n_points
+    points : ndarray, shape (n_frames, n_points, 3)
+
+    Returns
+    -------
+    dict with keys ``right`` (left -> right), ``forward`` (back -> front) and ``up`` (lower body ->
+    upper body), each an array of shape (n_frames, 3) (NaN where not computable) or None when the
+    labels give no cue for that direction. Not normalised.
+    """
+    infos = [parse_label(x) for x in labels]
+    pairs = side_pairs(labels)
+    right = None
+    if pairs:
+        li = [a for a, _ in pairs]
+        ri = [b for _, b in pairs]
+        d = points[:, ri] - points[:, li]
+        with np.errstate(invalid="ignore"):
+            right = np.nanmean(np.where(np.isnan(d), np.nan, d), axis=1) if np.isfinite(d).any() else None
+    fwd_terms = []
+    for back, front in _FORWARD_CUES:
+        for side in ("L", "R", ""):
+            b = _mean_of(points, _role_mask(infos, back, side))
+            f = _mean_of(points, _role_mask(infos, front, side))
+            if b is not None and f is not None:
+                fwd_terms.append(f - b)
+    forward = _nanmean_stack(fwd_terms)
+    up_hi = _mean_of(points, _role_mask(infos, _UPPER))
+    up_lo = _mean_of(points, _role_mask(infos, _LOWER))
+    up = None if up_hi is None or up_lo is None else up_hi - up_lo
+    return {"right": right, "forward": forward, "up": up}
+
+
+def _nanmean_stack(terms):
+    if not terms:
+        return None
+    unit = []
+    for t in terms:
+        n = np.linalg.norm(t, axis=1, keepdims=True)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            unit.append(t / n)
+    stack = np.stack(unit)
+    with np.errstate(invalid="ignore"):
+        cnt = np.sum(~np.isnan(stack[..., 0]), axis=0)
+        out = np.nansum(stack, axis=0) / np.where(cnt > 0, cnt, 1)[:, None]
+    out[cnt == 0] = np.nan
+    return out
+
+
+def handedness_score(labels, points, up=None) -> float | None:
+    """Evidence that ``points`` show a real (unmirrored) body in a right-handed frame.
+
+    For a real person ``right = forward x up``; the score is the median over frames of
+    ``(forward x up) . right`` with unit vectors, in [-1, 1]: positive for a true body, negative for a
+    mirror image. ``up`` (shape (3,)) replaces the body's own up cue when given.
+
+    Returns
+    -------
+    float or None
+        None when the labels give no left/right or no forward cue.
+    """
+    ax = body_axes(labels, points)
+    r, f = ax["right"], ax["forward"]
+    u = ax["up"] if up is None else np.broadcast_to(np.asarray(up, float), points.shape[:1] + (3,))
+    if r is None or f is None or u is None:
+        return None
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rn = r / np.linalg.norm(r, axis=1, keepdims=True)
+        fn = f / np.linalg.norm(f, axis=1, keepdims=True)
+        un = u / np.linalg.norm(u, axis=1, keepdims=True)
+        s = np.einsum("ij,ij->i", np.cross(fn, un), rn)
+    s = s[np.isfinite(s)]
+    if s.size == 0:
+        return None
+    return float(np.median(s))
