@@ -1,0 +1,98 @@
+"""Helpers shared by the format modules: opening inputs, parsing numbers, naming problems.
+
+Every problem with an input file becomes an :class:`factorcap.errors.InputError` whose one-line
+message starts with the file name.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..errors import InputError
+
+__all__ = ["check_input", "read_text", "parse_float", "unique_labels"]
+
+
+def check_input(path, *, directory: bool = False) -> Path:
+    """Return ``path`` as a :class:`~pathlib.Path` after checking it exists (and is not empty).
+
+    Raises
+    ------
+    InputError
+        If the path is absent, of the wrong kind (file versus folder) or an empty file.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputError("no such file or folder", p)
+    if directory:
+        if not p.is_dir():
+            raise InputError("expected a folder of per-frame files, got a file", p)
+        return p
+    if p.is_dir():
+        raise InputError("expected a file, got a folder", p)
+    if p.stat().st_size == 0:
+        raise InputError("file is empty", p)
+    return p
+
+
+def read_text(path) -> str:
+    """Whole text of a file (UTF-8, tolerating a BOM and Latin-1 bytes); errors name the file."""
+    p = check_input(path)
+    raw = p.read_bytes()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        text = raw.decode("latin-1")
+    if "\x00" in text:
+        raise InputError("file holds binary data, not text; check the extension", p)
+    if not text.strip():
+        raise InputError("file is empty (only white space)", p)
+    return text
+
+
+def parse_float(text: str, path, where: str) -> float:
+    """Parse one number; empty or ``nan`` gives NaN, anything else non-numeric or infinite raises.
+
+    Parameters
+    ----------
+    text : str
+        The field as written in the file.
+    path : path-like
+        File named in the error message.
+    where : str
+        Position named in the error message, e.g. ``"line 7, column 12"``.
+    """
+    s = text.strip()
+    if not s:
+        return math.nan
+    try:
+        v = float(s)
+    except ValueError:
+        raise InputError(f"non-numeric value {s[:30]!r} at {where}", path) from None
+    if math.isinf(v):
+        raise InputError(f"infinite value {s!r} at {where}; use an empty field or NaN for missing",
+                         path)
+    return v
+
+
+def unique_labels(labels) -> tuple[list[str], bool]:
+    """Labels made usable: blanks become ``point<i>``, repeats get ``_2``, ``_3``...
+
+    Returns
+    -------
+    labels : list of str
+    changed : bool
+        Whether any label was renamed (callers record it in the metadata).
+    """
+    out, seen, changed = [], set(), False
+    for i, raw in enumerate(labels):
+        name = str(raw).strip() or f"point{i}"
+        base, k = name, 2
+        while name in seen:
+            name = f"{base}_{k}"
+            k += 1
+        changed |= name != str(raw).strip()
+        seen.add(name)
+        out.append(name)
+    return out, changed

@@ -1,0 +1,160 @@
+"""TRC motions (OpenSim layout), read and write.
+
+Layout (tab-separated)::
+
+    PathFileType  4  (X/Y/Z)  name.trc
+    DataRate  CameraRate  NumFrames  NumMarkers  Units  OrigDataRate  OrigDataStartFrame  OrigNumFrames
+    100       100         861        51          mm     100           1                   861
+    Frame#    Time        label1     <tab> <tab> label2 ...
+                          X1  Y1  Z1  X2  Y2  Z2 ...
+    (optional blank line)
+    1         0.000       x y z x y z ...
+
+The reader tolerates doubled tabs and padding in the header (Rajagopal), labels followed by two
+empty cells, trailing empty columns in data rows and a blank line before the data. An empty field
+(or ``nan``) is a missing coordinate; non-numeric or infinite values are errors naming line and
+column. A file with fewer rows than ``NumFrames`` or a row with fewer fields than the labels need is
+reported as truncated.
+
+TRC has no up-axis field: the convention is +Y (OpenSim). The writer adds an ``UpAxis`` key after
+the eight standard header keys only for a motion whose up axis is not +Y, and the reader honours it.
+Units are ``mm``, ``cm`` or ``m``; a motion of ``unknown`` scale is written with ``Units = unknown``
+(no metric tool should scale it). Missing samples are written as empty fields, as OpenSim accepts;
+they are never filled.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..motion import Motion
+from ._atomic import atomic_text
+from ._common import parse_float, read_text, unique_labels
+
+__all__ = ["read_trc", "write_trc"]
+
+_UNITS = {"mm": "mm", "cm": "cm", "m": "m", "meters": "m", "millimeters": "mm", "unknown": "unknown"}
+_KEYS = ("DataRate", "CameraRate", "NumFrames", "NumMarkers", "Units", "OrigDataRate",
+         "OrigDataStartFrame", "OrigNumFrames")
+
+
+def _cells(line: str) -> list[str]:
+    return [c.strip() for c in line.rstrip("\r\n").split("\t") if c.strip()]
+
+
+def read_trc(path) -> Motion:
+    """Read an OpenSim TRC file.
+
+    Returns
+    -------
+    Motion
+        ``points`` (n_frames, n_points, 3) in the file's units; ``up_axis`` +Y unless the file has
+        an ``UpAxis`` key; metadata holds ``source``, ``format`` and ``first_frame``.
+
+    Raises
+    ------
+    InputError
+        Empty, truncated or malformed file (the message names the line).
+    """
+    text = read_text(path)
+    lines = text.splitlines()
+    if len(lines) < 5 or not lines[0].startswith("PathFileType"):
+        raise InputError("not a TRC file: expected 5 header lines starting with 'PathFileType'", path)
+    keys, values = _cells(lines[1]), _cells(lines[2])
+    if len(values) < len(keys):
+        raise InputError(f"TRC header line 3 has {len(values)} values for {len(keys)} keys", path)
+    header = dict(zip(keys, values))
+    for key in ("DataRate", "NumFrames", "Units"):
+        if key not in header:
+            raise InputError(f"TRC header lacks {key!r} (line 2 has: {', '.join(keys)})", path)
+    rate = parse_float(header["DataRate"], path, "line 3 (DataRate)")
+    if not rate > 0:
+        raise InputError(f"TRC DataRate must be a positive number, got {header['DataRate']!r}", path)
+    units = _UNITS.get(header["Units"].lower())
+    if units is None:
+        raise InputError(f"unsupported TRC Units {header['Units']!r}; expected mm, cm or m", path)
+    n_announced = int(parse_float(header["NumFrames"], path, "line 3 (NumFrames)"))
+    up = header.get("UpAxis", "+Y")
+
+    names = _cells(lines[3])
+    if len(names) < 3 or names[0] != "Frame#":
+        raise InputError("TRC line 4 must be 'Frame#, Time, labels...'", path)
+    labels, renamed = unique_labels(names[2:])
+    n_points = len(labels)
+    if "NumMarkers" in header and int(float(header["NumMarkers"])) != n_points:
+        raise InputError(f"TRC header says NumMarkers = {header['NumMarkers']} but line 4 names "
+                         f"{n_points} markers", path)
+    width = 2 + 3 * n_points
+    rows = []
+    for number, line in enumerate(lines[5:], start=6):
+        if not line.strip():
+            continue
+        fields = line.rstrip("\r\n").split("\t")
+        while len(fields) > width and not fields[-1].strip():
+            fields.pop()
+        if len(fields) != width:
+            kind = "truncated row" if len(fields) < width else "row too long"
+            raise InputError(f"{kind} at line {number}: {len(fields)} fields, expected {width} "
+                             f"(Frame#, Time and 3 per marker)", path)
+        rows.append([parse_float(f, path, f"line {number}, column {j + 1}")
+                     for j, f in enumerate(fields)])
+    if not rows:
+        raise InputError("TRC file has a header but no data rows", path)
+    if len(rows) < n_announced:
+        raise InputError(f"truncated TRC file: header announces {n_announced} frames, "
+                         f"{len(rows)} rows present", path)
+    data = np.asarray(rows, dtype=np.float64)
+    first = data[0, 0]
+    meta = {"source": str(Path(path)), "format": "trc",
+            "first_frame": int(first) if math.isfinite(first) else 1}
+    if renamed:
+        meta["labels_renamed"] = True
+    try:
+        return Motion(data[:, 2:].reshape(len(rows), n_points, 3), labels, rate=rate, units=units,
+                      up_axis=up, metadata=meta)
+    except ValueError as e:
+        raise InputError(str(e), path) from None
+
+
+def _fmt(v: float) -> str:
+    return "" if v != v else repr(float(v))
+
+
+def write_trc(motion: Motion, path) -> Path:
+    """Write ``motion`` as an OpenSim TRC file (atomic); missing samples become empty fields.
+
+    Parameters
+    ----------
+    motion : Motion
+        Written as it is (units and axes unchanged); convert first for OpenSim (m or mm, +Y).
+    path : path-like
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
+    for label in motion.labels:
+        if "\t" in label or "\n" in label:
+            raise InputError(f"label {label!r} contains a tab or newline; TRC cannot store it", path)
+    rate = f"{motion.rate:g}" if float(f"{motion.rate:g}") == motion.rate else repr(motion.rate)
+    n, m = motion.n_frames, motion.n_points
+    keys, values = list(_KEYS), [rate, rate, str(n), str(m), motion.units, rate, "1", str(n)]
+    if motion.up_axis != "+Y":
+        keys.append("UpAxis")
+        values.append(motion.up_axis)
+    flat = motion.points.reshape(n, 3 * m)
+    with atomic_text(path, newline="\n") as fh:
+        fh.write(f"PathFileType\t4\t(X/Y/Z)\t{path.name}\n")
+        fh.write("\t".join(keys) + "\n")
+        fh.write("\t".join(values) + "\n")
+        fh.write("Frame#\tTime\t" + "\t".join(f"{lab}\t\t" for lab in motion.labels).rstrip("\t")
+                 + "\n")
+        fh.write("\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, m + 1)) + "\n\n")
+        for f in range(n):
+            fh.write(f"{f + 1}\t{f / motion.rate!r}\t" + "\t".join(map(_fmt, flat[f])) + "\n")
+    return path
