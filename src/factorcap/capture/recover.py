@@ -1,0 +1,230 @@
+"""Calibration-free recovery: tracks in, a 3-D motion, its cameras and a quality report out.
+
+The pipeline (paper section 2, and Tan & Ishikawa 2001):
+
+1. W from the tracks (Eqs. 1-3), offsets from the columns every camera saw (Eqs. 4-5);
+2. rank-3 factors from the 2F x 2F Gram matrix (Eq. 7);
+3. with missing or down-weighted observations: alternate between points and cameras on every
+   observation, rejecting those inconsistent with the other cameras;
+4. metric upgrade (orthographic or, by default, weak perspective), nearest-PSD repair;
+5. mirror from the body, up from the cameras, heading, floor, optional metric scale.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import FactorcapError
+from ..motion import Motion
+from ..tracks import Tracks
+from .cameras import AffineCamera, affine_from_measurement_rows
+from .factorization import AFFINE_MODELS, gram_matrix, rank3_from_gram, upgrade_matrix
+from .measurement import MeasurementMatrix, centre_rows, measurement_matrix
+from .orient import (camera_up, resolve_handedness, scale_from_height, scale_from_length,
+                     world_frame)
+from .report import build_report
+from .solve import residuals, robust_weights, solve_cameras, solve_points
+
+__all__ = ["Recovery", "recover", "factorize"]
+
+
+@dataclass
+class Recovery:
+    """Result of :func:`recover`.
+
+    Attributes
+    ----------
+    motion : Motion
+        (n_frames, n_points, 3); units ``"unknown"`` unless a known length or height was given.
+    cameras : list of AffineCamera
+        In the motion's frame and units: ``camera.project(motion.points)`` reproduces the tracks.
+    report : dict
+        JSON-serialisable quality report (see :func:`factorcap.capture.report.build_report`).
+    """
+
+    motion: Motion
+    cameras: list
+    report: dict = field(default_factory=dict)
+
+
+def _initial_factors(mm: MeasurementMatrix):
+    """Affine factors from the columns every camera saw (Eqs. 4-7)."""
+    complete = mm.complete
+    n_complete = int(complete.sum())
+    if n_complete < 4:
+        raise FactorcapError(
+            f"only {n_complete} point(s) were seen by every camera at the same frame; at least 4 are "
+            "needed to estimate the cameras (check that frames and labels correspond between cameras)"
+        )
+    Wf = mm.W if complete.all() else mm.W[:, complete]
+    t = centre_rows(Wf)
+    G = gram_matrix(Wf, t)
+    U3, sv = rank3_from_gram(G)
+    sq = np.sqrt(sv[:3])
+    M_hat = U3 * sq
+    P = np.eye(G.shape[0]) - U3 @ U3.T
+    resid_rows = np.clip(np.einsum("ij,jk,ki->i", P, G, P), 0.0, None) / max(Wf.shape[1], 1)
+    F = mm.n_cameras
+    rank3_rms = np.sqrt(resid_rows[:F] + resid_rows[F:])
+    return M_hat, t, U3, sq, sv, rank3_rms, complete
+
+
+def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bool = True,
+              iterations: int = 10, progress=None):
+    """Affine factorization with missing data, confidence weights and outlier rejection.
+
+    Parameters
+    ----------
+    mm : MeasurementMatrix
+    model : {"orthographic", "weak-perspective"}
+    robust : bool
+        Reject observations inconsistent with the other cameras (see
+        :func:`factorcap.capture.solve.robust_weights`).
+    iterations : int
+        Maximum alternations between points and cameras in the missing-data path.
+
+    Returns
+    -------
+    M : ndarray, shape (2F, 3)
+        Metric camera rows (Eq. 8), scaled so that the mean image scale is 1 px per unit.
+    t : ndarray, shape (2F,)
+    S : ndarray, shape (3, Q)
+        Metric points (NaN where unsolvable).
+    info : dict
+        Singular values, rank-3 residual per camera, weights, rejection mask, upgrade info.
+    """
+    if model not in AFFINE_MODELS:
+        raise FactorcapError(f"camera model must be one of {', '.join(AFFINE_MODELS)}, got {model!r}")
+    F = mm.n_cameras
+    if F < 3:
+        raise FactorcapError(
+            f"{F} camera(s) given: a metric reconstruction needs at least 3 (with 2, the shape is "
+            "known only up to a one-parameter bas-relief family); add a camera"
+        )
+    M_hat, t, U3, sq, sv, rank3_rms, complete = _initial_factors(mm)
+    base = mm.weights
+    uniform = complete.all() and np.all(base == 1.0)
+    rejected = np.zeros_like(base, dtype=bool)
+    w = base
+    if uniform:
+        # Eq. (7) directly: S^ = Sigma^1/2 V^T = U3^T W~ / sqrt(sigma)
+        S_hat = (U3.T @ mm.W - (U3.T @ t)[:, None]) / sq[:, None]
+    else:
+        S_hat = solve_points(mm.W, t, M_hat, w)
+    if not uniform or robust:
+        for it in range(iterations):
+            if progress is not None:
+                progress(it, iterations)
+            changed = False
+            if robust:
+                r = residuals(mm.W, t, M_hat, S_hat)
+                w, rej = robust_weights(r, w)
+                if rej.any():
+                    rejected |= rej
+                    changed = True
+            if uniform and not changed:
+                break
+            M_new, t_new = solve_cameras(mm.W, S_hat, w)
+            S_new = solve_points(mm.W, t_new, M_new, w)
+            step = np.nanmax(np.abs(M_new @ np.nan_to_num(S_new) - M_hat @ np.nan_to_num(S_hat)))
+            M_hat, t, S_hat = M_new, t_new, S_new
+            uniform = False
+            if not changed and step < 1e-3:
+                break
+    Q, up_info = upgrade_matrix(M_hat, model)
+    M = M_hat @ Q
+    S = np.linalg.solve(Q, np.nan_to_num(S_hat))
+    S[:, ~np.isfinite(S_hat).all(axis=0)] = np.nan
+    info = {"singular_values": sv, "rank3_rms_px": rank3_rms, "weights": w, "rejected": rejected,
+            "upgrade": up_info, "n_complete_columns": int(complete.sum())}
+    return M, t, S, info
+
+
+def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool = True,
+            confidence_threshold: float = 0.0, flip: bool = False, known_length=None,
+            height=None, units: str = "m", up_axis: str = "+Y", progress=None) -> Recovery:
+    """Recover a 3-D motion from 2-D tracks without camera calibration.
+
+    Parameters
+    ----------
+    tracks : Tracks
+        (F, T, P, 2) pixels, F >= 3 cameras.
+    model : {"weak-perspective", "orthographic"}
+        Affine camera model of the metric upgrade; weak perspective (one scale per camera) is the
+        default since real cameras differ in distance and zoom.
+    robust : bool
+        Reject observations inconsistent with the other cameras.
+    confidence_threshold : float
+        Observations with detector confidence below this are unobserved; the others are weighted by
+        their confidence.
+    flip : bool
+        Mirror the result (after the automatic choice), for when the labels cannot resolve it.
+    known_length : tuple (label_a, label_b, length), optional
+        Distance between two labelled points, in ``units``: gives the result a metric scale.
+    height : float, optional
+        Tallest extent of the marker set, in ``units`` (see :func:`orient.scale_from_height`).
+    units : str
+        Units of ``known_length`` / ``height`` and of the result when one of them is given.
+    up_axis : str
+        Up axis of the result (``"+Y"`` or ``"+Z"``); the result is right-handed.
+    progress : callable(i, n), optional
+
+    Returns
+    -------
+    Recovery
+    """
+    if known_length is not None and height is not None:
+        raise FactorcapError("give either a known length or a height, not both")
+    tr = tracks.with_confidence_threshold(confidence_threshold)
+    mm = measurement_matrix(tr, min_cameras=2)
+    M, t, S, info = factorize(mm, model, robust=robust, progress=progress)
+    F = mm.n_cameras
+    pts = np.full((mm.n_frames, mm.n_points, 3), np.nan)
+    pts[mm.frame, mm.point] = S.T
+    labels = list(tracks.point_labels)
+
+    mirror, score, resolved = resolve_handedness(labels, pts)
+    if mirror:
+        pts, M = -pts, -M
+    if flip:
+        pts, M = -pts, -M
+    up = camera_up(M)
+    axes = np.cross(M[:F], M[F:])
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    R, c, heading_from = world_frame(labels, pts, up, axes)
+    pts = pts @ R.T + c
+    k = 1.0
+    out_units = "unknown"
+    if known_length is not None:
+        a, b, length = known_length
+        k = scale_from_length(labels, pts, a, b, float(length))
+        out_units = units
+    elif height is not None:
+        k = scale_from_height(pts, float(height))
+        out_units = units
+    pts = pts * k
+    # cameras in the final frame: x = A X + b with X = (R X0 + c) k  =>  A' = A R^T / k, b' = b - A' (k c)
+    M_w = M @ R.T / k
+    t_w = t - M_w @ (k * c)
+    cams = affine_from_measurement_rows(M_w, t_w, tracks.camera_names,
+                                        None if tracks.image_sizes is None else tracks.image_sizes)
+    motion = Motion(pts, labels, rate=tracks.rate, units=out_units, up_axis="+Y",
+                    metadata={"source": tracks.metadata.get("source", ""), "recovered_by": "factorcap",
+                              "camera_model": model})
+    if up_axis != "+Y":
+        from ..motion import up_rotation
+
+        Ru = up_rotation("+Y", up_axis)
+        motion = motion.to_up_axis(up_axis)
+        cams = [AffineCamera(cam.A @ Ru.T, cam.b, cam.name, cam.size) for cam in cams]
+    S_final = motion.points[mm.frame, mm.point].T
+    M_final = np.vstack([np.stack([cam.A[0] for cam in cams]), np.stack([cam.A[1] for cam in cams])])
+    t_final = np.concatenate([[cam.b[0] for cam in cams], [cam.b[1] for cam in cams]])
+    resid = residuals(mm.W, t_final, M_final, S_final)
+    handed = {"resolved": bool(resolved or flip), "score": score, "flipped": bool(flip),
+              "mirror_corrected": bool(mirror),
+              "method": "body (left/right, front/back cues)" if resolved else "unresolved"}
+    report = build_report(tracks, mm, cams, info, resid, motion, model, handed, heading_from)
+    return Recovery(motion, cams, report)

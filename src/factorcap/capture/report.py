@@ -1,0 +1,139 @@
+"""The quality report of a recovery: a JSON-serialisable dict.
+
+Schema::
+
+    {"factorcap_version", "model", "n_cameras", "n_frames", "n_points", "units", "up_axis",
+     "singular_values": [...],                      # of W~ (Eq. 4); a rank-3 gap is the model's check
+     "cameras": [{"name", "axis": [3], "image_down": [3], "scale", "rank3_rms_px",
+                  "reprojection_rms_px", "n_observations", "n_rejected"}],
+     "points": [{"label", "reprojection_rms_px", "n_frames_missing"}],
+     "reprojection_rms_per_frame_px": [...],
+     "observations": {"total", "used", "single_camera_dropped", "rejected_outliers", "unobserved"},
+     "handedness": {"resolved", "score", "flipped", "mirror_corrected", "method"},
+     "heading_from": "body" | "cameras", "upgrade": {...}, "warnings": [...]}
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["build_report", "format_report"]
+
+
+def _rms(a, axis=None):
+    with np.errstate(invalid="ignore"):
+        n = np.sum(np.isfinite(a), axis=axis)
+        s = np.nansum(np.square(a), axis=axis)
+        out = np.sqrt(s / np.where(n > 0, n, 1))
+    return np.where(n > 0, out, np.nan)
+
+
+def _f(x):
+    x = float(x)
+    return None if not np.isfinite(x) else round(x, 6)
+
+
+def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, heading_from) -> dict:
+    """Assemble the report (see the module docstring for the schema).
+
+    ``resid`` is the reprojection error per observation, shape (F, Q) in px (NaN = unobserved).
+    """
+    from .. import __version__
+
+    F = mm.n_cameras
+    used = info["weights"] > 0
+    rej = info["rejected"]
+    r_used = np.where(used, resid, np.nan)
+    total_possible = tracks.n_cameras * tracks.n_frames * tracks.n_points
+    n_obs = int(tracks.observed.sum())
+    sv = info["singular_values"]
+    cams = []
+    for f, cam in enumerate(cameras):
+        cams.append({
+            "name": cam.name,
+            "axis": [_f(v) for v in cam.axis],
+            "image_down": [_f(v) for v in cam.image_down],
+            "scale": _f(cam.scale),
+            "rank3_rms_px": _f(info["rank3_rms_px"][f]),
+            "reprojection_rms_px": _f(_rms(r_used[f])),
+            "n_observations": int(used[f].sum()),
+            "n_rejected": int(rej[f].sum()),
+        })
+    P = mm.n_points
+    per_point = []
+    r_col = _rms(r_used, axis=0)  # (Q,)
+    missing = motion.missing
+    for p in range(P):
+        sel = mm.point == p
+        per_point.append({"label": motion.labels[p],
+                          "reprojection_rms_px": _f(_rms(r_used[:, sel])) if sel.any() else None,
+                          "n_frames_missing": int(missing[:, p].sum())})
+    per_frame = np.full(mm.n_frames, np.nan)
+    sums = np.bincount(mm.frame, weights=np.nan_to_num(r_col) ** 2 * np.isfinite(r_col),
+                       minlength=mm.n_frames)
+    cnts = np.bincount(mm.frame, weights=np.isfinite(r_col), minlength=mm.n_frames)
+    ok = cnts > 0
+    per_frame[ok] = np.sqrt(sums[ok] / cnts[ok])
+    unsolved = int((~np.isfinite(mm.W[:F]) == False).sum() - used.sum() - rej.sum())  # noqa: E712
+    warnings = []
+    if not handedness["resolved"]:
+        warnings.append("handedness unresolved: the labels give no left/right and front/back cues; "
+                        "the result may be a mirror image (use --flip to mirror it)")
+    if len(sv) > 3 and sv[2] > 0 and sv[3] / sv[2] > 0.3:
+        warnings.append(f"weak rank-3 structure (sigma4/sigma3 = {sv[3] / sv[2]:.2f}): the affine "
+                        "camera model fits poorly (cameras too close, or wrong correspondences)")
+    worst = max(cams, key=lambda c: c["rank3_rms_px"] or 0)
+    med = np.median([c["rank3_rms_px"] or 0 for c in cams])
+    if worst["rank3_rms_px"] and worst["rank3_rms_px"] > max(3 * med, 5.0):
+        warnings.append(f"camera {worst['name']} fits the affine model poorly "
+                        f"({worst['rank3_rms_px']:.1f} px rank-3 residual): subject too close to it?")
+    if info["upgrade"]["psd_repaired"]:
+        warnings.append("the metric upgrade was not positive definite and was repaired (nearest PSD)")
+    return {
+        "factorcap_version": __version__,
+        "model": model,
+        "n_cameras": F,
+        "n_frames": mm.n_frames,
+        "n_points": P,
+        "units": motion.units,
+        "up_axis": motion.up_axis,
+        "singular_values": [_f(v) for v in sv],
+        "cameras": cams,
+        "points": per_point,
+        "reprojection_rms_per_frame_px": [_f(v) for v in per_frame],
+        "reprojection_rms_px": _f(_rms(r_used)),
+        "observations": {
+            "total": n_obs,
+            "used": int(used.sum()),
+            "single_camera_dropped": int(mm.n_single),
+            "rejected_outliers": int(rej.sum()),
+            "unsolved": max(unsolved, 0),
+            "unobserved": int(total_possible - n_obs),
+        },
+        "n_complete_columns": info["n_complete_columns"],
+        "handedness": handedness,
+        "heading_from": heading_from,
+        "upgrade": {k: v for k, v in info["upgrade"].items()},
+        "warnings": warnings,
+    }
+
+
+def format_report(report: dict) -> str:
+    """A short human-readable summary of the report, one fact per line."""
+    lines = [f"model {report['model']}, {report['n_cameras']} cameras, {report['n_frames']} frames, "
+             f"{report['n_points']} points, units {report['units']}, up {report['up_axis']}"]
+    sv = report["singular_values"]
+    lines.append("singular values: " + ", ".join(f"{v:.4g}" for v in sv[:6] if v is not None))
+    lines.append(f"reprojection RMS {report['reprojection_rms_px']:.2f} px")
+    for c in report["cameras"]:
+        lines.append(f"  {c['name']}: rank-3 residual {c['rank3_rms_px']:.2f} px, reprojection "
+                     f"{c['reprojection_rms_px']:.2f} px, {c['n_observations']} observations, "
+                     f"{c['n_rejected']} rejected")
+    o = report["observations"]
+    lines.append(f"observations: {o['used']} used of {o['total']}, {o['rejected_outliers']} rejected as "
+                 f"inconsistent, {o['single_camera_dropped']} seen by one camera only (dropped)")
+    h = report["handedness"]
+    lines.append(f"handedness: {h['method']}" + (" (mirror corrected)" if h["mirror_corrected"] else "")
+                 + (" (flipped by request)" if h["flipped"] else ""))
+    lines += [f"warning: {w}" for w in report["warnings"]]
+    return "\n".join(lines)

@@ -1,0 +1,122 @@
+"""Points from cameras, cameras from points, and robust re-weighting (the missing-data path).
+
+With affine cameras ``x_f = A_f X + b_f`` every column is an independent linear least-squares
+problem; every image row is one too given the points. Both are solved batched, so the cost stays
+linear in the number of columns Q.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["solve_points", "solve_cameras", "residuals", "robust_weights"]
+
+
+def solve_points(W, t, M, weights, min_cameras: int = 2, cond_max: float = 1e8):
+    """Weighted least-squares 3-D point of every column (Eq. 6 inverted per column).
+
+    Parameters
+    ----------
+    W : ndarray, shape (2F, Q)
+        Pixels, NaN where unobserved.
+    t : ndarray, shape (2F,)
+        Image offsets (Eq. 5).
+    M : ndarray, shape (2F, 3)
+        Camera rows (Eq. 8).
+    weights : ndarray, shape (F, Q)
+        Weight per camera observation; 0 = unused.
+    min_cameras : int
+        Columns with fewer cameras of positive weight are NaN.
+
+    Returns
+    -------
+    S : ndarray, shape (3, Q)
+        NaN for columns that are unsolvable (too few cameras, or near-parallel views).
+    """
+    F = M.shape[0] // 2
+    Wc = np.nan_to_num(W - t[:, None])
+    C = np.einsum("fi,fj->fij", M[:F], M[:F]) + np.einsum("fi,fj->fij", M[F:], M[F:])  # (F,3,3)
+    A = np.einsum("fq,fij->qij", weights, C)
+    rhs = (np.einsum("fq,fi,fq->qi", weights, M[:F], Wc[:F])
+           + np.einsum("fq,fi,fq->qi", weights, M[F:], Wc[F:]))
+    n_cam = (weights > 0).sum(axis=0)
+    ok = n_cam >= min_cameras
+    S = np.full((3, W.shape[1]), np.nan)
+    if ok.any():
+        Aok = A[ok]
+        evals = np.linalg.eigvalsh(Aok)
+        good = evals[:, 0] > evals[:, -1] / cond_max
+        idx = np.flatnonzero(ok)[good]
+        S[:, idx] = np.linalg.solve(Aok[good], rhs[ok][good][..., None])[..., 0].T
+    return S
+
+
+def solve_cameras(W, S, weights):
+    """Weighted least-squares camera rows and offsets given the points.
+
+    Parameters
+    ----------
+    W : ndarray, shape (2F, Q)
+    S : ndarray, shape (3, Q); NaN columns are ignored
+    weights : ndarray, shape (F, Q)
+
+    Returns
+    -------
+    M : ndarray, shape (2F, 3)
+    t : ndarray, shape (2F,)
+    """
+    F = weights.shape[0]
+    ok = np.isfinite(S).all(axis=0)
+    Sh = np.vstack([S[:, ok], np.ones(ok.sum())])  # (4, Q')
+    Wk = np.nan_to_num(W[:, ok])
+    w = np.vstack([weights[:, ok], weights[:, ok]])  # (2F, Q')
+    N = np.einsum("rq,iq,jq->rij", w, Sh, Sh)  # (2F, 4, 4)
+    b = np.einsum("rq,iq,rq->ri", w, Sh, Wk)
+    sol = np.linalg.solve(N + 1e-12 * np.eye(4), b[..., None])[..., 0]
+    return sol[:, :3], sol[:, 3]
+
+
+def residuals(W, t, M, S):
+    """Reprojection error per observation in px, shape (F, Q); NaN where unobserved or unsolved."""
+    F = M.shape[0] // 2
+    P = M @ np.nan_to_num(S) + t[:, None]
+    E = P - W
+    r = np.hypot(E[:F], E[F:])
+    r[:, ~np.isfinite(S).all(axis=0)] = np.nan
+    return r
+
+
+def robust_weights(r, base, k: float = 4.0, floor_px: float = 3.0):
+    """Reject, in each column, the one observation that is inconsistent with the other cameras.
+
+    A camera's threshold is ``max(median + k * 1.4826 MAD, floor_px)`` of its residuals; in each
+    column the observation with the largest residual relative to its camera's threshold is rejected
+    (weight 0) when it exceeds it, as calibrated triangulators drop the worst camera and
+    re-triangulate. Call again after re-solving to peel off a second outlier.
+
+    Parameters
+    ----------
+    r : ndarray, shape (F, Q)
+        Residuals in px (NaN where unobserved).
+    base : ndarray, shape (F, Q)
+        Current weights.
+
+    Returns
+    -------
+    weights : ndarray, shape (F, Q)
+    rejected : ndarray of bool, shape (F, Q)
+        The observations rejected by this call.
+    """
+    F, Q = base.shape
+    thr = np.full(F, np.inf)
+    for f in range(F):
+        rf = r[f][np.isfinite(r[f]) & (base[f] > 0)]
+        if rf.size >= 10:
+            med = np.median(rf)
+            thr[f] = max(med + k * 1.4826 * np.median(np.abs(rf - med)), floor_px)
+    ratio = np.where(np.isfinite(r) & (base > 0), r / thr[:, None], 0.0)
+    worst = np.argmax(ratio, axis=0)
+    cols = np.flatnonzero(ratio[worst, np.arange(Q)] > 1.0)
+    rejected = np.zeros((F, Q), dtype=bool)
+    rejected[worst[cols], cols] = True
+    return np.where(rejected, 0.0, base), rejected
