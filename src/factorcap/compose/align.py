@@ -1,0 +1,401 @@
+"""Similarity alignment of two motions (paper section 4, Eqs. 11-16), robust and upright-aware.
+
+Two primitives recovered by separate factorizations live in their own frames and scales; the paper
+superposes them by a rotation, a translation and a scaling. This module estimates that similarity:
+
+- :func:`robust_similarity`: Umeyama with the determinant correction (:func:`factorcap.umeyama`),
+  made robust to a few wrong correspondences by iteratively reweighted least squares with Huber
+  weights; optional fixed scale, rotation about the up axis only, and reflections;
+- :func:`rigid_pair_scale`: scale from the lengths of the most rigid label pairs over whole clips
+  (far more stable than the boundary frames);
+- :func:`align_boundary`: the transform that carries the start of one motion onto the end of another,
+  predicting both poses at the meeting instant from their velocities, and detecting a mirrored input;
+- :func:`batch_rigid`: per-frame rigid fits, vectorised (used by the gap filler).
+
+Convention: column vectors, ``x' = s R x + t``; the paper's row-vector matrices are in
+:mod:`factorcap.compose.paper`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import DegenerateError, FactorcapError
+from ..markersets import handedness_score
+from ..motion import Motion
+from ..transforms import SimilarityTransform, umeyama
+
+__all__ = ["robust_similarity", "rigid_pair_scale", "rigid_pairs", "align_boundary", "Alignment",
+           "batch_rigid", "rotation_between", "huber_weights", "end_velocity"]
+
+
+def huber_weights(residuals, delta: float) -> np.ndarray:
+    """IRLS weights of the Huber loss: 1 inside ``delta``, ``delta / r`` outside; shape of input."""
+    r = np.asarray(residuals, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.where(r <= delta, 1.0, delta / r)
+    return np.nan_to_num(w, nan=0.0)
+
+
+def rotation_between(a, b) -> np.ndarray:
+    """Smallest proper rotation (3, 3) taking direction ``a`` (3,) onto direction ``b`` (3,)."""
+    a = np.asarray(a, float) / np.linalg.norm(a)
+    b = np.asarray(b, float) / np.linalg.norm(b)
+    v = np.cross(a, b)
+    c = float(a @ b)
+    if np.linalg.norm(v) < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        # 180 degrees about any axis perpendicular to a
+        p = np.eye(3)[np.argmin(np.abs(a))]
+        k = np.cross(a, p)
+        k /= np.linalg.norm(k)
+        return 2.0 * np.outer(k, k) - np.eye(3)
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + K + K @ K / (1.0 + c)
+
+
+def _fit_about_axis(src, dst, w, up, scale):
+    """Weighted fit of ``dst ~ s Rz(q) src + t`` with the rotation about unit ``up`` only."""
+    w = w / w.sum()
+    mu_s, mu_d = w @ src, w @ dst
+    a, b = src - mu_s, dst - mu_d
+    # basis (e1, e2, up)
+    e1 = np.eye(3)[np.argmin(np.abs(up))]
+    e1 = e1 - up * (e1 @ up)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(up, e1)
+    a2 = np.stack([a @ e1, a @ e2], 1)
+    b2 = np.stack([b @ e1, b @ e2], 1)
+    c = float(np.sum(w * (a2[:, 0] * b2[:, 0] + a2[:, 1] * b2[:, 1])))
+    s_ = float(np.sum(w * (a2[:, 0] * b2[:, 1] - a2[:, 1] * b2[:, 0])))
+    q = np.arctan2(s_, c)
+    B = np.stack([e1, e2, up], 1)
+    Rz = np.array([[np.cos(q), -np.sin(q), 0], [np.sin(q), np.cos(q), 0], [0, 0, 1.0]])
+    R = B @ Rz @ B.T
+    if scale is None:
+        var = float(np.sum(w * (a * a).sum(1)))
+        s = float(np.sum(w * ((a @ R.T) * b).sum(1)) / var)
+    else:
+        s = float(scale)
+    return s, R, mu_d - s * R @ mu_s
+
+
+def robust_similarity(src, dst, weights=None, *, scale: float | None = None, up=None,
+                      allow_reflection: bool = False, robust: bool = True, n_iter: int = 20,
+                      delta: float | None = None) -> SimilarityTransform:
+    """Similarity ``dst ~ s R src + t`` by IRLS with Huber weights around Umeyama (Eqs. 38-42).
+
+    Parameters
+    ----------
+    src, dst : array-like, shape (n, 3)
+        Corresponding points (any units; ``dst`` units come out); NaN rows are ignored.
+    weights : array-like, shape (n,), optional
+        Prior weight per correspondence.
+    scale : float, optional
+        Fixed scale (e.g. from :func:`rigid_pair_scale`); estimated when None.
+    up : array-like, shape (3,), optional
+        Unit up vector shared by both point sets: the rotation is then about ``up`` only (both motions
+        stay upright).
+    allow_reflection : bool
+        Allow det R = -1 (a mirrored source).
+    robust : bool
+        Reweight with the Huber loss; a few wrong correspondences then hardly move the fit.
+    delta : float, optional
+        Huber threshold in ``dst`` units; default 1.345 x the MAD-based residual scale.
+
+    Returns
+    -------
+    SimilarityTransform
+    """
+    src = np.asarray(src, dtype=np.float64)
+    dst = np.asarray(dst, dtype=np.float64)
+    if src.shape != dst.shape or src.ndim != 2 or src.shape[1] != 3:
+        raise FactorcapError(f"robust_similarity needs two (n, 3) arrays of equal shape, "
+                             f"got {src.shape} and {dst.shape}")
+    prior = np.ones(len(src)) if weights is None else np.asarray(weights, dtype=np.float64)
+    ok = np.isfinite(src).all(1) & np.isfinite(dst).all(1) & (prior > 0)
+    if ok.sum() < 3:
+        raise DegenerateError(f"alignment needs at least 3 common visible points, got {int(ok.sum())}")
+    src, dst, prior = src[ok], dst[ok], prior[ok]
+    upv = None if up is None else np.asarray(up, float) / np.linalg.norm(up)
+    w = prior.copy()
+    for it in range(n_iter if robust else 1):
+        if upv is not None:
+            s, R, t = _fit_about_axis(src, dst, w, upv, scale)
+        else:
+            s0 = 1.0 if scale is None else float(scale)
+            s, R, t = umeyama(src * s0, dst, w, with_scale=scale is None,
+                              allow_reflection=allow_reflection)
+            s *= s0
+        r = np.linalg.norm(s * src @ R.T + t - dst, axis=1)
+        sigma = 1.4826 * np.median(r) + 1e-12
+        d = delta if delta is not None else 1.345 * sigma
+        w_new = prior * huber_weights(r, d)
+        if it > 0 and np.allclose(w_new, w, rtol=1e-6, atol=1e-9):
+            break
+        w = w_new
+    return SimilarityTransform.from_parts(s, R, t)
+
+
+def rigid_pairs(points, n_best: int | None = None, max_frames: int = 1500):
+    """Label pairs ranked by rigidity (coefficient of variation of their distance over the clip).
+
+    Parameters
+    ----------
+    points : ndarray, shape (n_frames, n_points, 3)
+    n_best : int, optional
+        Keep this many pairs (all when None).
+
+    Returns
+    -------
+    pairs : ndarray, shape (n_pairs, 2) of int
+    cv : ndarray, shape (n_pairs,)
+        Standard deviation / median of the distance (dimensionless; NaN-free pairs only).
+    median : ndarray, shape (n_pairs,)
+        Median distance in the motion's units.
+    """
+    P = np.asarray(points, float)
+    if P.shape[0] > max_frames:
+        P = P[np.linspace(0, P.shape[0] - 1, max_frames).astype(int)]
+    i, j = np.triu_indices(P.shape[1], 1)
+    d = np.linalg.norm(P[:, i] - P[:, j], axis=2)
+    with np.errstate(invalid="ignore"):
+        med = np.nanmedian(d, axis=0) if np.isfinite(d).any() else np.full(len(i), np.nan)
+        sd = np.nanstd(d, axis=0)
+    cnt = np.isfinite(d).sum(0)
+    cv = np.where((cnt >= max(3, 0.2 * P.shape[0])) & (med > 0), sd / np.where(med > 0, med, 1), np.inf)
+    order = np.argsort(cv)
+    order = order[np.isfinite(cv[order])]
+    if n_best is not None:
+        order = order[:n_best]
+    return np.stack([i[order], j[order]], 1), cv[order], med[order]
+
+
+def rigid_pair_scale(fixed, moving, n_pairs: int = 20) -> float:
+    """Scale that maps ``moving`` lengths onto ``fixed`` lengths, from the most rigid label pairs.
+
+    Parameters
+    ----------
+    fixed, moving : ndarray, shape (n_frames_a, n, 3) and (n_frames_b, n, 3)
+        Two clips with the same points in the same column order (whole clips, not boundary frames).
+    n_pairs : int
+        Number of pairs, chosen as the most rigid in both clips, whose median length ratios are
+        combined (median).
+
+    Returns
+    -------
+    float
+        ``s`` such that ``s * |b_i - b_j| ~ |a_i - a_j|``.
+    """
+    A = np.asarray(fixed, float)
+    B = np.asarray(moving, float)
+    if A.shape[1:] != B.shape[1:]:
+        raise FactorcapError(f"rigid_pair_scale needs the same points in both clips, got {A.shape} and {B.shape}")
+    pa, cva, meda = rigid_pairs(A)
+    pb, cvb, medb = rigid_pairs(B)
+    ka = {tuple(p): (c, m) for p, c, m in zip(pa.tolist(), cva, meda)}
+    both = [(max(ka[tuple(p)][0], c), ka[tuple(p)][1] / m) for p, c, m in zip(pb.tolist(), cvb, medb)
+            if tuple(p) in ka and m > 0]
+    if not both:
+        raise DegenerateError("no label pair is visible long enough in both clips to fix the scale")
+    both.sort()
+    ratios = np.array([r for _, r in both[:n_pairs]])
+    return float(np.median(ratios))
+
+
+def end_velocity(points, at_end: bool, window: int = 6) -> np.ndarray:
+    """Velocity per frame at one end of a clip by a local linear fit, shape (n_points, 3).
+
+    Parameters
+    ----------
+    points : ndarray, shape (n_frames, n_points, 3)
+    at_end : bool
+        Fit the last ``window`` frames (True) or the first (False).
+    """
+    P = np.asarray(points, float)
+    k = int(min(window, P.shape[0]))
+    if k < 2:
+        return np.zeros(P.shape[1:])
+    seg = P[-k:] if at_end else P[:k]
+    t = np.arange(k, dtype=float) - (k - 1) / 2.0
+    with np.errstate(invalid="ignore"):
+        v = np.einsum("t,tpc->pc", t, np.nan_to_num(seg - np.nanmean(seg, 0))) / (t @ t)
+    v[~np.isfinite(seg).all(axis=(0, 2))] = 0.0
+    return v
+
+
+@dataclass
+class Alignment:
+    """Result of :func:`align_boundary`.
+
+    Attributes
+    ----------
+    transform : SimilarityTransform
+        Maps the moving motion's coordinates (its own frame and units) onto the fixed motion's.
+    mirrored : bool
+        The moving motion was a mirror image; ``transform`` contains the reflection that undoes it.
+    scale_source : str
+        ``"rigid-pairs"``, ``"boundary"``, ``"given"``.
+    rms : float
+        Root-mean-square residual at the boundary in the fixed motion's units.
+    labels : list of str
+        Labels used.
+    details : dict
+        Residuals of the proper and the reflected fits, the number of correspondences.
+    """
+
+    transform: SimilarityTransform
+    mirrored: bool
+    scale_source: str
+    rms: float
+    labels: list
+    details: dict = field(default_factory=dict)
+
+
+def _boundary_points(fixed, moving, offset, window, extrapolate):
+    """Correspondences ``(src from moving, dst from fixed)`` predicted at the meeting instant."""
+    A, B = fixed, moving
+    if offset <= 0:
+        n = max(1, int(min(1 - offset, A.shape[0], B.shape[0])))
+        return B[:n].reshape(-1, 3), A[-n:].reshape(-1, 3)
+    m = offset / 2.0
+    if extrapolate:
+        dst = A[-1] + end_velocity(A, True, window) * m
+        src = B[0] - end_velocity(B, False, window) * m
+    else:
+        dst, src = A[-1], B[0]
+    return src, dst
+
+
+def _is_mirrored(fixed, moving, labels, src, dst) -> bool:
+    """True when ``moving`` is a mirror image of ``fixed`` (handedness signs, else residuals)."""
+    ha = handedness_score(labels, fixed.select(labels).points)
+    hb = handedness_score(labels, moving.select(labels).points)
+    if ha is not None and hb is not None and min(abs(ha), abs(hb)) > 0.2:
+        return ha * hb < 0
+    Tp = robust_similarity(src, dst)
+    Tm = robust_similarity(src, dst, allow_reflection=True)
+    rp = np.sqrt(np.nanmean(Tp.residuals(src, dst) ** 2))
+    rm = np.sqrt(np.nanmean(Tm.residuals(src, dst) ** 2))
+    return bool(np.linalg.det(Tm.params[:3, :3]) < 0 and rm < 0.5 * rp)
+
+
+def align_boundary(fixed: Motion, moving: Motion, *, offset: float = 1.0, window: int = 3,
+                   labels=None, up_only: bool = False, scale="auto", robust: bool = True,
+                   detect_mirror: bool = True, extrapolate: bool = True) -> Alignment:
+    """Similarity that puts the start of ``moving`` where the end of ``fixed`` is (paper section 4).
+
+    Parameters
+    ----------
+    fixed, moving : Motion
+        Same labels (map them first with :func:`factorcap.compose.labels.common_labels`); each in its
+        own frame and units.
+    offset : float
+        Time from the last frame of ``fixed`` to the first frame of ``moving``, in frames of
+        ``fixed``: 1 = the next frame; 13 = 12 frames left out between them; 0 = the same instant
+        (identical boundary poses); -k = the clips overlap by k + 1 frames (frame-by-frame
+        correspondences over the overlap: "align on a window of frames").
+    window : int
+        Frames at each end used to estimate the end velocities that predict both poses at the
+        meeting instant (when ``offset`` > 0 and ``extrapolate``).
+    labels : list of str, optional
+        Align on this subset of labels only.
+    up_only : bool
+        Rotate about the up axis only; both motions must have known up axes.
+    scale : "auto", "rigid", "boundary", float or None
+        "rigid": from the most rigid label pairs over the whole clips (:func:`rigid_pair_scale`);
+        "boundary": fitted at the boundary by Umeyama; "auto" (default): the boundary fit when the
+        boundary poses agree to within 0.1 % of the body size (identical poses), else the rigid
+        pairs; a float: fixed; None: 1.
+    detect_mirror : bool
+        Decide whether ``moving`` is a mirror image: by the sign of the body's handedness
+        (:func:`factorcap.markersets.handedness_score`) in each motion when the labels give
+        left/right and front/back cues, else by a reflection fitting much better (residual < 0.5 x)
+        than any rotation. A mirror is undone by a reflection in ``transform``.
+
+    Returns
+    -------
+    Alignment
+    """
+    use = list(labels) if labels is not None else [x for x in fixed.labels if x in set(moving.labels)]
+    missing = [x for x in use if x not in fixed.labels or x not in moving.labels]
+    if missing or len(use) < 3:
+        raise FactorcapError(
+            f"alignment needs at least 3 labels present in both motions; common: {len(use)}"
+            + (f", not in both: {', '.join(missing[:5])}" if missing else "")
+            + " (map the labels first, e.g. with a label mapping file)")
+    A = fixed.select(use).points
+    B = moving.select(use).points
+    src, dst = _boundary_points(A, B, offset, window, extrapolate)
+    if scale == "auto":
+        mirror_guess = detect_mirror and not up_only and _is_mirrored(fixed, moving, use, src, dst)
+        Tb = robust_similarity(src, dst, allow_reflection=mirror_guess, robust=robust)
+        spread = float(np.sqrt(np.nanmean(np.sum((dst - np.nanmean(dst, 0)) ** 2, 1))))
+        rms_b = float(np.sqrt(np.nanmean(Tb.residuals(src, dst) ** 2)))
+        scale = "boundary" if rms_b < 1e-3 * spread else "rigid"
+    if scale == "rigid":
+        s_fixed, scale_source = rigid_pair_scale(A, B), "rigid-pairs"
+    elif scale == "boundary":
+        s_fixed, scale_source = None, "boundary"
+    elif scale is None:
+        s_fixed, scale_source = 1.0, "given"
+    else:
+        s_fixed, scale_source = float(scale), "given"
+    up = None
+    if up_only:
+        if fixed.up_axis != moving.up_axis:
+            B = B @ rotation_between(moving.up_vector, fixed.up_vector).T
+        up = fixed.up_vector
+    T = robust_similarity(src, dst, scale=s_fixed, up=up, robust=robust)
+    pre = np.eye(4)
+    if up_only and fixed.up_axis != moving.up_axis:
+        pre[:3, :3] = rotation_between(moving.up_vector, fixed.up_vector)
+    res = float(np.sqrt(np.nanmean(T.residuals(src, dst) ** 2)))
+    details = {"n_correspondences": int(np.isfinite(src).all(1).sum()), "rms_proper": res}
+    mirrored = False
+    if detect_mirror and not up_only and _is_mirrored(fixed, moving, use, src, dst):
+        Tm = robust_similarity(src, dst, scale=s_fixed, allow_reflection=True, robust=robust)
+        res_m = float(np.sqrt(np.nanmean(Tm.residuals(src, dst) ** 2)))
+        details["rms_reflected"] = res_m
+        if np.linalg.det(Tm.params[:3, :3]) < 0:
+            mirrored, T, res = True, Tm, res_m
+    T = SimilarityTransform(T.params @ pre)
+    return Alignment(T, mirrored, scale_source, res, use, details)
+
+
+def batch_rigid(src, dst, weights=None):
+    """Per-frame proper rigid fit ``dst[f] ~ R[f] src[f] + t[f]`` (Kabsch, vectorised).
+
+    Parameters
+    ----------
+    src, dst : ndarray, shape (n_frames, n, 3)
+        Finite (no NaN).
+    weights : ndarray, shape (n,) or (n_frames, n), optional
+
+    Returns
+    -------
+    R : ndarray, shape (n_frames, 3, 3)
+    t : ndarray, shape (n_frames, 3)
+    """
+    src = np.asarray(src, float)
+    dst = np.asarray(dst, float)
+    F, n, _ = src.shape
+    w = np.ones((F, n)) if weights is None else np.broadcast_to(np.asarray(weights, float), (F, n))
+    w = w / w.sum(1, keepdims=True)
+    mu_s = np.einsum("fn,fnc->fc", w, src)
+    mu_d = np.einsum("fn,fnc->fc", w, dst)
+    a = src - mu_s[:, None]
+    b = dst - mu_d[:, None]
+    cov = np.einsum("fn,fni,fnj->fij", w, b, a)
+    U, _, Vt = np.linalg.svd(cov)
+    d = np.sign(np.linalg.det(U @ Vt))
+    D = np.zeros((F, 3, 3))
+    D[:, 0, 0] = 1
+    D[:, 1, 1] = 1
+    D[:, 2, 2] = np.where(d == 0, 1, d)
+    R = U @ D @ Vt
+    t = mu_d - np.einsum("fij,fj->fi", R, mu_s)
+    return R, t
