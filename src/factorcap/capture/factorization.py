@@ -51,7 +51,7 @@ def rank3_from_gram(G: np.ndarray):
     order = np.argsort(evals)[::-1]
     evals = np.clip(evals[order], 0.0, None)
     sv = np.sqrt(evals)
-    if sv[0] <= 0 or sv.size < 3 or sv[2] <= 1e-9 * sv[0]:
+    if sv[0] <= 0 or sv.size < 3 or sv[2] <= 1e-6 * sv[0]:
         raise DegenerateError(
             "the measurements have rank < 3 (all points collinear or the cameras identical): "
             "a 3-D shape cannot be recovered; check the input points and cameras"

@@ -1,0 +1,278 @@
+"""Calibrated triangulation: every column at once, weighted, NaN-aware and robust to bad detections.
+
+Given pinhole cameras (:class:`factorcap.capture.cameras.PinholeCamera`), each 3-D point (a column of
+the measurement matrix, Eq. 2) is independent of the others, so all columns are solved together in
+batches:
+
+1. observations are undistorted to ideal pinhole pixels (k1, k2, p1, p2; fixed-point iteration);
+2. linear DLT: the inhomogeneous least squares ``min ||w (x P3 - P1) X~||`` over the cameras that saw
+   the column (a batched 3 x 3 solve);
+3. a few Gauss-Newton steps on the weighted reprojection error (batched 3 x 3 normal equations);
+4. optional outlier rejection, as calibrated tools do: in each column the camera whose reprojection
+   error exceeds a threshold the most is dropped and the column re-triangulated, until every camera
+   agrees or only two remain.
+
+Cost and memory are linear in the number of columns Q (processed in chunks).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import FactorcapError
+from ..motion import Motion
+from ..tracks import Tracks
+
+__all__ = ["triangulate", "triangulate_columns", "undistort_pixels", "reprojection_errors",
+           "outlier_thresholds", "camera_up_axis"]
+
+_CHUNK = 1 << 17
+
+
+def _stack(cameras):
+    P = np.stack([c.P for c in cameras])  # (F, 3, 4)
+    return P
+
+
+def undistort_pixels(xy, camera, iterations: int = 8) -> np.ndarray:
+    """Ideal (distortion-free) pixels of observed pixels ``xy`` (..., 2) in ``camera``.
+
+    Inverts OpenCV's k1, k2, p1, p2 model by fixed-point iteration (exact to well below 0.01 px for
+    the distortions of real lenses). Returns ``xy`` unchanged when the camera has no distortion.
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    if not np.any(camera.dist):
+        return xy
+    K = camera.K
+    k1, k2, p1, p2 = camera.dist[:4]
+    yd = (xy[..., 1] - K[1, 2]) / K[1, 1]
+    xd = (xy[..., 0] - K[0, 2] - K[0, 1] * yd) / K[0, 0]
+    x, y = xd.copy(), yd.copy()
+    for _ in range(iterations):
+        r2 = x * x + y * y
+        radial = 1 + k1 * r2 + k2 * r2 * r2
+        dx = 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        dy = p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        x = (xd - dx) / radial
+        y = (yd - dy) / radial
+    return np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], axis=-1)
+
+
+def _dlt(P, xy, w):
+    """Inhomogeneous weighted DLT. P (F,3,4), xy (F,N,2) finite, w (F,N) -> X (N,3), ok (N,)."""
+    r1 = xy[..., 0, None] * P[:, None, 2] - P[:, None, 0]  # (F, N, 4)
+    r2 = xy[..., 1, None] * P[:, None, 2] - P[:, None, 1]
+    # normalise each row so the DLT weighs cameras equally whatever their scale
+    n1 = np.linalg.norm(r1[..., :3], axis=-1, keepdims=True)
+    n2 = np.linalg.norm(r2[..., :3], axis=-1, keepdims=True)
+    r1 = r1 / np.where(n1 > 0, n1, 1.0)
+    r2 = r2 / np.where(n2 > 0, n2, 1.0)
+    A = np.einsum("fn,fni,fnj->nij", w, r1, r1) + np.einsum("fn,fni,fnj->nij", w, r2, r2)
+    N = A[:, :3, :3]
+    b = -A[:, :3, 3]
+    det = np.linalg.det(N)
+    scale = np.einsum("nii->n", N) ** 3
+    ok = np.abs(det) > 1e-12 * np.where(scale > 0, scale, 1.0)
+    N = np.where(ok[:, None, None], N, np.eye(3))
+    X = np.linalg.solve(N, b[..., None])[..., 0]
+    return X, ok
+
+
+def _gauss_newton(P, xy, w, X, steps):
+    """Gauss-Newton on the weighted reprojection error, batched. Returns refined X (N, 3)."""
+    for _ in range(steps):
+        Xh = np.concatenate([X, np.ones((X.shape[0], 1))], axis=1)
+        c = np.einsum("fij,nj->fni", P, Xh)  # (F, N, 3) homogeneous image points
+        z = c[..., 2]
+        zs = np.where(np.abs(z) > 1e-12, z, 1e-12)
+        u = c[..., :2] / zs[..., None]
+        e = (u - xy) * (w > 0)[..., None]  # (F, N, 2)
+        # d(u)/dX = (P_row(0..1)[:3] - u * P_row2[:3]) / z
+        J = (P[:, None, :2, :3] - u[..., None] * P[:, None, 2:3, :3]) / zs[..., None, None]
+        JtJ = np.einsum("fn,fnai,fnaj->nij", w, J, J)
+        Jte = np.einsum("fn,fnai,fna->ni", w, J, e)
+        lam = 1e-9 * np.einsum("nii->n", JtJ)[:, None, None] * np.eye(3)
+        dX = np.linalg.solve(JtJ + lam + 1e-300 * np.eye(3), Jte[..., None])[..., 0]
+        X = X - np.where(np.isfinite(dX), dX, 0.0)
+    return X
+
+
+def reprojection_errors(P, xy, X) -> np.ndarray:
+    """Pixel distance between ``xy`` (F, N, 2) and the projections of ``X`` (N, 3) by ``P`` (F, 3, 4).
+
+    Returns (F, N); NaN where ``xy`` or ``X`` is NaN or the point is behind the camera.
+    """
+    Xh = np.concatenate([X, np.ones((X.shape[0], 1))], axis=1)
+    c = np.einsum("fij,nj->fni", P, Xh)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = c[..., :2] / c[..., 2:3]
+        r = np.hypot(u[..., 0] - xy[..., 0], u[..., 1] - xy[..., 1])
+    r[~(c[..., 2] > 0)] = np.nan
+    return r
+
+
+def _solve(P, xy, w, steps, min_cameras=2):
+    n_cam = (w > 0).sum(axis=0)
+    X, ok = _dlt(P, np.nan_to_num(xy), w)
+    X = _gauss_newton(P, np.nan_to_num(xy), w, X, steps)
+    X[~ok | (n_cam < min_cameras) | ~np.isfinite(X).all(axis=1)] = np.nan
+    return X
+
+
+def outlier_thresholds(r, w, k: float = 4.0, floor_px: float = 4.0) -> np.ndarray:
+    """Per-camera rejection threshold (F,): ``max(median + k * 1.4826 MAD, floor_px)`` of its errors."""
+    F = r.shape[0]
+    thr = np.full(F, np.inf)
+    for f in range(F):
+        rf = r[f][np.isfinite(r[f]) & (w[f] > 0)]
+        if rf.size >= 10:
+            med = np.median(rf)
+            thr[f] = max(med + k * 1.4826 * np.median(np.abs(rf - med)), floor_px)
+        elif rf.size:
+            thr[f] = max(floor_px, 3 * np.median(rf))
+    return thr
+
+
+def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, threshold_px=None,
+                        steps: int = 3, chunk: int = _CHUNK):
+    """Triangulate every column (a point at a frame) from calibrated pinhole cameras.
+
+    Parameters
+    ----------
+    cameras : list of PinholeCamera, length F
+    xy : ndarray, shape (F, N, 2)
+        Observed pixels (x right, y down), NaN = unobserved.
+    weights : ndarray, shape (F, N), optional
+        Observation weights (e.g. detector confidence); 0 = unused. Default 1 where observed.
+    robust : bool
+        Drop, column by column, the camera whose reprojection error exceeds its threshold the most,
+        and re-triangulate, while more than two cameras remain.
+    threshold_px : float or array (F,), optional
+        Rejection threshold in px; default :func:`outlier_thresholds` of the first-pass errors.
+    steps : int
+        Gauss-Newton steps after the DLT.
+
+    Returns
+    -------
+    X : ndarray, shape (N, 3)
+        World points in the cameras' frame and units; NaN where fewer than 2 cameras remain.
+    errors : ndarray, shape (F, N)
+        Reprojection error (px, against the undistorted observations) of every observation, also the
+        rejected ones; NaN where unobserved.
+    rejected : ndarray of bool, shape (F, N)
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    F = len(cameras)
+    if xy.ndim != 3 or xy.shape[0] != F or xy.shape[2] != 2:
+        raise FactorcapError(f"xy must have shape ({F}, n_columns, 2) for {F} cameras, got {xy.shape}")
+    N = xy.shape[1]
+    seen = np.isfinite(xy).all(axis=2)
+    if weights is None:
+        w = seen.astype(np.float64)
+    else:
+        w = np.where(seen, np.nan_to_num(np.asarray(weights, dtype=np.float64)), 0.0)
+        if w.shape != (F, N):
+            raise FactorcapError(f"weights must have shape ({F}, {N}), got {w.shape}")
+    und = np.stack([undistort_pixels(xy[f], cameras[f]) for f in range(F)])
+    P = _stack(cameras)
+    X = np.full((N, 3), np.nan)
+    err = np.full((F, N), np.nan)
+    for a in range(0, N, chunk):
+        s = slice(a, min(a + chunk, N))
+        X[s] = _solve(P, und[:, s], w[:, s], steps)
+        err[:, s] = reprojection_errors(P, und[:, s], X[s])
+    rejected = np.zeros((F, N), dtype=bool)
+    if robust and F > 2:
+        thr = (outlier_thresholds(err, w) if threshold_px is None
+               else np.broadcast_to(np.asarray(threshold_px, dtype=np.float64), (F,)))
+        active = w > 0
+        for _ in range(F - 2):
+            ratio = np.where(active & np.isfinite(err), err / thr[:, None], 0.0)
+            worst = np.argmax(ratio, axis=0)
+            bad = ratio[worst, np.arange(N)] > 1.0
+            cols = np.flatnonzero(bad & (active.sum(axis=0) > 2))
+            if cols.size == 0:
+                break
+            active[worst[cols], cols] = False
+            rejected[worst[cols], cols] = True
+            wc = np.where(active[:, cols], w[:, cols], 0.0)
+            Xc = _solve(P, und[:, cols], wc, steps)
+            X[cols] = Xc
+            err[:, cols] = reprojection_errors(P, und[:, cols], Xc)
+    return X, err, rejected
+
+
+def camera_up_axis(cameras) -> str:
+    """The signed world axis nearest to the cameras' mean image up (``-R[1]``), e.g. ``"+Z"``."""
+    up = -np.mean([c.R[1] for c in cameras], axis=0)
+    i = int(np.argmax(np.abs(up)))
+    return ("+" if up[i] > 0 else "-") + "XYZ"[i]
+
+
+def triangulate(tracks: Tracks, cameras, *, robust: bool = True, confidence_threshold: float = 0.0,
+                threshold_px=None, units: str = "m", up_axis: str | None = None, steps: int = 3):
+    """3-D motion from 2-D tracks and calibrated pinhole cameras (the calibrated path).
+
+    Parameters
+    ----------
+    tracks : Tracks
+        (F, T, P, 2) pixels; detector confidences, when present, weight the observations.
+    cameras : list of PinholeCamera, length F
+        In the order of ``tracks.camera_names`` (e.g. from
+        :func:`factorcap.io.calibration.read_calibration`).
+    robust : bool
+        Reject observations inconsistent with the other cameras (see :func:`triangulate_columns`).
+    confidence_threshold : float
+        Observations with confidence below this are unobserved.
+    threshold_px : float, optional
+        Rejection threshold (px); default per camera from the residual distribution (>= 4 px).
+    units : str
+        Units of the cameras' translations (calibration files use m).
+    up_axis : str, optional
+        Up axis of the calibration's world; by default the axis nearest the cameras' image up.
+
+    Returns
+    -------
+    motion : Motion
+        (T, P, 3) in the cameras' world frame; NaN where fewer than two cameras agree.
+    report : dict
+        ``reprojection_rms_px``, per camera ``reprojection_rms_px``, ``n_observations``,
+        ``n_rejected``, and ``observations`` counts (JSON-serialisable).
+    """
+    F = tracks.n_cameras
+    if len(cameras) != F:
+        raise FactorcapError(f"tracks have {F} cameras but {len(cameras)} calibrated cameras were given; "
+                             "give one calibration per camera, in the same order")
+    tr = tracks.with_confidence_threshold(confidence_threshold)
+    T, P = tr.n_frames, tr.n_points
+    xy = tr.xy.reshape(F, T * P, 2)
+    w = None
+    if tr.confidence is not None:
+        w = np.nan_to_num(tr.confidence.reshape(F, T * P))
+        xy = np.where((w > 0)[..., None], xy, np.nan)
+    X, err, rej = triangulate_columns(cameras, xy, w, robust=robust, threshold_px=threshold_px,
+                                      steps=steps)
+    up = up_axis or camera_up_axis(cameras)
+    motion = Motion(X.reshape(T, P, 3), list(tr.point_labels), rate=tr.rate, units=units, up_axis=up,
+                    metadata={"source": tr.metadata.get("source", ""), "recovered_by": "factorcap",
+                              "camera_model": "pinhole (calibrated)"})
+    return motion, triangulation_report(tr, cameras, err, rej, X)
+
+
+def triangulation_report(tracks, cameras, err, rejected, X) -> dict:
+    """Report of a triangulation: reprojection and rejections per camera (JSON-serialisable)."""
+    seen = np.isfinite(err) | rejected
+    used = np.isfinite(err) & ~rejected & np.isfinite(X).all(axis=1)[None]
+
+    def rms(a):
+        a = a[np.isfinite(a)]
+        return None if a.size == 0 else round(float(np.sqrt(np.mean(a * a))), 6)
+
+    cams = [{"name": c.name, "reprojection_rms_px": rms(err[f][used[f]]),
+             "n_observations": int(used[f].sum()), "n_rejected": int(rejected[f].sum())}
+            for f, c in enumerate(cameras)]
+    return {"model": "pinhole (calibrated)", "n_cameras": len(cameras),
+            "reprojection_rms_px": rms(err[used]), "cameras": cams,
+            "observations": {"total": int(tracks.observed.sum()), "used": int(used.sum()),
+                             "rejected_outliers": int(rejected.sum()),
+                             "unsolved_points": int((~np.isfinite(X).all(axis=1) & seen.any(axis=0)).sum())}}

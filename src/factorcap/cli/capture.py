@@ -1,0 +1,193 @@
+"""Capture commands: ``recover``, ``project`` and ``demo``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..errors import FactorcapError, InputError
+from ..io.results import cameras_path, write_cameras, write_json
+
+MOTION_SUFFIXES = (".c3d", ".trc", ".csv")
+# the up axis each output format's users expect, unless --up says otherwise
+FORMAT_UP = {".c3d": "+Z", ".trc": "+Y", ".csv": "+Y"}
+
+
+def progress_bar(desc: str):
+    """A tqdm bar on stderr (hidden when stderr is not a terminal); returns (callback, close)."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=1, desc=desc, disable=None, leave=False, unit="step")
+
+    def update(i, n):
+        bar.total = n
+        bar.n = i + 1
+        bar.refresh()
+
+    return update, bar.close
+
+
+def _check_output(path: Path, suffixes=MOTION_SUFFIXES) -> Path:
+    if path.suffix.lower() not in suffixes:
+        raise InputError(f"output must end in {', '.join(suffixes)}", path)
+    if not path.parent.exists():
+        raise InputError("output folder does not exist; create it first", path.parent)
+    return path
+
+
+def run_recovery(tracks, model, robust, confidence_threshold, flip, known_length, height, units,
+                 up_axis, calibration=None):
+    """Library calls behind ``recover`` (also used by ``demo``)."""
+    from ..capture import recover
+
+    if calibration is not None:
+        from ..capture.triangulate import triangulate
+        from ..io.calibration import read_calibration
+
+        cams = read_calibration(calibration)
+        motion, report = triangulate(tracks, cams, robust=robust,
+                                     confidence_threshold=confidence_threshold)
+        from ..capture.recover import Recovery
+
+        return Recovery(motion, cams, report)
+    affine = "weak-perspective" if model == "pinhole" else model
+    update, close = progress_bar("recover")
+    try:
+        rec = recover(tracks, affine, robust=robust, confidence_threshold=confidence_threshold,
+                      flip=flip, known_length=known_length, height=height, units=units,
+                      up_axis="+Y", progress=update)
+        if model == "pinhole":
+            from ..capture.pinhole import self_calibrate
+
+            rec = self_calibrate(tracks, rec, robust=robust, progress=update)
+    finally:
+        close()
+    if up_axis != "+Y":
+        rec = _to_up(rec, up_axis)
+    return rec
+
+
+def _to_up(rec, up_axis):
+    from ..capture.cameras import AffineCamera, PinholeCamera
+    from ..capture.recover import Recovery
+    from ..motion import up_rotation
+
+    R = up_rotation(rec.motion.up_axis, up_axis)
+    cams = []
+    for c in rec.cameras:
+        if isinstance(c, AffineCamera):
+            cams.append(AffineCamera(c.A @ R.T, c.b, c.name, c.size))
+        elif isinstance(c, PinholeCamera):
+            cams.append(PinholeCamera(c.K, c.R @ R.T, c.t, c.dist, c.name, c.size))
+        else:
+            cams.append(c)
+    report = dict(rec.report, up_axis=up_axis)
+    return Recovery(rec.motion.to_up_axis(up_axis), cams, report)
+
+
+@click.command()
+@click.argument("tracks", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="Motion file to write (.c3d, .trc or .csv).")
+@click.option("--camera-model", "model", default="weak-perspective", show_default=True,
+              type=click.Choice(["weak-perspective", "orthographic", "pinhole"]),
+              help="Camera model of the reconstruction.")
+@click.option("--calibration", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+              help="Use a known calibration (anipose/Pose2Sim TOML) instead of self-calibration.")
+@click.option("--known-length", nargs=3, type=(str, str, float), default=None,
+              metavar="LABEL_A LABEL_B LENGTH", help="Distance between two labels, for a metric scale.")
+@click.option("--height", type=float, default=None, help="Height of the marker set, for a metric scale.")
+@click.option("--units", default="m", show_default=True, type=click.Choice(["m", "cm", "mm"]),
+              help="Units of --known-length / --height and of the output.")
+@click.option("--up", "up_axis", default=None, type=click.Choice(["+Y", "+Z"]),
+              help="Up axis of the output [default: +Z for C3D, +Y for TRC and CSV].")
+@click.option("--flip", is_flag=True, help="Mirror the result (when handedness is unresolved).")
+@click.option("--confidence-threshold", default=0.0, show_default=True, type=float,
+              help="Ignore detections with a lower confidence; weight the others by it.")
+@click.option("--no-robust", is_flag=True, help="Keep observations inconsistent with the other cameras.")
+@click.option("--rate", type=float, default=None, help="Frame rate in Hz (for inputs that have none).")
+@click.option("--report", "report_path", type=click.Path(path_type=Path), help="Write the report as JSON.")
+@click.option("--report-html", type=click.Path(path_type=Path), help="Write a visual HTML report.")
+@click.option("--quiet", is_flag=True, help="Do not print the report.")
+def recover_cmd(tracks, output, model, calibration, known_length, height, units, up_axis, flip,
+                confidence_threshold, no_robust, rate, report_path, report_html, quiet):
+    """Recover a 3-D motion from 2-D tracks of 3 or more uncalibrated cameras.
+
+    TRACKS is one native tracks CSV (frame,camera,point,x,y[,confidence]), or one OpenPose JSON
+    folder or DeepLabCut CSV per camera.
+    """
+    from ..capture import format_report
+    from ..io import read_tracks, write_motion
+
+    _check_output(output)
+    if not 0.0 <= confidence_threshold <= 1.0:
+        raise FactorcapError(f"--confidence-threshold must be in [0, 1], got {confidence_threshold}")
+    options = {"rate": rate} if rate else {}
+    tr = read_tracks(list(tracks), **options)
+    up = up_axis or FORMAT_UP[output.suffix.lower()]
+    rec = run_recovery(tr, model, not no_robust, confidence_threshold, flip, known_length, height,
+                       units, up, calibration)
+    motion = rec.motion
+    write_motion(motion, output)
+    cam_file = write_cameras(rec.cameras, cameras_path(output),
+                             {"units": motion.units, "up_axis": motion.up_axis, "model": model})
+    if report_path:
+        write_json(rec.report, report_path)
+    if report_html:
+        from ..view.report import write_report_html
+
+        write_report_html(rec.report, report_html)
+    if not quiet:
+        click.echo(format_report(rec.report))
+    click.echo(f"wrote {output} ({motion.n_frames} frames, {motion.n_points} points, units "
+               f"{motion.units}, up {motion.up_axis}) and {cam_file}")
+
+
+@click.command()
+@click.argument("motion_file", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="Tracks CSV to write (frame,camera,point,x,y).")
+@click.option("--cameras", "n_cameras", default=3, show_default=True, type=click.IntRange(1, 64))
+@click.option("--model", default="perspective", show_default=True,
+              type=click.Choice(["orthographic", "weak-perspective", "perspective"]))
+@click.option("--noise", default=1.0, show_default=True, type=click.FloatRange(0), help="Pixel noise SD.")
+@click.option("--missing", default=0.0, show_default=True, type=click.FloatRange(0, 0.99),
+              help="Fraction of observations dropped at random.")
+@click.option("--gaps", default=0.0, show_default=True, type=click.FloatRange(0, 0.99),
+              help="Fraction of observations removed as occlusion gaps.")
+@click.option("--distance", nargs=2, type=float, default=(3.0, 6.0), show_default=True,
+              help="Camera distance range (m).")
+@click.option("--focal", nargs=2, type=float, default=(1000.0, 1500.0), show_default=True,
+              help="Focal length range (px).")
+@click.option("--seed", default=0, show_default=True, type=int)
+def project_cmd(motion_file, output, n_cameras, model, noise, missing, gaps, distance, focal, seed):
+    """Film a 3-D motion with virtual cameras: plan a camera set-up, or make test data.
+
+    Writes the tracks CSV and the true cameras next to it (TRACKS.cameras.toml).
+    """
+    from ..io import read_motion, write_tracks
+    from ..synth import make_scene
+
+    _check_output(output, (".csv",))
+    motion = read_motion(motion_file)
+    if motion.units == "unknown":
+        raise InputError("the motion has no metric units; virtual cameras need them "
+                         "(convert it with a known scale first)", motion_file)
+    scene = make_scene(motion, n_cameras, model, noise_px=noise, missing=missing, gaps=gaps,
+                       seed=seed, distance=tuple(distance), focal=tuple(focal))
+    write_tracks(scene.tracks, output)
+    cam_file = write_cameras(scene.rig, cameras_path(output),
+                             {"units": "m", "up_axis": "+Y", "model": model, "truth": True})
+    seen = scene.tracks.observed.mean()
+    click.echo(f"wrote {output}: {n_cameras} {model} cameras, {scene.tracks.n_frames} frames, "
+               f"{scene.tracks.n_points} points, {100 * seen:.1f} % of observations present; "
+               f"true cameras in {cam_file}")
+
+
+def register(group: click.Group) -> None:
+    group.add_command(recover_cmd, "recover")
+    group.add_command(project_cmd, "project")
+    from .demo import demo_cmd
+
+    group.add_command(demo_cmd, "demo")
