@@ -1,0 +1,195 @@
+"""BVH motions (read only): joint positions by forward kinematics.
+
+A compact parser written here rather than a dependency: ``bvhio`` (PyPI) would add a package for
+what is about a hundred lines, and the forward kinematics below is checked against facts measured
+independently on the Bandai files (``tests/io/test_io_bvh.py``: hand heights, peak frame, constant
+bone lengths).
+
+Conventions
+-----------
+- every joint ``j`` has a local transform ``T_j = Trans(t_j) @ Rot_j``; its world transform is
+  ``T_parent @ T_j`` and its position the translation part of it;
+- ``t_j`` is the joint's ``OFFSET``, **replaced** by its position channels when it has them (the
+  Bandai files give all joints 6 channels ``Xposition Yposition Zposition Zrotation Xrotation
+  Yrotation``, whose positions are the local translation);
+- ``Rot_j`` is the product of the elementary rotations in the order the ``CHANNELS`` line lists
+  them (``Zrotation Xrotation Yrotation`` gives ``Rz @ Rx @ Ry``, intrinsic), angles in degrees;
+- ``End Site`` blocks become points labelled ``<parent>_End`` at ``T_parent @ OFFSET``;
+- BVH has no unit field: ``units`` defaults to ``"cm"`` (Bandai, and most mocap exports) and can
+  be given; the up axis is +Y;
+- the rate is ``1 / Frame Time``, rounded to the nearest integer Hz when within 0.01 Hz of it
+  (``0.0333333`` gives 30 Hz).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..errors import InputError
+from ..motion import UNITS, Motion
+from ._common import read_text
+
+__all__ = ["read_bvh", "bvh_skeleton"]
+
+
+@dataclass
+class _Joint:
+    name: str
+    parent: int
+    offset: np.ndarray
+    channels: list[str] = field(default_factory=list)
+    end_site: bool = False
+
+
+class _Tokens:
+    def __init__(self, words: list[str], path: Path):
+        self.words, self.i, self.path = words, 0, path
+
+    def next(self, what: str) -> str:
+        if self.i >= len(self.words):
+            raise InputError(f"BVH hierarchy ends early (expected {what}); truncated file?", self.path)
+        self.i += 1
+        return self.words[self.i - 1]
+
+    def expect(self, word: str):
+        got = self.next(repr(word))
+        if got != word:
+            raise InputError(f"BVH hierarchy: expected {word!r}, got {got!r} (token {self.i})",
+                             self.path)
+
+    def number(self, what: str) -> float:
+        w = self.next(what)
+        try:
+            return float(w)
+        except ValueError:
+            raise InputError(f"BVH hierarchy: {what} {w!r} is not a number", self.path) from None
+
+
+def _parse_joint(tok: _Tokens, name: str, parent: int, joints: list[_Joint]):
+    tok.expect("{")
+    tok.expect("OFFSET")
+    offset = np.array([tok.number("OFFSET") for _ in range(3)])
+    me = len(joints)
+    joints.append(_Joint(name, parent, offset))
+    word = tok.next("CHANNELS or '}'")
+    if word == "CHANNELS":
+        n = int(tok.number("channel count"))
+        joints[me].channels = [tok.next("channel name") for _ in range(n)]
+        bad = [c for c in joints[me].channels if c[1:] not in ("position", "rotation") or c[0] not in "XYZ"]
+        if bad:
+            raise InputError(f"BVH joint {name!r}: unknown channels {', '.join(bad)}", tok.path)
+        word = tok.next("JOINT, End Site or '}'")
+    while word != "}":
+        if word == "JOINT":
+            _parse_joint(tok, tok.next("joint name"), me, joints)
+        elif word == "End":
+            tok.expect("Site")
+            tok.expect("{")
+            tok.expect("OFFSET")
+            off = np.array([tok.number("OFFSET") for _ in range(3)])
+            tok.expect("}")
+            joints.append(_Joint(f"{name}_End", me, off, end_site=True))
+        else:
+            raise InputError(f"BVH hierarchy: unexpected {word!r} in joint {name!r}", tok.path)
+        word = tok.next("JOINT, End Site or '}'")
+
+
+def bvh_skeleton(text: str, path) -> tuple[list[_Joint], list[str]]:
+    """Joints (hierarchy order, parents first) and the lines after ``MOTION``."""
+    path = Path(path)
+    head, sep, motion = text.partition("MOTION")
+    if not sep or not head.lstrip().startswith("HIERARCHY"):
+        raise InputError("not a BVH file: expected 'HIERARCHY ... MOTION'", path)
+    tok = _Tokens(head.split()[1:], path)
+    joints: list[_Joint] = []
+    while tok.i < len(tok.words):
+        tok.expect("ROOT")
+        _parse_joint(tok, tok.next("root name"), -1, joints)
+    if not joints:
+        raise InputError("BVH hierarchy has no ROOT joint", path)
+    return joints, motion.strip().splitlines()
+
+
+def read_bvh(path, *, units: str = "cm") -> Motion:
+    """Read a BVH file and compute the world position of every joint and end site.
+
+    Parameters
+    ----------
+    path : path-like
+    units : {"cm", "m", "mm", "unknown"}
+        Units of the file's offsets and positions (BVH does not say; default cm).
+
+    Returns
+    -------
+    Motion
+        ``points`` (n_frames, n_joints + n_end_sites, 3) in ``units``, +Y up; labels are the
+        joint names and ``<parent>_End``; metadata holds ``source``, ``format``, ``parents``
+        (index of each point's parent, -1 for a root) and ``end_sites``.
+    """
+    path = Path(path)
+    if units not in UNITS:
+        raise InputError(f"units must be one of {', '.join(UNITS)}, got {units!r}", path)
+    joints, lines = bvh_skeleton(read_text(path), path)
+    if len(lines) < 2 or not lines[0].startswith("Frames:") or not lines[1].startswith("Frame Time:"):
+        raise InputError("BVH MOTION section must start with 'Frames:' and 'Frame Time:'", path)
+    try:
+        n_frames = int(lines[0].split(":")[1])
+        dt = float(lines[1].split(":")[1])
+    except ValueError:
+        raise InputError("BVH 'Frames:' or 'Frame Time:' is not a number", path) from None
+    if not dt > 0:
+        raise InputError(f"BVH Frame Time must be positive, got {dt}", path)
+    n_channels = sum(len(j.channels) for j in joints)
+    rows = [ln for ln in lines[2:] if ln.strip()]
+    if len(rows) < n_frames:
+        raise InputError(f"truncated BVH file: 'Frames: {n_frames}' but {len(rows)} frame lines",
+                         path)
+    try:
+        data = np.array([np.array(r.split(), dtype=np.float64) for r in rows[:n_frames]]
+                        if all(len(r.split()) == n_channels for r in rows[:n_frames]) else [])
+    except ValueError as e:
+        raise InputError(f"non-numeric value in the BVH MOTION section ({e})", path) from None
+    if data.shape != (n_frames, n_channels):
+        bad = next(i for i, r in enumerate(rows) if len(r.split()) != n_channels)
+        raise InputError(f"BVH frame {bad} has {len(rows[bad].split())} values, expected "
+                         f"{n_channels} (truncated file?)", path)
+    if not np.all(np.isfinite(data)):
+        raise InputError("BVH MOTION section holds NaN or infinite values", path)
+
+    pos = np.zeros((n_frames, len(joints), 3))
+    rot = np.zeros((len(joints), n_frames, 3, 3))
+    col = 0
+    for j, joint in enumerate(joints):
+        local_t = np.broadcast_to(joint.offset, (n_frames, 3)).copy()
+        local_r = np.broadcast_to(np.eye(3), (n_frames, 3, 3))
+        order, angles = "", []
+        for name in joint.channels:
+            if name.endswith("position"):
+                local_t[:, "XYZ".index(name[0])] = data[:, col]
+            else:
+                order += name[0]
+                angles.append(data[:, col])
+            col += 1
+        if order:
+            local_r = Rotation.from_euler(order, np.stack(angles, axis=1), degrees=True).as_matrix()
+        if joint.parent < 0:
+            pos[:, j], rot[j] = local_t, local_r
+        else:
+            parent_r = rot[joint.parent]
+            pos[:, j] = pos[:, joint.parent] + np.einsum("fij,fj->fi", parent_r, local_t)
+            rot[j] = parent_r @ local_r
+    rate = 1.0 / dt
+    if abs(rate - round(rate)) < 0.01:
+        rate = float(round(rate))
+    meta = {"source": str(path), "format": "bvh", "parents": [j.parent for j in joints],
+            "end_sites": [j.name for j in joints if j.end_site],
+            "units_assumed": units == "cm"}
+    try:
+        return Motion(pos, [j.name for j in joints], rate=rate, units=units, up_axis="+Y",
+                      metadata=meta)
+    except ValueError as e:
+        raise InputError(str(e), path) from None

@@ -1,0 +1,201 @@
+"""Camera files in TOML: calibrated pinhole cameras and the affine cameras a factorization recovers.
+
+Pinhole cameras (the anipose / FreeMoCap / Pose2Sim layout), one table per camera::
+
+    [cam_01]
+    name = "cam_01"
+    size = [1088.0, 1920.0]                  # width, height in px
+    matrix = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]
+    distortions = [k1, k2, p1, p2]
+    rotation = [rx, ry, rz]                  # Rodrigues vector (rad), world -> camera
+    translation = [tx, ty, tz]               # world -> camera, world units
+    fisheye = false
+
+    [metadata]                               # optional, free-form
+
+``x_cam = R(rotation) @ X_world + translation``, as :class:`~factorcap.capture.cameras.PinholeCamera`
+expects (``R``, ``t``). Tables other than ``cam_*`` and ``metadata`` are ignored.
+
+Affine cameras (what the factorization recovers, Eq. 6 of the paper: ``x = A X + b``)::
+
+    [metadata]                               # e.g. the recovery report's summary
+    model = "weak-perspective"
+
+    [cam_0]
+    name = "cam0"
+    model = "affine"
+    size = [1920.0, 1080.0]                  # only when known
+    A = [[a11, a12, a13], [a21, a22, a23]]   # px per world unit; rows = image x (right), y (down)
+    b = [b1, b2]                             # px, image position of the world origin
+    # derived, for people (ignored when read back):
+    scale_px_per_unit = 812.4                # mean norm of the rows of A
+    viewing_axis = [kx, ky, kz]              # unit i x j, from the camera into the scene
+    image_down = [dx, dy, dz]                # unit world direction of the image y axis
+
+Every writer is atomic (:mod:`._atomic`).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import tomli_w
+from scipy.spatial.transform import Rotation
+
+from ..capture.cameras import AffineCamera, PinholeCamera
+from ..errors import InputError
+from ._atomic import atomic_path
+from ._common import check_input
+
+__all__ = ["read_calibration", "write_calibration", "read_affine_cameras", "write_affine_cameras",
+           "read_toml_metadata"]
+
+
+def _load(path) -> dict:
+    path = check_input(path)
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise InputError(f"not valid TOML ({e}); truncated file?", path) from None
+
+
+def _tables(doc: dict, path) -> list[tuple[str, dict]]:
+    cams = [(k, v) for k, v in doc.items() if k.startswith("cam") and isinstance(v, dict)]
+    if not cams:
+        raise InputError("no [cam_N] tables in the camera file", path)
+    return cams
+
+
+def _array(table: dict, key: str, shape: tuple, where: str, path) -> np.ndarray:
+    if key not in table:
+        raise InputError(f"[{where}] lacks {key!r}", path)
+    try:
+        a = np.asarray(table[key], dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"[{where}] {key} is not numeric", path) from None
+    if a.shape != shape:
+        raise InputError(f"[{where}] {key} must have shape {shape}, got {a.shape}", path)
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"[{where}] {key} holds non-finite values", path)
+    return a
+
+
+def _size(table: dict, where: str, path):
+    if "size" not in table:
+        return None
+    return tuple(float(v) for v in _array(table, "size", (2,), where, path))
+
+
+def _plain(value):
+    """A TOML-serialisable copy: numpy scalars and arrays to Python, None entries dropped."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items() if v is not None}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _write(doc: dict, path) -> Path:
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            tomli_w.dump(_plain(doc), fh)
+    return path
+
+
+def read_toml_metadata(path) -> dict:
+    """The ``[metadata]`` table of a camera file (empty when absent)."""
+    return dict(_load(path).get("metadata", {}))
+
+
+def read_calibration(path) -> list[PinholeCamera]:
+    """Read calibrated pinhole cameras (``[cam_N]`` tables, in file order).
+
+    Returns
+    -------
+    list of PinholeCamera
+        ``K`` (3, 3) px, ``R`` (3, 3) world -> camera, ``t`` (3,), ``dist`` (4,), ``name``, ``size``.
+    """
+    doc = _load(path)
+    cams = []
+    for key, table in _tables(doc, path):
+        if table.get("model") == "affine":
+            raise InputError(f"[{key}] is an affine camera; read it with read_affine_cameras", path)
+        K = _array(table, "matrix", (3, 3), key, path)
+        r = _array(table, "rotation", (3,), key, path)
+        t = _array(table, "translation", (3,), key, path)
+        dist = np.zeros(4)
+        if "distortions" in table:
+            d = np.asarray(table["distortions"], dtype=np.float64).ravel()
+            dist[: min(4, d.size)] = d[:4]
+        cams.append(PinholeCamera(K, Rotation.from_rotvec(r).as_matrix(), t, dist,
+                                  str(table.get("name", key)), _size(table, key, path)))
+    return cams
+
+
+def write_calibration(cameras: list[PinholeCamera], path, metadata: dict | None = None) -> Path:
+    """Write pinhole cameras in the anipose/Pose2Sim TOML layout (atomic).
+
+    Parameters
+    ----------
+    cameras : list of PinholeCamera
+    path : path-like
+    metadata : dict, optional
+        Written as the ``[metadata]`` table.
+    """
+    doc = {}
+    for i, cam in enumerate(cameras):
+        table = {"name": cam.name}
+        if cam.size is not None:
+            table["size"] = [float(v) for v in cam.size]
+        table.update(matrix=cam.K.tolist(), distortions=cam.dist[:4].tolist(),
+                     rotation=Rotation.from_matrix(cam.R).as_rotvec().tolist(),
+                     translation=cam.t.tolist(), fisheye=False)
+        doc[f"cam_{i + 1:02d}"] = table
+    if metadata:
+        doc["metadata"] = metadata
+    return _write(doc, path)
+
+
+def write_affine_cameras(cameras: list[AffineCamera], path, metadata: dict | None = None) -> Path:
+    """Write affine cameras (``x = A X + b``, Eq. 6) with derived human-readable fields (atomic).
+
+    Parameters
+    ----------
+    cameras : list of AffineCamera
+        ``A`` (2, 3) px per world unit, ``b`` (2,) px.
+    path : path-like
+    metadata : dict, optional
+        JSON-like values (None entries are dropped), written as ``[metadata]``.
+    """
+    doc = {"metadata": dict(metadata or {})}
+    for i, cam in enumerate(cameras):
+        table = {"name": cam.name, "model": "affine"}
+        if cam.size is not None:
+            table["size"] = [float(v) for v in cam.size]
+        table.update(A=cam.A.tolist(), b=cam.b.tolist(), scale_px_per_unit=cam.scale)
+        if np.linalg.norm(np.cross(cam.A[0], cam.A[1])) > 0:
+            table.update(viewing_axis=cam.axis.tolist(), image_down=cam.image_down.tolist())
+        doc[f"cam_{i}"] = table
+    return _write(doc, path)
+
+
+def read_affine_cameras(path) -> list[AffineCamera]:
+    """Read affine cameras written by :func:`write_affine_cameras` (derived fields are ignored)."""
+    doc = _load(path)
+    cams = []
+    for key, table in _tables(doc, path):
+        if table.get("model") != "affine":
+            raise InputError(f"[{key}] has model = {table.get('model')!r}, expected 'affine' "
+                             "(a calibrated camera? read it with read_calibration)", path)
+        A = _array(table, "A", (2, 3), key, path)
+        b = _array(table, "b", (2,), key, path)
+        cams.append(AffineCamera(A, b, str(table.get("name", key)), _size(table, key, path)))
+    if any(math.isnan(v) for c in cams if c.size for v in c.size):
+        raise InputError("camera size holds NaN", path)
+    return cams

@@ -1,0 +1,137 @@
+"""Wide CSV motions, read and write.
+
+Layout::
+
+    # factorcap motion: units=mm rate=100 up_axis=+Y
+    frame,time,RASI_x,RASI_y,RASI_z,LASI_x,LASI_y,LASI_z
+    0,0.0,101.5,950.25,12.0,,,
+    1,0.01,...
+
+- the comment line (any line starting with ``#`` before the column header) carries ``key=value``
+  pairs; ``units`` (m, cm, mm or unknown), ``rate`` (Hz) and ``up_axis`` (``+Y``...) are read;
+- ``frame`` counts from 0; ``time`` is in s and is only checked against ``rate`` when the comment
+  has no rate (then the rate is 1 / median time step, noted in the metadata);
+- every label has three columns ``<label>_x``, ``<label>_y``, ``<label>_z``; an empty field or
+  ``nan`` is missing. Without a comment line the units are ``unknown`` and the up axis ``+Y``
+  (recorded in the metadata as assumed).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..motion import Motion
+from ._atomic import atomic_text
+from ._common import parse_float, read_text
+
+__all__ = ["read_motion_csv", "write_motion_csv", "parse_comment"]
+
+
+def parse_comment(lines: list[str]) -> dict[str, str]:
+    """``key=value`` pairs of the leading ``#`` lines (later lines win)."""
+    out = {}
+    for line in lines:
+        for word in line.lstrip("#").replace(",", " ").split():
+            if "=" in word:
+                key, _, value = word.partition("=")
+                out[key.strip().lower()] = value.strip()
+    return out
+
+
+def read_motion_csv(path) -> Motion:
+    """Read a wide motion CSV (see the module docstring for the layout).
+
+    Returns
+    -------
+    Motion
+        ``points`` (n_frames, n_points, 3); metadata holds ``source``, ``format`` and any
+        assumption made (``assumed``).
+
+    Raises
+    ------
+    InputError
+        Missing ``frame,time`` columns, columns not in x, y, z triplets, bad numbers.
+    """
+    path = Path(path)
+    lines = read_text(path).splitlines()
+    comments = [ln for ln in lines if ln.startswith("#")]
+    body = [ln for ln in lines if ln.strip() and not ln.startswith("#")]
+    header = next(csv.reader([body[0]])) if body else []
+    if header[:2] != ["frame", "time"]:
+        if header[:3] == ["frame", "camera", "point"]:
+            raise InputError("this is a tracks CSV (frame,camera,point,...), not a motion; "
+                             "read it with read_tracks", path)
+        raise InputError(f"motion CSV must start with columns 'frame,time,<label>_x,...', got "
+                         f"{','.join(header[:4])!r}", path)
+    coords = header[2:]
+    if not coords or len(coords) % 3:
+        raise InputError(f"motion CSV needs 3 columns per label after frame,time; got {len(coords)}",
+                         path)
+    labels = []
+    for j in range(0, len(coords), 3):
+        stems = {c[:-2] for c in coords[j:j + 3]}
+        if [c[-2:] for c in coords[j:j + 3]] != ["_x", "_y", "_z"] or len(stems) != 1:
+            raise InputError(f"columns {', '.join(coords[j:j + 3])} are not <label>_x, "
+                             "<label>_y, <label>_z", path)
+        labels.append(stems.pop())
+    width = len(header)
+    first_data = lines.index(body[0]) + 2
+    rows = []
+    for number, row in enumerate(csv.reader(io.StringIO("\n".join(body[1:]))), start=first_data):
+        if len(row) != width:
+            raise InputError(f"row at line {number} has {len(row)} fields, expected {width} "
+                             "(truncated file?)", path)
+        rows.append([parse_float(v, path, f"line {number}, column {j + 1}")
+                     for j, v in enumerate(row)])
+    if not rows:
+        raise InputError("motion CSV has a header but no data rows", path)
+    data = np.asarray(rows)
+    info = parse_comment(comments)
+    meta = {"source": str(path), "format": "csv"}
+    assumed = []
+    if "rate" in info:
+        rate = parse_float(info["rate"], path, "the comment line (rate)")
+    elif len(data) > 1 and np.all(np.isfinite(data[:, 1])):
+        rate = 1.0 / float(np.median(np.diff(data[:, 1])))
+        assumed.append("rate from the time column")
+    else:
+        raise InputError("no rate: add a comment line '# rate=<Hz>'", path)
+    units = info.get("units", "unknown")
+    up = info.get("up_axis", "+Y")
+    assumed += [f"{k} {v}" for k, v in (("units", units), ("up_axis", up)) if k not in info]
+    if assumed:
+        meta["assumed"] = "; ".join(assumed)
+    try:
+        return Motion(data[:, 2:].reshape(len(rows), len(labels), 3), labels, rate=rate,
+                      units=units, up_axis=up, metadata=meta)
+    except ValueError as e:
+        raise InputError(str(e), path) from None
+
+
+def _fmt(v: float) -> str:
+    return "" if v != v else repr(float(v))
+
+
+def write_motion_csv(motion: Motion, path) -> Path:
+    """Write ``motion`` as a wide CSV (atomic); missing samples are empty fields.
+
+    Returns
+    -------
+    Path
+    """
+    path = Path(path)
+    n = motion.n_frames
+    flat = motion.points.reshape(n, 3 * motion.n_points)
+    with atomic_text(path, newline="") as fh:
+        fh.write(f"# factorcap motion: units={motion.units} rate={motion.rate!r} "
+                 f"up_axis={motion.up_axis}\n")
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(["frame", "time"] + [f"{lab}_{c}" for lab in motion.labels for c in "xyz"])
+        for f in range(n):
+            writer.writerow([str(f), repr(f / motion.rate)] + [_fmt(v) for v in flat[f]])
+    return path

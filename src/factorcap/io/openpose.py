@@ -1,0 +1,221 @@
+"""OpenPose JSON tracks: one folder of per-frame JSON files per camera.
+
+Each file holds ``{"people": [{"pose_keypoints_2d": [x, y, c] * K, ...}, ...]}``. Files are sorted
+by the last number in their name (``cam01.0012.json`` is frame 12) and aligned across cameras by
+index. A keypoint with confidence 0 is unobserved (NaN).
+
+Keypoint order (``model``): ``"BODY_25B"``, ``"BODY_25"``, ``"COCO_18"`` (OpenPose COCO) or
+``"COCO_17"`` (MS COCO); by default chosen by the keypoint count. 25 keypoints are ambiguous:
+BODY_25 has the neck at index 1, midway between the shoulders (indices 2 and 5); BODY_25B has the
+left eye there. The reader measures ``|k1 - (k2 + k5) / 2| / |k2 - k5|`` over all detections (near
+0 for BODY_25, about 0.5 or more for BODY_25B) and records the guess in ``metadata["model"]``.
+
+Main subject (``metadata["subject"]``), per camera:
+
+1. detections are linked from frame to frame into tracklets: the cost of a (tracklet, person) pair
+   is the median distance of their common keypoints divided by the tracklet's size (the diagonal of
+   its bounding box); pairs are assigned by the Hungarian method and accepted below
+   ``link_cost`` (default 0.5 body sizes); a tracklet not seen for 10 frames ends;
+2. the main subject is the tracklet with the largest sum over frames of bounding-box area, i.e.
+   large on average and present most of the time (a bystander further away is smaller, a spurious
+   detection is short);
+3. frames where that tracklet has no detection are unobserved.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from ..errors import InputError
+from ._common import check_input
+from ._tracks_common import assemble_tracks
+
+__all__ = ["read_openpose", "KEYPOINT_ORDERS", "main_subject"]
+
+_COCO17 = ["Nose", "LEye", "REye", "LEar", "REar", "LShoulder", "RShoulder", "LElbow", "RElbow",
+           "LWrist", "RWrist", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle"]
+_COCO18 = ["Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "RHip",
+           "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar"]
+_FEET = ["LBigToe", "LSmallToe", "LHeel", "RBigToe", "RSmallToe", "RHeel"]
+KEYPOINT_ORDERS = {
+    "BODY_25B": _COCO17 + ["Neck", "Head"] + _FEET,
+    "BODY_25": _COCO18[:8] + ["MidHip"] + _COCO18[8:] + _FEET,
+    "COCO_18": _COCO18,
+    "COCO_17": _COCO17,
+}
+_BY_COUNT = {17: "COCO_17", 18: "COCO_18"}
+_FRAME_NUMBER = re.compile(r"(\d+)(?!.*\d)")
+
+
+def _frame_files(folder: Path) -> list[Path]:
+    files = [p for p in folder.iterdir() if p.suffix.lower() == ".json"]
+    if not files:
+        raise InputError("folder holds no .json files (expected one OpenPose file per frame)", folder)
+    numbered = []
+    for p in files:
+        m = _FRAME_NUMBER.search(p.stem)
+        if m is None:
+            raise InputError(f"no frame number in file name {p.name!r}", folder)
+        numbered.append((int(m.group(1)), p.name, p))
+    numbered.sort()
+    return [p for _, _, p in numbered]
+
+
+def _load_people(path: Path) -> list[np.ndarray]:
+    """Keypoints of each person in one file, each (K, 3) = x, y, confidence."""
+    try:
+        doc = json.loads(check_input(path).read_text(encoding="utf-8"))
+        people = doc["people"]
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise InputError(f"not valid JSON ({e.__class__.__name__}: {e}); truncated file?", path) from None
+    except (KeyError, TypeError):
+        raise InputError("OpenPose JSON must hold a 'people' list", path) from None
+    out = []
+    for person in people:
+        kp = np.asarray(person.get("pose_keypoints_2d", []), dtype=np.float64)
+        if kp.size == 0:
+            continue
+        if kp.size % 3 or not np.all(np.isfinite(kp)):
+            raise InputError("pose_keypoints_2d must be finite [x, y, c] triplets", path)
+        out.append(kp.reshape(-1, 3))
+    return out
+
+
+def _box(kp: np.ndarray):
+    ok = kp[:, 2] > 0
+    if ok.sum() < 2:
+        return None
+    lo, hi = kp[ok, :2].min(axis=0), kp[ok, :2].max(axis=0)
+    return float(np.prod(hi - lo)), float(np.linalg.norm(hi - lo))
+
+
+def main_subject(frames: list[list[np.ndarray]], link_cost: float = 0.5):
+    """Index of the main subject's detection in each frame (-1 where absent); see module docstring.
+
+    Parameters
+    ----------
+    frames : list (n_frames) of lists of arrays (K, 3)
+        People detected in each frame.
+
+    Returns
+    -------
+    choice : list of int, length n_frames
+    n_tracklets : int
+    """
+    tracklets = []  # dicts: last keypoints, last size, last frame, members {frame: index}, area
+    for f, people in enumerate(frames):
+        boxes = [_box(kp) for kp in people]
+        live = [t for t in tracklets if f - t["last"] <= 10]
+        det = [i for i, b in enumerate(boxes) if b is not None]
+        cost = np.full((len(live), len(det)), np.inf)
+        for a, t in enumerate(live):
+            for b, i in enumerate(det):
+                common = (t["kp"][:, 2] > 0) & (people[i][:, 2] > 0)
+                if common.any():
+                    d = np.linalg.norm(t["kp"][common, :2] - people[i][common, :2], axis=1)
+                    cost[a, b] = np.median(d) / max(t["size"], 1.0)
+        used = set()
+        if live and det:
+            rows, cols = linear_sum_assignment(np.where(np.isfinite(cost), cost, 1e9))
+            for a, b in zip(rows, cols):
+                if cost[a, b] < link_cost:
+                    i = det[b]
+                    t = live[a]
+                    t.update(kp=people[i], size=boxes[i][1], last=f)
+                    t["members"][f] = i
+                    t["area"] += boxes[i][0]
+                    used.add(i)
+        for i in det:
+            if i not in used:
+                tracklets.append({"kp": people[i], "size": boxes[i][1], "last": f,
+                                  "members": {f: i}, "area": boxes[i][0]})
+    if not tracklets:
+        return [-1] * len(frames), 0
+    best = max(tracklets, key=lambda t: t["area"])
+    return [best["members"].get(f, -1) for f in range(len(frames))], len(tracklets)
+
+
+def _guess_25(all_kp: list[np.ndarray]) -> str:
+    ratios = []
+    for kp in all_kp:
+        if np.all(kp[[1, 2, 5], 2] > 0):
+            span = np.linalg.norm(kp[2, :2] - kp[5, :2])
+            if span > 0:
+                ratios.append(np.linalg.norm(kp[1, :2] - (kp[2, :2] + kp[5, :2]) / 2) / span)
+    return "BODY_25B" if not ratios or np.median(ratios) > 0.25 else "BODY_25"
+
+
+def read_openpose(folders, *, model: str | None = None, rate: float | None = None,
+                  image_sizes=None, link_cost: float = 0.5):
+    """Read OpenPose JSON folders, one per camera, keeping the main subject in each.
+
+    Parameters
+    ----------
+    folders : list of path-like
+        One folder per camera (camera name = folder name), in camera order.
+    model : {"BODY_25B", "BODY_25", "COCO_18", "COCO_17"}, optional
+        Keypoint order; default from the keypoint count (see the module docstring).
+    rate : float, optional
+        Frame rate in Hz (OpenPose files have none; default 30, noted in the metadata).
+    image_sizes : (w, h) or list of (w, h), optional
+        Image size in px (OpenPose files have none).
+    link_cost : float
+        Largest frame-to-frame move, in body sizes, that continues a tracklet.
+
+    Returns
+    -------
+    Tracks
+        ``xy`` (n_cameras, n_frames, K, 2) px, ``confidence`` (n_cameras, n_frames, K).
+    """
+    if model is not None and model not in KEYPOINT_ORDERS:
+        raise InputError(f"unknown OpenPose model {model!r}; use one of {', '.join(KEYPOINT_ORDERS)}")
+    cams, counts, chosen = [], {}, []
+    for folder in map(Path, folders):
+        check_input(folder, directory=True)
+        files = _frame_files(folder)
+        frames = [_load_people(p) for p in files]
+        sizes = {len(kp) for people in frames for kp in people}
+        if len(sizes) > 1:
+            raise InputError(f"people have different keypoint counts {sorted(sizes)}", folder)
+        counts[folder] = sizes.pop() if sizes else 0
+        choice, n_tracklets = main_subject(frames, link_cost)
+        cams.append((folder, frames, choice))
+        chosen.append(f"{folder.name}: {n_tracklets} tracklet(s), subject in "
+                      f"{sum(c >= 0 for c in choice)}/{len(frames)} frames")
+    k = {n for n in counts.values() if n}
+    if len(k) > 1:
+        a, b = [f for f, n in counts.items() if n][:2]
+        raise InputError(f"keypoint count differs from {a} ({counts[a]} vs {counts[b]}); use the "
+                         "same OpenPose model for every camera", b)
+    k = k.pop() if k else 0
+    all_kp = [people[i] for _, people_list, choice in cams
+              for people, i in zip(people_list, choice) if i >= 0]
+    guessed = model is None
+    if model is None:
+        model = _guess_25(all_kp) if k == 25 else _BY_COUNT.get(k)
+        if model is None:
+            raise InputError(f"{k} keypoints per person match no known model; pass model=",
+                             cams[0][0])
+    labels = KEYPOINT_ORDERS[model]
+    if k and k != len(labels):
+        raise InputError(f"model {model} has {len(labels)} keypoints, the files have {k}", cams[0][0])
+    per_camera = []
+    for folder, frames, choice in cams:
+        xy = np.full((len(frames), len(labels), 2), np.nan)
+        conf = np.full((len(frames), len(labels)), np.nan)
+        for f, (people, i) in enumerate(zip(frames, choice)):
+            if i >= 0:
+                kp = people[i]
+                ok = kp[:, 2] > 0
+                xy[f, ok] = kp[ok, :2]
+                conf[f, ok] = kp[ok, 2]
+        per_camera.append((folder, xy, conf))
+    meta = {"format": "openpose", "model": model + (" (guessed)" if guessed else ""),
+            "subject": "per camera: the frame-to-frame tracklet with the largest summed "
+                       "bounding-box area; " + "; ".join(chosen)}
+    return assemble_tracks(per_camera, labels, rate=rate, image_sizes=image_sizes, metadata=meta)
