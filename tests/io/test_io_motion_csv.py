@@ -1,0 +1,55 @@
+"""Wide motion CSV: layout, round trips and errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import data_path
+from factorcap import InputError, Motion
+from factorcap.io import read_motion, write_motion
+from io_helpers import assert_same_motion, only_files
+
+
+def test_layout_is_documented_one(tmp_path):
+    m = Motion([[[1.5, 2, 3], [np.nan] * 3]], ["RASI", "L ASI"], rate=100, units="mm", up_axis="+Z")
+    path = write_motion(m, tmp_path / "m.csv")
+    assert path.read_text().splitlines() == [
+        "# factorcap motion: units=mm rate=100.0 up_axis=+Z",
+        "frame,time,RASI_x,RASI_y,RASI_z,L ASI_x,L ASI_y,L ASI_z",
+        "0,0.0,1.5,2.0,3.0,,,",
+    ]
+    assert_same_motion(m, read_motion(path))
+
+
+def test_real_file_round_trip(tmp_path):
+    m = read_motion(data_path("walking/bts_walk_heavy_gaps.c3d")).frames(0, 200)
+    assert m.missing.any()
+    assert_same_motion(m, read_motion(write_motion(m, tmp_path / "b.csv")))
+
+
+def test_without_comment_rate_from_time_and_assumptions_noted(tmp_path):
+    p = tmp_path / "n.csv"
+    p.write_text("frame,time,a_x,a_y,a_z\n0,0,1,2,3\n1,0.02,1,2,3\n2,0.04,1,2,3\n")
+    m = read_motion(p)
+    assert m.rate == pytest.approx(50) and m.units == "unknown" and m.up_axis == "+Y"
+    assert "rate from the time column" in m.metadata["assumed"]
+
+
+@pytest.mark.parametrize("body, message", [
+    ("", r"file is empty"),
+    ("frame,time,a_x,a_y\n0,0,1,2\n", r"needs 3 columns per label"),
+    ("frame,time,a_x,a_z,a_y\n0,0,1,2,3\n", r"columns a_x, a_z, a_y are not <label>_x"),
+    ("frame,t,a_x,a_y,a_z\n", r"must start with columns 'frame,time"),
+    ("frame,camera,point,x,y\n0,c,p,1,2\n", r"this is a tracks CSV"),
+    ("# rate=10\nframe,time,a_x,a_y,a_z\n0,0,1,2,3\n1,0.1,1,2\n", r"row at line 4 has 4 fields, expected 5"),
+    ("# rate=10\nframe,time,a_x,a_y,a_z\n0,0,1,zz,3\n", r"non-numeric value 'zz' at line 3, column 4"),
+    ("# rate=10\nframe,time,a_x,a_y,a_z\n0,0,1,-inf,3\n", r"infinite value '-inf' at line 3, column 4"),
+    ("# rate=10\nframe,time,a_x,a_y,a_z\n", r"no data rows"),
+])
+def test_errors_name_the_file(tmp_path, body, message):
+    p = tmp_path / "bad.csv"
+    p.write_text(body)
+    with pytest.raises(InputError, match=r"bad\.csv: .*" + message):
+        read_motion(p)
+    assert only_files(tmp_path) == ["bad.csv"]
