@@ -23,7 +23,8 @@ Writing
 ezc3d writes float C3D (float32 on disk). Missing samples are written as NaN with residual ``-1``;
 present ones with residual 0. ``POINT:UNITS`` is set for metric units, ``POINT:Y_SCREEN`` and
 ``X_SCREEN`` describe the up axis, and a ``FACTORCAP`` group keeps ``UNITS`` (also ``unknown``,
-whose numbers are written as they are) and ``UP_AXIS`` so that a round trip restores the motion.
+whose numbers are written as they are), ``UP_AXIS`` and ``RATE`` (as text: ``POINT:RATE`` is
+float32, 59.94 would come back as 59.939998) so that a round trip restores the motion.
 """
 
 from __future__ import annotations
@@ -140,6 +141,12 @@ def read_c3d(path) -> Motion:
         meta["labels_renamed"] = True
     rate = _param(c3d, "POINT", "RATE")
     rate = float(rate[0]) if rate is not None and len(rate) else float(c3d["header"]["points"]["frame_rate"])
+    exact = _first_str(_param(c3d, "FACTORCAP", "RATE"))  # POINT:RATE is float32
+    if exact:
+        try:
+            rate = float(exact)
+        except ValueError:
+            raise InputError(f"FACTORCAP:RATE {exact!r} is not a number", path) from None
     if not rate > 0:
         raise InputError(f"C3D POINT:RATE is {rate}; the file has no usable frame rate", path)
 
@@ -210,6 +217,7 @@ def write_c3d(motion: Motion, path) -> Path:
     c3d.add_parameter("POINT", "X_SCREEN", _SCREEN_X[axis])
     c3d.add_parameter("FACTORCAP", "UNITS", motion.units)
     c3d.add_parameter("FACTORCAP", "UP_AXIS", motion.up_axis)
+    c3d.add_parameter("FACTORCAP", "RATE", repr(motion.rate))
     with atomic_path(path) as tmp:
         c3d.write(str(tmp))
     return path
