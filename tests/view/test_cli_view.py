@@ -1,0 +1,56 @@
+"""`factorcap view`, `render` and `report` from the command line: outputs and one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+from factorcap.cli import main
+
+from conftest import data_path
+from view_helpers import sample_report  # noqa: F401  (fixture)
+
+BVH = "arm_raise/bandai2_raise-up-right-hand_normal_001.bvh"
+
+
+def test_view_writes_a_page_with_provenance_side_file(tmp_path, capsys):
+    src = data_path(BVH)
+    prov = tmp_path / "p.json"
+    prov.write_text(json.dumps(["a"] * 30 + ["transition"] * 5 + ["b"] * 24))
+    out = tmp_path / "v.html"
+    assert main(["view", str(src), str(src), "-o", str(out), "--no-open", "--overlay",
+                 "--provenance", str(prov), "--provenance", str(prov)]) == 0
+    page = out.read_text()
+    assert '"layout":"overlay"' in page and '[30,35,"transition",true]' in page
+    assert "wrote" in capsys.readouterr().out
+
+
+def test_render_and_report_commands(tmp_path, capsys, sample_report):
+    png = tmp_path / "s.png"
+    assert main(["render", str(data_path(BVH)), "-o", str(png), "--frames", "30:31",
+                 "--size", "160x120", "--azimuth", "-60"]) == 0
+    assert png.stat().st_size > 1000
+    rep = tmp_path / "r.json"
+    rep.write_text(json.dumps(sample_report))
+    assert main(["report", str(rep), "-o", str(tmp_path / "r.html")]) == 0
+    out = capsys.readouterr().out
+    assert "\ncaveats: camera cam3 fits the affine model poorly" in out
+
+
+def test_errors_are_one_line_exit_2(tmp_path, capsys):
+    cases = [
+        (["view", str(tmp_path / "none.c3d"), "--no-open"], "none.c3d"),
+        (["render", str(data_path(BVH)), "-o", str(tmp_path / "x.png"), "--size", "big"],
+         "--size must look like WIDTHxHEIGHT"),
+        (["render", str(data_path(BVH)), "-o", str(tmp_path / "x.gif"), "--frames", "1-2"],
+         "--frames must look like START:STOP"),
+        (["view", str(data_path(BVH)), "--no-open", "--provenance", str(tmp_path / "no.json")],
+         "provenance file not found"),
+    ]
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    cases.append((["report", str(bad), "-o", str(tmp_path / "r.html")], "not a JSON report"))
+    for argv, message in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("factorcap: error: ") and message in err and "\n" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.json"]
