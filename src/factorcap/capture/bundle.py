@@ -1,0 +1,222 @@
+"""Robust bundle adjustment of pinhole cameras and points: Levenberg-Marquardt with a Schur complement.
+
+Cameras are few and points are independent given the cameras, so the normal equations have a small
+dense camera block ``U`` (a dozen parameters per camera), one 3 x 3 block ``V_q`` per point and a
+coupling ``W_q``. Eliminating the points (the Schur complement ``U - sum W_q V_q^-1 W_q^T``) leaves a
+system the size of the camera parameters; every point block is solved batched. The robust loss (soft
+L1, ``rho(e^2) = 2 s^2 (sqrt(1 + e^2 / s^2) - 1)`` per observation) is minimised by iteratively
+re-weighted least squares inside the Levenberg-Marquardt loop.
+
+Projection model (OpenCV, k1 and k2 only): ``c = R X + t``, ``x_n = c_xy / c_z``,
+``u = f x_n (1 + k1 r^2 + k2 r^4) + (c_x, c_y)``. Rotations are updated on the left,
+``R <- exp([d]_x) R``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .cameras import PinholeCamera
+
+__all__ = ["bundle_adjust"]
+
+
+class _Params:
+    """Camera parameters as arrays of shape (F, ...) and the index of each in the unknown vector."""
+
+    def __init__(self, cameras, shared_focal, free_pp, distortion):
+        F = len(cameras)
+        self.F, self.shared, self.free_pp, self.distortion = F, shared_focal, free_pp, distortion
+        self.R = np.stack([c.R for c in cameras])
+        self.t = np.stack([c.t for c in cameras]).astype(float)
+        f = np.array([c.K[0, 0] for c in cameras], float)
+        self.f = np.full(F, f.mean()) if shared_focal else f
+        self.pp = np.array([[c.K[0, 2], c.K[1, 2]] for c in cameras], float)
+        self.k = np.array([c.dist[:2] for c in cameras], float) if distortion else np.zeros((F, 2))
+        self.names = [c.name for c in cameras]
+        self.sizes = [c.size for c in cameras]
+        # parameter columns per camera: rot(3) t(3) f(1) [pp(2)] [k(2)]
+        n_local = 6 + (0 if shared_focal else 1) + (2 if free_pp else 0) + (2 if distortion else 0)
+        self.n = F * n_local + (1 if shared_focal else 0)
+        idx = np.zeros((F, 7 + 2 + 2), int) - 1
+        for i in range(F):
+            base = i * n_local
+            idx[i, :6] = base + np.arange(6)
+            j = 6
+            if shared_focal:
+                idx[i, 6] = F * n_local
+            else:
+                idx[i, 6] = base + 6
+                j = 7
+            if free_pp:
+                idx[i, 7:9] = base + j + np.arange(2)
+                j += 2
+            if distortion:
+                idx[i, 9:11] = base + j + np.arange(2)
+        self.used = np.array([True] * 7 + [free_pp] * 2 + [distortion] * 2)
+        self.idx = idx[:, self.used]  # (F, p)
+
+    def copy(self):
+        other = object.__new__(_Params)
+        other.__dict__.update({k: (v.copy() if isinstance(v, np.ndarray) else v)
+                               for k, v in self.__dict__.items()})
+        return other
+
+    def update(self, d):
+        out = self.copy()
+        D = np.zeros((self.F, 11))
+        D[:, self.used] = d[self.idx]
+        out.R = Rotation.from_rotvec(D[:, :3]).as_matrix() @ self.R
+        out.t = self.t + D[:, 3:6]
+        out.f = np.maximum(self.f + D[:, 6], 0.2 * self.f)  # focal lengths stay positive
+        out.pp = self.pp + D[:, 7:9]
+        out.k = self.k + D[:, 9:11]
+        return out
+
+    def cameras(self):
+        out = []
+        for i in range(self.F):
+            K = np.array([[self.f[i], 0, self.pp[i, 0]], [0, self.f[i], self.pp[i, 1]], [0, 0, 1.0]])
+            out.append(PinholeCamera(K, self.R[i], self.t[i], np.array([*self.k[i], 0.0, 0.0]),
+                                     self.names[i], self.sizes[i]))
+        return out
+
+
+def _project(par, cam, X, jac=False):
+    """Pixels (n, 2) of points X (n, 3) seen by cameras ``cam`` (n,); with jac also the Jacobians."""
+    RX = (par.R[cam] @ X[:, :, None])[:, :, 0]
+    c = RX + par.t[cam]
+    z = c[:, 2]
+    zs = np.where(np.abs(z) > 1e-12, z, 1e-12)
+    xn = c[:, :2] / zs[:, None]
+    r2 = np.sum(xn * xn, axis=1)
+    k1, k2 = par.k[cam, 0], par.k[cam, 1]
+    d = 1 + k1 * r2 + k2 * r2 * r2
+    f = par.f[cam]
+    u = (f * d)[:, None] * xn + par.pp[cam]
+    if not jac:
+        return u, z
+    n = X.shape[0]
+    # du/dxn = f (d I + (2 k1 + 4 k2 r2) xn xn^T); dxn/dc = [I | -xn] / z
+    g = 2 * k1 + 4 * k2 * r2
+    Du = f[:, None, None] * (d[:, None, None] * np.eye(2) + g[:, None, None] * xn[:, :, None] * xn[:, None, :])
+    Dc = np.concatenate([np.broadcast_to(np.eye(2), (n, 2, 2)), -xn[:, :, None]], axis=2) / zs[:, None, None]
+    Juc = Du @ Dc  # (n, 2, 3)
+    Jp = Juc @ par.R[cam]  # d u / d X
+    skew = np.zeros((n, 3, 3))
+    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -RX[:, 2], RX[:, 1], -RX[:, 0]
+    skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = RX[:, 2], -RX[:, 1], RX[:, 0]
+    Jc = np.empty((n, 2, 11))
+    Jc[:, :, 0:3] = -Juc @ skew  # d c / d rot = -[R X]_x
+    Jc[:, :, 3:6] = Juc
+    Jc[:, :, 6] = d[:, None] * xn
+    Jc[:, :, 7:9] = np.eye(2)
+    Jc[:, :, 9] = (f * r2)[:, None] * xn
+    Jc[:, :, 10] = (f * r2 * r2)[:, None] * xn
+    return u, z, Jc[:, :, par.used], Jp
+
+
+def _robust(e2, loss, s):
+    """Cost (n,) and IRLS weight (n,) of squared residual norms ``e2``."""
+    if loss == "linear":
+        return e2, np.ones_like(e2)
+    q = np.sqrt(1 + e2 / (s * s))
+    return 2 * s * s * (q - 1), 1 / q
+
+
+def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal_point=False,
+                  distortion=False, loss: str = "soft_l1", f_scale: float = 2.0,
+                  max_iterations: int = 50, tol: float = 1e-9):
+    """Refine pinhole cameras and 3-D points to minimise the robust reprojection error.
+
+    Parameters
+    ----------
+    cameras : list of PinholeCamera, length F
+        Starting cameras (``dist`` k1, k2 are refined when ``distortion``).
+    xy : ndarray, shape (F, N, 2)
+        Observations (px, x right, y down), NaN = unobserved.
+    weights : ndarray, shape (F, N)
+        Observation weights (e.g. confidence), 0 = unused.
+    X : ndarray, shape (N, 3)
+        Starting points (finite) in the cameras' world frame.
+    shared_focal, free_principal_point, distortion : bool
+        One focal length for all cameras; refine the principal point; refine k1, k2.
+    loss : {"soft_l1", "linear"}
+    f_scale : float
+        Scale of the robust loss (px).
+    max_iterations : int
+
+    Returns
+    -------
+    cameras : list of PinholeCamera
+    X : ndarray, shape (N, 3)
+    cost : float
+        Mean robust cost per used observation (px^2) at the solution.
+    """
+    par = _Params(cameras, shared_focal, free_principal_point, distortion)
+    use = np.isfinite(xy).all(axis=2) & (weights > 0)
+    cam, pt = np.nonzero(use)
+    obs = xy[cam, pt]
+    wc = weights[cam, pt]
+    X = np.array(X, dtype=np.float64)
+    N, n = X.shape[0], par.n
+
+    def cost_of(par_, X_):
+        u, z = _project(par_, cam, X_[pt])
+        e2 = np.sum((u - obs) ** 2, axis=1)
+        rho, _ = _robust(np.where(np.isfinite(e2), e2, 1e30), loss, f_scale)
+        return float(np.sum(wc * rho))
+
+    cost = cost_of(par, X)
+    lam = 1e-3
+    for _ in range(max_iterations):
+        u, z, Jc, Jp = _project(par, cam, X[pt], jac=True)
+        e = u - obs
+        _, irls = _robust(np.sum(e * e, axis=1), loss, f_scale)
+        w = wc * irls
+        # normal equations: U (n, n), V (N, 3, 3), W (N, n, 3), gradients
+        U = np.zeros((n, n))
+        gc = np.zeros(n)
+        Wb = np.zeros((N, n, 3))
+        for i in range(par.F):
+            s = cam == i
+            ix = par.idx[i]
+            Jci = Jc[s]
+            Jw = Jci * w[s][:, None, None]
+            A, Aw = Jci.reshape(-1, ix.size), Jw.reshape(-1, ix.size)
+            U[np.ix_(ix, ix)] += Aw.T @ A
+            gc[ix] += Aw.T @ e[s].ravel()
+            Wb[pt[s][:, None], ix[None, :], :] += Jw.transpose(0, 2, 1) @ Jp[s]
+        Jpw = Jp * w[:, None, None]
+        Vb = np.zeros((N, 3, 3))
+        np.add.at(Vb, pt, Jpw.transpose(0, 2, 1) @ Jp)
+        gp = np.zeros((N, 3))
+        np.add.at(gp, pt, (Jpw.transpose(0, 2, 1) @ e[..., None])[..., 0])
+        Wflat = Wb.transpose(1, 0, 2).reshape(n, -1)
+        improved = False
+        for _ in range(10):
+            Ud = U + lam * np.diag(np.diag(U) + 1e-9 * np.trace(U) / n)
+            Vd = Vb + lam * (Vb * np.eye(3) + 1e-12 * np.eye(3))
+            Vinv = np.linalg.inv(Vd)
+            WV = Wb @ Vinv
+            S = Ud - WV.transpose(1, 0, 2).reshape(n, -1) @ Wflat.T
+            rhs = gc - WV.transpose(1, 0, 2).reshape(n, -1) @ gp.ravel()
+            try:
+                dc = np.linalg.solve(S, -rhs)
+            except np.linalg.LinAlgError:
+                lam *= 10
+                continue
+            dp = -(Vinv @ (gp + (dc @ Wflat).reshape(N, 3))[..., None])[..., 0]
+            par_new, X_new = par.update(dc), X + dp
+            c_new = cost_of(par_new, X_new)
+            if np.isfinite(c_new) and c_new < cost:
+                rel = (cost - c_new) / max(cost, 1e-300)
+                par, X, cost = par_new, X_new, c_new
+                lam = max(lam / 5, 1e-9)
+                improved = True
+                break
+            lam *= 10
+        if not improved or rel < tol:
+            break
+    return par.cameras(), X, cost / max(cam.size, 1)
