@@ -147,7 +147,7 @@ def _look_at(position, target, up, roll):
 def virtual_rig(n_cameras: int = 3, model: str = "weak-perspective", *, target=(0.0, 0.9, 0.0),
                 distance=(3.0, 6.0), focal=(1000.0, 1500.0), image_size=(1920, 1080),
                 spread_deg: float = 180.0, elevation_deg=(-5.0, 25.0), roll_deg: float = 3.0,
-                seed=None) -> list:
+                min_distance: float = 0.0, seed=None) -> list:
     """Random fixed cameras around ``target`` looking at it (metres, +Y up).
 
     Parameters
@@ -164,6 +164,8 @@ def virtual_rig(n_cameras: int = 3, model: str = "weak-perspective", *, target=(
         Width and height (px); the principal point is the image centre.
     spread_deg : float
         Azimuths are spread over this arc in front of the subject (+X), in random order with jitter.
+    min_distance : float
+        Cameras drawn closer than this to ``target`` are pushed back to it (m).
     seed : int or numpy Generator
 
     Returns
@@ -185,7 +187,7 @@ def virtual_rig(n_cameras: int = 3, model: str = "weak-perspective", *, target=(
     common_scale = None
     cams = []
     for f in range(n_cameras):
-        d = rng.uniform(*distance)
+        d = max(rng.uniform(*distance), min_distance)
         fl = rng.uniform(*focal)
         el = np.deg2rad(rng.uniform(*elevation_deg))
         direction = np.array([np.cos(el) * np.cos(az[f]), np.sin(el), np.cos(el) * np.sin(az[f])])
@@ -282,10 +284,18 @@ class Scene:
 def make_scene(motion: Motion, n_cameras: int = 3, model: str = "weak-perspective", *,
                noise_px: float = 1.0, missing: float = 0.0, gaps: float = 0.0, seed=None,
                **rig_options) -> Scene:
-    """A rig aimed at the centre of ``motion`` and the tracks it sees (see :func:`virtual_rig`)."""
+    """A rig aimed at the centre of ``motion`` and the tracks it sees (see :func:`virtual_rig`).
+
+    Cameras stand at the drawn distance from the centre of the motion, pushed back when needed to
+    stay at least 1.5 m from every place the subject goes (a walk of 10 m needs cameras further away).
+    """
     rng = np.random.default_rng(seed)
     truth = _metric_y_up(motion)
-    centre = np.nanmean(truth.points.reshape(-1, 3), axis=0)
+    flat = truth.points.reshape(-1, 3)
+    flat = flat[np.isfinite(flat).all(axis=1)]
+    centre = flat.mean(axis=0)
+    reach = float(np.percentile(np.hypot(flat[:, 0] - centre[0], flat[:, 2] - centre[2]), 99.5))
+    rig_options.setdefault("min_distance", reach + 1.5)
     rig = virtual_rig(n_cameras, model, target=centre, seed=rng, **rig_options)
     tracks = project_motion(truth, rig, noise_px=noise_px, missing=missing, gaps=gaps, seed=rng)
     return Scene(truth, rig, tracks, {"model": model, "noise_px": noise_px, "missing": missing})

@@ -127,11 +127,22 @@ def test_gross_outliers_are_rejected():
     bad = rng.random(xy.shape[:3]) < 0.02
     xy[bad] = rng.uniform(0, 1000, size=(bad.sum(), 2))
     tr = Tracks(xy, scene.tracks.camera_names, scene.tracks.point_labels, rate=24)
-    rec = recover(tr)
+    rec = recover(tr, robust=True)
     robust = aligned_error(rec.motion, scene.truth).rmse
     naive = aligned_error(recover(tr, robust=False).motion, scene.truth).rmse
-    assert rec.report["observations"]["rejected_outliers"] >= 0.8 * bad.sum()
+    n_rej = rec.report["observations"]["rejected_outliers"]
+    assert 0.8 * bad.sum() <= n_rej <= 1.3 * bad.sum()
     assert robust < 1.5 * clean < naive
+
+
+def test_robust_is_on_for_detector_output_only():
+    scene = make_scene(demo_motion(), 3, "weak-perspective", seed=8)
+    tr = scene.tracks
+    assert "rejected_outliers" in recover(tr).report["observations"]
+    conf = np.where(tr.observed, 0.9, np.nan)
+    with_conf = Tracks(tr.xy, tr.camera_names, tr.point_labels, rate=tr.rate, confidence=conf)
+    assert recover(with_conf).report["robust"] is True
+    assert recover(tr).report["robust"] is False
 
 
 def test_two_cameras_refused():

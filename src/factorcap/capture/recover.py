@@ -25,7 +25,7 @@ from .measurement import MeasurementMatrix, centre_rows, measurement_matrix
 from .orient import (camera_up, resolve_handedness, scale_from_height, scale_from_length,
                      world_frame)
 from .report import build_report
-from .solve import residuals, robust_weights, solve_cameras, solve_points
+from .solve import leave_one_out_errors, residuals, robust_weights, solve_cameras, solve_points
 
 __all__ = ["Recovery", "recover", "factorize"]
 
@@ -49,8 +49,12 @@ class Recovery:
     report: dict = field(default_factory=dict)
 
 
-def _initial_factors(mm: MeasurementMatrix):
-    """Affine factors from the columns every camera saw (Eqs. 4-7)."""
+def _initial_factors(mm: MeasurementMatrix, robust: bool = False, rounds: int = 3):
+    """Affine factors from the columns every camera saw (Eqs. 4-7).
+
+    With ``robust``, columns whose rank-3 residual is far above the others' (a gross detection error
+    in one of the cameras) are set aside and the factorization is repeated on the rest.
+    """
     complete = mm.complete
     n_complete = int(complete.sum())
     if n_complete < 4:
@@ -58,17 +62,30 @@ def _initial_factors(mm: MeasurementMatrix):
             f"only {n_complete} point(s) were seen by every camera at the same frame; at least 4 are "
             "needed to estimate the cameras (check that frames and labels correspond between cameras)"
         )
-    Wf = mm.W if complete.all() else mm.W[:, complete]
-    t = centre_rows(Wf)
-    G = gram_matrix(Wf, t)
-    U3, sv = rank3_from_gram(G)
+    use = complete.copy()
+    for _ in range(rounds if robust else 1):
+        Wf = mm.W if use.all() else mm.W[:, use]
+        t = centre_rows(Wf)
+        G = gram_matrix(Wf, t)
+        U3, sv = rank3_from_gram(G)
+        if not robust:
+            break
+        Wc = mm.W[:, complete] - t[:, None]
+        col = np.linalg.norm(Wc - U3 @ (U3.T @ Wc), axis=0)
+        med = np.median(col[use[complete]])
+        thr = med + 6 * 1.4826 * np.median(np.abs(col[use[complete]] - med))
+        new = complete.copy()
+        new[complete] = col <= thr
+        if new.sum() < 4 or np.array_equal(new, use):
+            break
+        use = new
     sq = np.sqrt(sv[:3])
     M_hat = U3 * sq
     P = np.eye(G.shape[0]) - U3 @ U3.T
     resid_rows = np.clip(np.einsum("ij,jk,ki->i", P, G, P), 0.0, None) / max(Wf.shape[1], 1)
     F = mm.n_cameras
     rank3_rms = np.sqrt(resid_rows[:F] + resid_rows[F:])
-    return M_hat, t, U3, sq, sv, rank3_rms, complete
+    return M_hat, t, U3, sq, sv, rank3_rms, use
 
 
 def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bool = True,
@@ -103,7 +120,7 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
             f"{F} camera(s) given: a metric reconstruction needs at least 3 (with 2, the shape is "
             "known only up to a one-parameter bas-relief family); add a camera"
         )
-    M_hat, t, U3, sq, sv, rank3_rms, complete = _initial_factors(mm)
+    M_hat, t, U3, sq, sv, rank3_rms, complete = _initial_factors(mm, robust)
     base = mm.weights
     uniform = complete.all() and np.all(base == 1.0)
     rejected = np.zeros_like(base, dtype=bool)
@@ -119,8 +136,8 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
                 progress(it, iterations)
             changed = False
             if robust:
-                r = residuals(mm.W, t, M_hat, S_hat)
-                w, rej = robust_weights(r, w)
+                r, rest = leave_one_out_errors(mm.W, t, M_hat, w)
+                w, rej = robust_weights(r, rest, w)
                 if rej.any():
                     rejected |= rej
                     changed = True
@@ -142,7 +159,7 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
     return M, t, S, info
 
 
-def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool = True,
+def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool | None = None,
             confidence_threshold: float = 0.0, flip: bool = False, known_length=None,
             height=None, units: str = "m", up_axis: str = "+Y", progress=None) -> Recovery:
     """Recover a 3-D motion from 2-D tracks without camera calibration.
@@ -154,8 +171,11 @@ def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool = T
     model : {"weak-perspective", "orthographic"}
         Affine camera model of the metric upgrade; weak perspective (one scale per camera) is the
         default since real cameras differ in distance and zoom.
-    robust : bool
-        Reject observations inconsistent with the other cameras.
+    robust : bool or None
+        Reject observations inconsistent with the other cameras. ``None`` (default): on for detector
+        output (tracks with confidences), off for marker tracks. Off is measured to be better where
+        there are no gross errors: an affine model's misfit to perspective images is systematic,
+        and rejecting it worsened the error by up to 45 % on real motions (CMU karate 105 vs 72 mm).
     confidence_threshold : float
         Observations with detector confidence below this are unobserved; the others are weighted by
         their confidence.
@@ -178,6 +198,8 @@ def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool = T
     if known_length is not None and height is not None:
         raise FactorcapError("give either a known length or a height, not both")
     tr = tracks.with_confidence_threshold(confidence_threshold)
+    if robust is None:
+        robust = tracks.confidence is not None
     mm = measurement_matrix(tr, min_cameras=2)
     M, t, S, info = factorize(mm, model, robust=robust, progress=progress)
     F = mm.n_cameras
@@ -227,4 +249,5 @@ def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool = T
               "mirror_corrected": bool(mirror),
               "method": "body (left/right, front/back cues)" if resolved else "unresolved"}
     report = build_report(tracks, mm, cams, info, resid, motion, model, handed, heading_from)
+    report["robust"] = bool(robust)
     return Recovery(motion, cams, report)

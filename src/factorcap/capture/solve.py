@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["solve_points", "solve_cameras", "residuals", "robust_weights"]
+__all__ = ["solve_points", "solve_cameras", "residuals", "leave_one_out_errors", "robust_weights"]
 
 
 def solve_points(W, t, M, weights, min_cameras: int = 2, cond_max: float = 1e8):
@@ -86,18 +86,59 @@ def residuals(W, t, M, S):
     return r
 
 
-def robust_weights(r, base, k: float = 4.0, floor_px: float = 3.0):
+def leave_one_out_errors(W, t, M, weights):
+    """Error of each observation predicted from the *other* cameras, shape (F, Q) in px.
+
+    For camera f and column q, the point is solved from the other cameras only and projected into
+    camera f. A gross detection error gives an error of its own size, however the least-squares fit
+    of the column spreads it; a camera-model misfit (perspective seen as affine) gives small errors
+    of the same order in every camera. NaN where fewer than 2 other cameras saw the column.
+
+    Returns
+    -------
+    loo : ndarray, shape (F, Q)
+        Prediction error of camera f from the others (px).
+    rest : ndarray, shape (F, Q)
+        RMS residual of the other cameras without camera f (px): small when f is the odd one out.
+    """
+    F = M.shape[0] // 2
+    out = np.full(weights.shape, np.nan)
+    rest = np.full(weights.shape, np.nan)
+    n_cam = (weights > 0).sum(axis=0)
+    for f in range(F):
+        cols = np.flatnonzero((weights[f] > 0) & (n_cam >= 3))
+        if cols.size == 0:
+            continue
+        w = weights[:, cols].copy()
+        w[f] = 0.0
+        S = solve_points(W[:, cols], t, M, w)
+        px = M[f] @ S + t[f]
+        py = M[F + f] @ S + t[F + f]
+        out[f, cols] = np.hypot(px - W[f, cols], py - W[F + f, cols])
+        r = residuals(W[:, cols], t, M, S)
+        r[w == 0] = np.nan
+        with np.errstate(invalid="ignore"):
+            rest[f, cols] = np.sqrt(np.nanmean(r ** 2, axis=0))
+    return out, rest
+
+
+def robust_weights(r, rest, base, k: float = 6.0, floor_px: float = 20.0):
     """Reject, in each column, the one observation that is inconsistent with the other cameras.
 
-    A camera's threshold is ``max(median + k * 1.4826 MAD, floor_px)`` of its residuals; in each
-    column the observation with the largest residual relative to its camera's threshold is rejected
-    (weight 0) when it exceeds it, as calibrated triangulators drop the worst camera and
-    re-triangulate. Call again after re-solving to peel off a second outlier.
+    ``r`` and ``rest`` come from :func:`leave_one_out_errors`. A camera's threshold is
+    ``max(median + k * 1.4826 MAD, floor_px)`` of its errors; in each column the camera whose removal
+    leaves the others most consistent (smallest ``rest``) is rejected (weight 0) when its own error
+    exceeds its threshold,
+    as calibrated triangulators drop the worst camera and re-triangulate. The high default floor
+    keeps the systematic misfit of an affine model to perspective images from being mistaken for
+    detection errors.
 
     Parameters
     ----------
     r : ndarray, shape (F, Q)
-        Residuals in px (NaN where unobserved).
+        Leave-one-out errors in px (NaN where not available).
+    rest : ndarray, shape (F, Q)
+        Residual of the other cameras without camera f.
     base : ndarray, shape (F, Q)
         Current weights.
 
@@ -115,8 +156,17 @@ def robust_weights(r, base, k: float = 4.0, floor_px: float = 3.0):
             med = np.median(rf)
             thr[f] = max(med + k * 1.4826 * np.median(np.abs(rf - med)), floor_px)
     ratio = np.where(np.isfinite(r) & (base > 0), r / thr[:, None], 0.0)
-    worst = np.argmax(ratio, axis=0)
+    odd = np.where(np.isfinite(rest) & (base > 0), rest, np.inf)
+    worst = np.argmin(odd, axis=0)
     cols = np.flatnonzero(ratio[worst, np.arange(Q)] > 1.0)
     rejected = np.zeros((F, Q), dtype=bool)
-    rejected[worst[cols], cols] = True
+    if cols.size == 0:
+        return base, rejected
+    fin = rest[np.isfinite(rest) & (base > 0)]
+    med = np.median(fin)
+    rest_thr = max(med + k * 1.4826 * np.median(np.abs(fin - med)), floor_px / 2)
+    consistent = odd[worst[cols], cols] <= rest_thr
+    # one odd camera out: drop it; no consistent subset (several bad cameras): drop the column
+    rejected[worst[cols[consistent]], cols[consistent]] = True
+    rejected[:, cols[~consistent]] = base[:, cols[~consistent]] > 0
     return np.where(rejected, 0.0, base), rejected
