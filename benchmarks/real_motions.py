@@ -42,6 +42,8 @@ def load(relative: str, max_frames: int | None = None):
     if max_frames and m.n_frames > max_frames:
         step = int(np.ceil(m.n_frames / max_frames))
         m = m.with_points(m.points[::step].copy(), rate=m.rate / step)
+    if "joint_Root" in m.labels:  # BVH world anchor: stays at the origin, not a point on the body
+        m = m.select([lab for lab in m.labels if lab != "joint_Root"])
     present = ~np.all(m.missing, axis=0)
     if not present.all():
         m = m.select([lab for lab, keep in zip(m.labels, present) if keep])

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LabelInfo", "parse_label", "strip_prefix", "side_pairs", "body_axes", "handedness_score"]
+__all__ = ["LabelInfo", "parse_label", "parse_labels", "travel_direction", "strip_prefix", "side_pairs", "body_axes", "handedness_score"]
 
 _SIDE_PATTERNS = [
     # (regex, side) applied to the label without subject prefix; group 'role' is the rest
@@ -75,12 +75,32 @@ def _norm_role(role: str) -> str:
     return re.sub(r"[^a-z0-9]", "", role.lower())
 
 
-def side_pairs(labels) -> list[tuple[int, int]]:
-    """Pairs ``(left_index, right_index)`` of labels with the same role on both sides."""
-    infos = [parse_label(x) for x in labels]
+def _pairs(infos):
     left = {i.role: k for k, i in enumerate(infos) if i.side == "L"}
     right = {i.role: k for k, i in enumerate(infos) if i.side == "R"}
     return [(left[r], right[r]) for r in sorted(left) if r in right]
+
+
+def parse_labels(labels) -> list[LabelInfo]:
+    """:func:`parse_label` for a whole marker set.
+
+    Some sets put a one-letter subject code before every label (``LRFHD``, ``LL_IAS`` ...); when
+    every label starts with the same letter and dropping it pairs more left/right labels, it is
+    dropped.
+    """
+    infos = [parse_label(x) for x in labels]
+    cores = [strip_prefix(x) for x in labels]
+    if len(cores) > 3 and len({c[:1] for c in cores}) == 1 and all(len(c) > 2 for c in cores):
+        alt = [LabelInfo(x, *(lambda i: (i.side, i.role))(parse_label(c[1:])))
+               for x, c in zip(labels, cores)]
+        if len(_pairs(alt)) > 2 * max(len(_pairs(infos)), 1):
+            return alt
+    return infos
+
+
+def side_pairs(labels) -> list[tuple[int, int]]:
+    """Pairs ``(left_index, right_index)`` of labels with the same role on both sides."""
+    return _pairs(parse_labels(labels))
 
 
 # --- body directions -------------------------------------------------------------------------
@@ -126,15 +146,15 @@ def body_axes(labels, points) -> dict[str, np.ndarray | None]:
     upper body), each an array of shape (n_frames, 3) (NaN where not computable) or None when the
     labels give no cue for that direction. Not normalised.
     """
-    infos = [parse_label(x) for x in labels]
-    pairs = side_pairs(labels)
+    infos = parse_labels(labels)
+    pairs = _pairs(infos)
     right = None
     if pairs:
         li = [a for a, _ in pairs]
         ri = [b for _, b in pairs]
         d = points[:, ri] - points[:, li]
-        with np.errstate(invalid="ignore"):
-            right = np.nanmean(np.where(np.isnan(d), np.nan, d), axis=1) if np.isfinite(d).any() else None
+        right = _mean_of(d[:, :, None, :].reshape(d.shape[0], -1, 3), np.ones(d.shape[1], bool)) \
+            if np.isfinite(d).any() else None
     fwd_terms = []
     for back, front in _FORWARD_CUES:
         for side in ("L", "R", ""):
@@ -165,12 +185,33 @@ def _nanmean_stack(terms):
     return out
 
 
-def handedness_score(labels, points, up=None) -> float | None:
+def travel_direction(points, up) -> np.ndarray | None:
+    """Net horizontal displacement of the centroid over the take, shape (3,), or None if small.
+
+    A gait trial moves forward: when the subject travels more than twice the body's own size, the
+    direction of travel is a (weaker) forward cue for sets without front/back labels.
+    """
+    c = np.nanmean(points, axis=1)
+    ok = np.isfinite(c).all(axis=1)
+    if ok.sum() < 10:
+        return None
+    c = c[ok]
+    k = max(1, len(c) // 10)
+    d = c[-k:].mean(axis=0) - c[:k].mean(axis=0)
+    u = np.asarray(up, float) / np.linalg.norm(up)
+    d = d - (d @ u) * u
+    size = np.sqrt(np.nanmean(np.sum((points[ok] - c[:, None]) ** 2, axis=2)))
+    return d if np.linalg.norm(d) > 2 * size else None
+
+
+def handedness_score(labels, points, up=None, fallback_up=None) -> float | None:
     """Evidence that ``points`` show a real (unmirrored) body in a right-handed frame.
 
     For a real person ``right = forward x up``; the score is the median over frames of
     ``(forward x up) . right`` with unit vectors, in [-1, 1]: positive for a true body, negative for a
-    mirror image. ``up`` (shape (3,)) replaces the body's own up cue when given.
+    mirror image. ``up`` (shape (3,)) replaces the body's own up cue when given; ``fallback_up`` is
+    used when the labels give no up cue, and then also allows the direction of travel
+    (:func:`travel_direction`) as the forward cue when the labels give none.
 
     Returns
     -------
@@ -179,7 +220,12 @@ def handedness_score(labels, points, up=None) -> float | None:
     """
     ax = body_axes(labels, points)
     r, f = ax["right"], ax["forward"]
+    if up is None and ax["up"] is None and fallback_up is not None:
+        up = fallback_up
     u = ax["up"] if up is None else np.broadcast_to(np.asarray(up, float), points.shape[:1] + (3,))
+    if f is None and r is not None and fallback_up is not None:
+        d = travel_direction(points, fallback_up)
+        f = None if d is None else np.broadcast_to(d, points.shape[:1] + (3,))
     if r is None or f is None or u is None:
         return None
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -32,13 +32,16 @@ def camera_up(M: np.ndarray) -> np.ndarray:
     return u / np.linalg.norm(u)
 
 
-def resolve_handedness(labels, points):
+def resolve_handedness(labels, points, up=None):
     """Decide the mirror from the body.
 
     Parameters
     ----------
     labels : list of str
     points : ndarray, shape (n_frames, n_points, 3)
+    up : ndarray, shape (3,), optional
+        Up direction from the cameras, used when the labels give no up cue (and then also allowing
+        the direction of travel as forward cue).
 
     Returns
     -------
@@ -49,7 +52,7 @@ def resolve_handedness(labels, points):
     resolved : bool
         False when the evidence is absent or too weak (|score| < 0.2).
     """
-    score = handedness_score(labels, points)
+    score = handedness_score(labels, points, fallback_up=up)
     if score is None or abs(score) < HANDEDNESS_MIN_SCORE:
         return False, score, False
     return score < 0, score, True

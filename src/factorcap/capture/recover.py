@@ -207,7 +207,7 @@ def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool | N
     pts[mm.frame, mm.point] = S.T
     labels = list(tracks.point_labels)
 
-    mirror, score, resolved = resolve_handedness(labels, pts)
+    mirror, score, resolved = resolve_handedness(labels, pts, camera_up(M))
     if mirror:
         pts, M = -pts, -M
     if flip:
