@@ -121,16 +121,26 @@ def register(group: click.Group) -> None:
     @click.option("--no-markers", is_flag=True, help="Draw the planes only.")
     @click.option("--segments", type=click.Path(dir_okay=False),
                   help="TOML/JSON file defining body segments for an unknown marker set.")
+    @click.option("--poses", type=int, help="PNG only: N evenly spaced poses side by side.")
     def render_cmd(motions, output, frames, azimuth, elevation, size, fps, step, overlay,
-                   no_markers, segments):
+                   no_markers, segments, poses):
         """Render MOTION(s) as planes to a video (mp4, gif) or a still (png), headless."""
         from tqdm import tqdm
 
         from ..view.body import load_segments_file
-        from ..view.render import render
+        from ..view.render import render, render_filmstrip
 
         ms = _read(motions)
         segs = load_segments_file(segments) if segments else None
+        if poses:
+            if not str(output).lower().endswith(".png") or len(ms) != 1:
+                raise InputError("--poses makes a PNG still of one motion; give one MOTION and "
+                                 "-o OUT.png")
+            n = render_filmstrip(ms[0], output, n_poses=poses, frames=_frame_range(frames),
+                                 size=_size(size), azimuth=azimuth, elevation=elevation,
+                                 markers=not no_markers, segments=segs)
+            click.echo(f"wrote {output} ({n} poses)")
+            return
         with tqdm(desc="render", unit="frame", disable=not sys.stderr.isatty(),
                   file=sys.stderr) as bar:
             n = render(ms, output, frames=_frame_range(frames), azimuth=azimuth,

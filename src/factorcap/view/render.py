@@ -24,7 +24,7 @@ from ..io._atomic import atomic_path
 from ..motion import Motion
 from .scene import HUES, grid_step, prepare_scene
 
-__all__ = ["render", "render_frames", "DEFAULT_MAX_RENDER_FRAMES"]
+__all__ = ["render", "render_frames", "render_filmstrip", "DEFAULT_MAX_RENDER_FRAMES"]
 
 DEFAULT_MAX_RENDER_FRAMES = 20_000
 _LIGHT = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
@@ -59,6 +59,19 @@ class _Camera:
         return self.cx + k * (v @ self.r), self.cy + k * (v @ self.u), d
 
 
+def fit_distance(lo, hi, aspect: float, fov: float = _FOV) -> float:
+    """Eye distance that frames the box ``lo``-``hi`` (+Z up) in a view of ``aspect`` = w / h.
+
+    The horizontal half-extent must fit the horizontal field of view and the height (plus some of
+    the depth, seen from slightly above) the vertical one; the viewer's JavaScript does the same.
+    """
+    d = np.asarray(hi, float) - np.asarray(lo, float)
+    r_h = 0.5 * float(np.hypot(d[0], d[1]))
+    r_v = 0.6 * float(d[2]) + 0.15 * r_h
+    t = math.tan(fov / 2)
+    return 1.15 * max(r_v / t, r_h / (t * aspect), 1e-6)
+
+
 def _grid_lines(lo, hi, step, cam):
     pad = 2 * step
     xs = np.arange(math.floor((lo[0] - pad) / step), math.ceil((hi[0] + pad) / step) + 1) * step
@@ -76,7 +89,7 @@ def _grid_lines(lo, hi, step, cam):
 def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, size=(640, 480),
                   layout: str = "side", planes: bool = True, markers: bool = True,
                   grid: bool = True, step: int = 1, segments=None,
-                  max_frames: int = DEFAULT_MAX_RENDER_FRAMES):
+                  max_frames: int = DEFAULT_MAX_RENDER_FRAMES, caption: bool = True):
     """Draw frames and yield them as images.
 
     Parameters
@@ -131,8 +144,7 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
         raise InputError(f"image size must be at least 16x16 px, got {size[0]}x{size[1]}")
     lo, hi = scene.extent(layout)
     target = 0.5 * (lo + hi)
-    radius = 0.5 * float(np.linalg.norm(hi - lo))  # bounding sphere, as in the viewer
-    dist = max(radius, 1e-6) / math.tan(_FOV / 2) * 1.1 * max(1.0, h / w)
+    dist = fit_distance(lo, hi, w / h)
     sm0 = scene.motions[0]
     if azimuth is None and layout == "side":
         yaw = -math.pi / 2 + 0.6  # side by side, every body faces -Y
@@ -198,7 +210,7 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
         dots.set_offsets(np.concatenate(dot_xy) if dot_xy else np.empty((0, 2)))
         dots.set_facecolors(dot_c if dot_c else [(0, 0, 0, 0)])
         dots.set_edgecolors("none")
-        text.set_text(f"t {t:6.2f} s   frame {fi}")
+        text.set_text(f"t {t:6.2f} s   frame {fi}" if caption else "")
         canvas.draw()
         yield np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
@@ -206,7 +218,7 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
 def render(motions, path, frames=None, azimuth=None, elevation: float = 12.0, size=(640, 480),
            fps=None, layout: str = "side", planes: bool = True, markers: bool = True,
            grid: bool = True, step=None, segments=None, progress=None,
-           max_frames: int = DEFAULT_MAX_RENDER_FRAMES) -> int:
+           max_frames: int = DEFAULT_MAX_RENDER_FRAMES, caption: bool = True) -> int:
     """Render motions to ``path`` (.png still, .gif or .mp4 video), atomically.
 
     Parameters
@@ -243,7 +255,7 @@ def render(motions, path, frames=None, azimuth=None, elevation: float = 12.0, si
     fps = fps or rate / step
     gen = render_frames(motions, frames=frames, azimuth=azimuth, elevation=elevation, size=size,
                         layout=layout, planes=planes, markers=markers, grid=grid, step=step,
-                        segments=segments, max_frames=max_frames)
+                        segments=segments, max_frames=max_frames, caption=caption)
     import imageio.v2 as imageio
 
     n = 0
@@ -269,3 +281,42 @@ def render(motions, path, frames=None, azimuth=None, elevation: float = 12.0, si
                     if progress:
                         progress(n)
     return n
+
+
+def render_filmstrip(motion: Motion, path, n_poses: int = 5, frames=None, size=(1280, 400),
+                     azimuth=None, elevation: float = 12.0, markers: bool = False,
+                     segments=None) -> int:
+    """A still (PNG) of ``n_poses`` evenly spaced poses of one motion side by side, e.g. for a README.
+
+    Parameters
+    ----------
+    motion : Motion
+    n_poses : int
+        Number of poses (>= 1), from the first to the last frame of ``frames``.
+    frames : (int, int), optional
+        Frame range ``start:stop``; default the whole motion.
+
+    Returns
+    -------
+    int
+        Number of poses drawn.
+
+    Examples
+    --------
+    From the command line: ``factorcap render compound.c3d -o still.png --poses 6 --size 1400x420``.
+    """
+    if n_poses < 1:
+        raise InputError(f"n_poses must be >= 1, got {n_poses}")
+    a, b = (0, motion.n_frames) if frames is None else (int(frames[0]), int(frames[1]))
+    if not (0 <= a < b <= motion.n_frames):
+        raise InputError(f"frame range {a}:{b} is empty or outside 0:{motion.n_frames}")
+    picks = np.unique(np.linspace(a, b - 1, n_poses).round().astype(int))
+    azimuth = -75.0 if azimuth is None else azimuth  # nearly frontal: poses keep their size
+    poses = []
+    for k in picks:
+        pose = motion.frames(int(k), int(k) + 1)
+        pose.metadata["name"] = f"frame {k}"
+        poses.append(pose)
+    render(poses, path, size=size, azimuth=azimuth, elevation=elevation, markers=markers,
+           segments=segments, caption=False)
+    return len(poses)

@@ -45,9 +45,10 @@
     var e = DATA.extent[state.layout];
     var lo = e[0], hi = e[1];
     state.target = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2];
-    var r = 0.5 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);   /* bounding sphere */
-    var aspect = canvas.clientHeight / Math.max(1, canvas.clientWidth);
-    state.dist = Math.max(r, 1e-6) / Math.tan(state.fov / 2) * 1.1 * Math.max(1, aspect);
+    /* as render.fit_distance: width fits the horizontal field of view, height the vertical one */
+    var rh = 0.5 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1]), rv = 0.6 * (hi[2] - lo[2]) + 0.15 * rh;
+    var t = Math.tan(state.fov / 2), aspect = Math.max(1, canvas.clientWidth) / Math.max(1, canvas.clientHeight);
+    state.dist = 1.15 * Math.max(rv / t, rh / (t * aspect), 1e-6);
     dirty = true;
   }
 
