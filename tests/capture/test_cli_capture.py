@@ -1,0 +1,119 @@
+"""The capture commands end to end: recover, project, demo; and their bad-input paths."""
+
+import json
+
+import numpy as np
+import pytest
+
+from factorcap.cli import main
+from factorcap.evaluate import aligned_error, is_mirrored
+from factorcap.io import read_motion, read_tracks, write_motion, write_tracks
+from factorcap.io.calibration import read_affine_cameras
+from factorcap.synth import demo_motion, make_scene
+
+
+@pytest.fixture
+def truth_file(tmp_path):
+    return write_motion(demo_motion().to_units("mm").to_up_axis("+Z"), tmp_path / "truth.c3d")
+
+
+def _fails(capsys, argv, match):
+    rc = main(argv)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2, err
+    assert err.startswith("factorcap: error:") and "\n" not in err and "Traceback" not in err
+    assert match in err, err
+    return err
+
+
+def test_project_then_recover_round_trip(tmp_path, truth_file, capsys):
+    tracks = tmp_path / "tracks.csv"
+    assert main(["project", str(truth_file), "-o", str(tracks), "--cameras", "4",
+                 "--model", "weak-perspective", "--noise", "1", "--seed", "3"]) == 0
+    assert (tmp_path / "tracks.cameras.toml").exists()
+    out = tmp_path / "rec.trc"
+    report = tmp_path / "rec.json"
+    rc = main(["recover", str(tracks), "-o", str(out), "--known-length", "LASI", "RASI", "240",
+               "--units", "mm", "--report", str(report)])
+    text = capsys.readouterr().out
+    assert rc == 0
+    assert "singular values" in text and "wrote" in text
+    rec = read_motion(out)
+    assert rec.units == "mm" and rec.up_axis == "+Y"
+    truth = read_motion(truth_file).to_up_axis("+Y")
+    assert aligned_error(rec, truth).rmse < 10.0  # mm
+    assert not is_mirrored(rec, truth)
+    data = json.loads(report.read_text())
+    assert data["n_cameras"] == 4 and len(data["cameras"]) == 4
+    cams = read_affine_cameras(tmp_path / "rec.cameras.toml")
+    tr = read_tracks(tracks)
+    proj = cams[0].project(rec.points)
+    assert np.nanmedian(np.linalg.norm(proj - tr.xy[0], axis=-1)) < 3.0  # px
+
+
+def test_c3d_output_is_z_up_by_default(tmp_path):
+    scene = make_scene(demo_motion(), 3, "orthographic", seed=0)
+    tracks = write_tracks(scene.tracks, tmp_path / "t.csv")
+    assert main(["recover", str(tracks), "-o", str(tmp_path / "r.c3d"), "--quiet",
+                 "--height", "1.75"]) == 0
+    m = read_motion(tmp_path / "r.c3d")
+    assert m.up_axis == "+Z" and m.units == "m"
+    assert 1.6 < np.nanmax(m.points[..., 2]) < 1.9
+
+
+def test_demo_runs_and_reports_small_error(tmp_path, capsys):
+    assert main(["demo", "-o", str(tmp_path / "demo")]) == 0
+    out = capsys.readouterr().out
+    assert "RMSE" in out and "mirrored: no" in out
+    assert (tmp_path / "demo" / "recovered.c3d").exists()
+
+
+def test_two_cameras_refused(tmp_path, capsys):
+    scene = make_scene(demo_motion(), 2, "orthographic", seed=0)
+    tracks = write_tracks(scene.tracks, tmp_path / "t.csv")
+    out = tmp_path / "r.trc"
+    _fails(capsys, ["recover", str(tracks), "-o", str(out)], "at least 3")
+    assert not out.exists() and not (tmp_path / "r.cameras.toml").exists()
+
+
+def test_collinear_points_refused(tmp_path, capsys):
+    m = demo_motion()
+    pts = np.zeros_like(m.points)
+    pts[..., 0] = np.linspace(0, 1, m.n_points)[None, :] + np.arange(m.n_frames)[:, None] * 0.001
+    pts[..., 1] = 2 * pts[..., 0]
+    scene = make_scene(m.with_points(pts), 3, "orthographic", noise_px=0.0, seed=0)
+    tracks = write_tracks(scene.tracks, tmp_path / "t.csv")
+    _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc")], "rank < 3")
+    assert not (tmp_path / "r.trc").exists()
+
+
+@pytest.mark.parametrize("content, match", [
+    ("", "empty"),
+    ("frame,camera,point,x\n0,a,p,1\n", "column"),
+    ("frame,camera,point,x,y\n0,a,p,1,zz\n", "numeric"),
+    ("frame,camera,point,x,y\n0,a,p,1,inf\n", "finite"),
+])
+def test_bad_tracks_files(tmp_path, capsys, content, match):
+    bad = tmp_path / "bad.csv"
+    bad.write_text(content)
+    before = bad.read_bytes()
+    err = _fails(capsys, ["recover", str(bad), "-o", str(tmp_path / "r.trc")], str(bad.name))
+    assert match in err.lower()
+    assert bad.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv"]
+
+
+def test_missing_input_and_bad_output(tmp_path, capsys):
+    _fails(capsys, ["recover", str(tmp_path / "nope.csv"), "-o", str(tmp_path / "r.trc")], "nope.csv")
+    scene = make_scene(demo_motion(), 3, "orthographic", seed=0)
+    tracks = write_tracks(scene.tracks, tmp_path / "t.csv")
+    _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.xyz")], "must end in")
+    _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "no" / "r.trc")], "does not exist")
+    _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc"), "--known-length", "LASI",
+                    "XXX", "1"], "not a point label")
+
+
+def test_project_refuses_unknown_scale(tmp_path, capsys):
+    m = demo_motion()
+    src = write_motion(m.with_points(m.points, units="unknown"), tmp_path / "u.trc")
+    _fails(capsys, ["project", str(src), "-o", str(tmp_path / "t.csv")], "no metric units")
