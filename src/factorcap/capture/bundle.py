@@ -121,6 +121,9 @@ def _robust(e2, loss, s):
     """Cost (n,) and IRLS weight (n,) of squared residual norms ``e2``."""
     if loss == "linear":
         return e2, np.ones_like(e2)
+    if loss == "cauchy":
+        z = e2 / (s * s)
+        return s * s * np.log1p(z), 1 / (1 + z)
     q = np.sqrt(1 + e2 / (s * s))
     return 2 * s * s * (q - 1), 1 / q
 
@@ -142,7 +145,7 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
         Starting points (finite) in the cameras' world frame.
     shared_focal, free_principal_point, distortion : bool
         One focal length for all cameras; refine the principal point; refine k1, k2.
-    loss : {"soft_l1", "linear"}
+    loss : {"soft_l1", "cauchy", "linear"}
     f_scale : float
         Scale of the robust loss (px).
     max_iterations : int

@@ -112,8 +112,9 @@ def world_frame(labels, points, up: np.ndarray, cam_axes: np.ndarray):
     R = R_h @ R_up
     p = points @ R.T
     flat = p.reshape(-1, 3)
-    flat = flat[np.isfinite(flat).all(axis=1)]
-    floor = np.percentile(flat[:, 1], 0.5) if flat.size else 0.0
+    heights = flat[::max(1, len(flat) // 200_000), 1]
+    heights = heights[np.isfinite(heights)]
+    floor = np.percentile(heights, 0.5) if heights.size else 0.0
     first = next((f for f in range(p.shape[0]) if np.isfinite(p[f]).all(axis=1).any()), 0)
     centre = np.nanmean(p[first], axis=0)
     c = -np.array([centre[0], floor, centre[2]])

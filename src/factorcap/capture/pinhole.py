@@ -273,7 +273,8 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
     for name, mirror, k, cams0, X0 in starts:
         X0 = np.where(np.isfinite(X0), X0, np.nanmean(X0, axis=0))
         cams, Xs, cost = bundle_adjust(cams0, xy[:, small], w[:, small], X0,
-                                       loss=loss, f_scale=3.0, max_iterations=25, **options)
+                                       loss="cauchy" if robust else loss, f_scale=5.0,
+                                       max_iterations=25, **options)
         trials.append({"start": name, "mirror": mirror, "focal_factor": k, "cost": cost, "cams": cams})
         if progress is not None:
             progress(len(trials), len(starts) + 3)

@@ -152,11 +152,30 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
                 break
     Q, up_info = upgrade_matrix(M_hat, model)
     M = M_hat @ Q
-    S = np.linalg.solve(Q, np.nan_to_num(S_hat))
-    S[:, ~np.isfinite(S_hat).all(axis=0)] = np.nan
+    S = np.linalg.inv(Q) @ S_hat  # NaN columns stay NaN
     info = {"singular_values": sv, "rank3_rms_px": rank3_rms, "weights": w, "rejected": rejected,
             "upgrade": up_info, "n_complete_columns": int(complete.sum())}
     return M, t, S, info
+
+
+def _all_columns(mm: MeasurementMatrix) -> bool:
+    return mm.W.shape[1] == mm.n_frames * mm.n_points
+
+
+def _to_grid(mm: MeasurementMatrix, S: np.ndarray) -> np.ndarray:
+    """Columns (3, Q) back to a motion array (n_frames, n_points, 3), NaN where no column."""
+    if _all_columns(mm):
+        return np.ascontiguousarray(S.T).reshape(mm.n_frames, mm.n_points, 3)
+    pts = np.full((mm.n_frames, mm.n_points, 3), np.nan)
+    pts[mm.frame, mm.point] = S.T
+    return pts
+
+
+def _to_columns(mm: MeasurementMatrix, points: np.ndarray) -> np.ndarray:
+    """A motion array back to the columns of W, shape (3, Q)."""
+    if _all_columns(mm):
+        return points.reshape(-1, 3).T
+    return points[mm.frame, mm.point].T
 
 
 def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool | None = None,
@@ -203,8 +222,7 @@ def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool | N
     mm = measurement_matrix(tr, min_cameras=2)
     M, t, S, info = factorize(mm, model, robust=robust, progress=progress)
     F = mm.n_cameras
-    pts = np.full((mm.n_frames, mm.n_points, 3), np.nan)
-    pts[mm.frame, mm.point] = S.T
+    pts = _to_grid(mm, S)
     labels = list(tracks.point_labels)
 
     mirror, score, resolved = resolve_handedness(labels, pts, camera_up(M))
@@ -241,7 +259,7 @@ def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool | N
         Ru = up_rotation("+Y", up_axis)
         motion = motion.to_up_axis(up_axis)
         cams = [AffineCamera(cam.A @ Ru.T, cam.b, cam.name, cam.size) for cam in cams]
-    S_final = motion.points[mm.frame, mm.point].T
+    S_final = _to_columns(mm, motion.points)
     M_final = np.vstack([np.stack([cam.A[0] for cam in cams]), np.stack([cam.A[1] for cam in cams])])
     t_final = np.concatenate([[cam.b[0] for cam in cams], [cam.b[1] for cam in cams]])
     resid = residuals(mm.W, t_final, M_final, S_final)

@@ -43,7 +43,7 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
     F = mm.n_cameras
     used = info["weights"] > 0
     rej = info["rejected"]
-    r_used = np.where(used, resid, np.nan)
+    r_used = np.where(used, resid, np.nan)  # (F, Q)
     total_possible = tracks.n_cameras * tracks.n_frames * tracks.n_points
     n_obs = int(tracks.observed.sum())
     sv = info["singular_values"]
@@ -60,20 +60,20 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
             "n_rejected": int(rej[f].sum()),
         })
     P = mm.n_points
-    per_point = []
-    r_col = _rms(r_used, axis=0)  # (Q,)
+    # squared error sums per (frame, point) over the cameras that were used
+    r2 = np.where(used, resid, 0.0)
+    np.square(r2, out=r2)
+    n_used = used.sum(axis=0)
+    cells = mm.n_frames * P
+    flat = mm.frame * P + mm.point
+    grid_s = np.bincount(flat, weights=r2.sum(axis=0), minlength=cells).reshape(mm.n_frames, P)
+    grid_n = np.bincount(flat, weights=n_used, minlength=cells).reshape(mm.n_frames, P)
     missing = motion.missing
-    for p in range(P):
-        sel = mm.point == p
-        per_point.append({"label": motion.labels[p],
-                          "reprojection_rms_px": _f(_rms(r_used[:, sel])) if sel.any() else None,
-                          "n_frames_missing": int(missing[:, p].sum())})
-    per_frame = np.full(mm.n_frames, np.nan)
-    sums = np.bincount(mm.frame, weights=np.nan_to_num(r_col) ** 2 * np.isfinite(r_col),
-                       minlength=mm.n_frames)
-    cnts = np.bincount(mm.frame, weights=np.isfinite(r_col), minlength=mm.n_frames)
-    ok = cnts > 0
-    per_frame[ok] = np.sqrt(sums[ok] / cnts[ok])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        point_rms = np.sqrt(grid_s.sum(axis=0) / grid_n.sum(axis=0))
+        per_frame = np.sqrt(grid_s.sum(axis=1) / grid_n.sum(axis=1))
+    per_point = [{"label": motion.labels[p], "reprojection_rms_px": _f(point_rms[p]),
+                  "n_frames_missing": int(missing[:, p].sum())} for p in range(P)]
     unsolved = int((~np.isfinite(mm.W[:F]) == False).sum() - used.sum() - rej.sum())  # noqa: E712
     warnings = []
     if not handedness["resolved"]:

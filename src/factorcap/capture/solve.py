@@ -79,11 +79,13 @@ def solve_cameras(W, S, weights):
 def residuals(W, t, M, S):
     """Reprojection error per observation in px, shape (F, Q); NaN where unobserved or unsolved."""
     F = M.shape[0] // 2
-    P = M @ np.nan_to_num(S) + t[:, None]
-    E = P - W
-    r = np.hypot(E[:F], E[F:])
-    r[:, ~np.isfinite(S).all(axis=0)] = np.nan
-    return r
+    E = M @ S  # NaN columns of S stay NaN
+    E += t[:, None]
+    E -= W
+    np.square(E, out=E)
+    r = E[:F]
+    r += E[F:]
+    return np.sqrt(r, out=r)
 
 
 def leave_one_out_errors(W, t, M, weights):

@@ -133,6 +133,34 @@ def outlier_thresholds(r, w, k: float = 4.0, floor_px: float = 4.0) -> np.ndarra
     return thr
 
 
+def _best_drop(P, xy, w, active, thr, steps):
+    """For each column, the camera whose removal leaves the most consistent triangulation.
+
+    Every active camera is tried in turn (leave one out); the score of a trial is the largest
+    remaining error relative to its camera's threshold. Returns the camera to drop (N,), and the
+    points (N, 3) and errors (F, N) without it.
+    """
+    F, N = active.shape
+    best = np.full(N, np.inf)
+    drop = np.argmax(np.where(active, 1, 0), axis=0)
+    Xb = np.full((N, 3), np.nan)
+    eb = np.full((F, N), np.nan)
+    for c in range(F):
+        cand = np.flatnonzero(active[c])
+        if cand.size == 0:
+            continue
+        act = active[:, cand].copy()
+        act[c] = False
+        Xc = _solve(P, xy[:, cand], np.where(act, w[:, cand], 0.0), steps)
+        ec = reprojection_errors(P, xy[:, cand], Xc)
+        score = np.max(np.where(act & np.isfinite(ec), ec / thr[:, None], 0.0), axis=0)
+        score[~np.isfinite(Xc).all(axis=1)] = np.inf
+        better = score < best[cand]
+        idx = cand[better]
+        best[idx], drop[idx], Xb[idx], eb[:, idx] = score[better], c, Xc[better], ec[:, better]
+    return drop, Xb, eb
+
+
 def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, threshold_px=None,
                         steps: int = 3, chunk: int = _CHUNK):
     """Triangulate every column (a point at a frame) from calibrated pinhole cameras.
@@ -145,8 +173,9 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
     weights : ndarray, shape (F, N), optional
         Observation weights (e.g. detector confidence); 0 = unused. Default 1 where observed.
     robust : bool
-        Drop, column by column, the camera whose reprojection error exceeds its threshold the most,
-        and re-triangulate, while more than two cameras remain.
+        Where some camera's reprojection error exceeds its threshold, drop the camera whose removal
+        leaves the most consistent triangulation (leave-one-out) and re-triangulate, while more than
+        two cameras remain.
     threshold_px : float or array (F,), optional
         Rejection threshold in px; default :func:`outlier_thresholds` of the first-pass errors.
     steps : int
@@ -155,7 +184,8 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
     Returns
     -------
     X : ndarray, shape (N, 3)
-        World points in the cameras' frame and units; NaN where fewer than 2 cameras remain.
+        World points in the cameras' frame and units; NaN where fewer than 2 cameras remain, or
+        (robust) where the last two cameras still disagree by more than the threshold.
     errors : ndarray, shape (F, N)
         Reprojection error (px, against the undistorted observations) of every observation, also the
         rejected ones; NaN where unobserved.
@@ -188,17 +218,19 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
         active = w > 0
         for _ in range(F - 2):
             ratio = np.where(active & np.isfinite(err), err / thr[:, None], 0.0)
-            worst = np.argmax(ratio, axis=0)
-            bad = ratio[worst, np.arange(N)] > 1.0
+            bad = ratio.max(axis=0) > 1.0
             cols = np.flatnonzero(bad & (active.sum(axis=0) > 2))
             if cols.size == 0:
                 break
-            active[worst[cols], cols] = False
-            rejected[worst[cols], cols] = True
-            wc = np.where(active[:, cols], w[:, cols], 0.0)
-            Xc = _solve(P, und[:, cols], wc, steps)
+            drop, Xc, ec = _best_drop(P, und[:, cols], w[:, cols], active[:, cols], thr, steps)
+            active[drop, cols] = False
+            rejected[drop, cols] = True
             X[cols] = Xc
-            err[:, cols] = reprojection_errors(P, und[:, cols], Xc)
+            err[:, cols] = ec
+        # a column still inconsistent with only two cameras left cannot be trusted: missing
+        ratio = np.where(active & np.isfinite(err), err / thr[:, None], 0.0)
+        lost = (ratio.max(axis=0) > 1.0) & (active.sum(axis=0) <= 2)
+        X[lost] = np.nan
     return X, err, rejected
 
 
@@ -261,7 +293,7 @@ def triangulate(tracks: Tracks, cameras, *, robust: bool = True, confidence_thre
 
 def triangulation_report(tracks, cameras, err, rejected, X) -> dict:
     """Report of a triangulation: reprojection and rejections per camera (JSON-serialisable)."""
-    seen = np.isfinite(err) | rejected
+    seen = tracks.observed.reshape(len(cameras), -1)
     used = np.isfinite(err) & ~rejected & np.isfinite(X).all(axis=1)[None]
 
     def rms(a):
