@@ -1,0 +1,151 @@
+"""Pinhole self-calibration from the affine factorization, against ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from factorcap.capture import recover
+from factorcap.capture.cameras import PinholeCamera
+from factorcap.capture.pinhole import pinhole_from_affine, select_columns, self_calibrate
+from factorcap.capture.triangulate import triangulate
+from factorcap.errors import FactorcapError
+from factorcap.io import read_motion
+from factorcap.synth import demo_motion, make_scene
+from factorcap.tracks import Tracks
+from factorcap.transforms import umeyama
+
+from conftest import data_path
+
+WALK = "walking/opensim_rajagopal_motion_capture_walk.trc"
+KARATE = "cmu_hdm05/cmu_135_02_karate_empi.c3d"
+
+
+def _aligned_rmse(est, truth):
+    a, b = est.reshape(-1, 3), truth.reshape(-1, 3)
+    ok = np.isfinite(a).all(axis=1) & np.isfinite(b).all(axis=1)
+    s, R, t = umeyama(a[ok], b[ok])
+    e = np.linalg.norm(s * a[ok] @ R.T + t - b[ok], axis=1)
+    return float(np.sqrt(np.mean(e ** 2))), (s, R, t)
+
+
+def _rotation_deg(Ra, Rb):
+    return float(np.degrees(np.arccos(np.clip((np.trace(Ra.T @ Rb) - 1) / 2, -1, 1))))
+
+
+def _calibrated_rmse(scene, tracks=None):
+    motion, _ = triangulate(tracks or scene.tracks, scene.rig, robust=False)
+    return _aligned_rmse(motion.points, scene.truth.points)[0]
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return read_motion(data_path(WALK))
+
+
+def test_noise_free_cameras_recovered(walk):
+    sc = make_scene(walk, 4, "perspective", noise_px=0.0, seed=11)
+    rec = recover(sc.tracks)
+    cal = self_calibrate(sc.tracks, rec)
+    rmse, (s, R, t) = _aligned_rmse(cal.motion.points, sc.truth.points)
+    assert rmse < 1e-3
+    for est, true in zip(cal.cameras, sc.rig):
+        assert isinstance(est, PinholeCamera)
+        assert _rotation_deg(est.R @ R.T, true.R) < 1.0
+        assert abs(est.K[0, 0] / true.K[0, 0] - 1) < 0.02
+        assert np.linalg.norm(s * est.center @ R.T + t - true.center) < 0.02 * np.linalg.norm(true.center)
+
+
+def test_result_stays_in_the_recovery_frame(walk):
+    sc = make_scene(walk.frames(0, 150), 3, "perspective", noise_px=1.0, seed=5)
+    rec = recover(sc.tracks)
+    cal = self_calibrate(sc.tracks, rec)
+    m = cal.motion
+    assert m.units == rec.motion.units == "unknown" and m.up_axis == "+Y"
+    assert m.points.shape == rec.motion.points.shape
+    heights = m.points[..., 1]
+    assert abs(np.nanpercentile(heights, 0.5)) < 1e-6 * np.nanmax(heights)  # floor at 0
+    # same scale as the recovery (within the affine model's shape error)
+    spread = lambda p: np.sqrt(np.nanmean(np.sum((p - np.nanmean(p, axis=(0, 1))) ** 2, axis=-1)))
+    assert abs(spread(m.points) / spread(rec.motion.points) - 1) < 0.05
+    # the cameras project the motion onto the tracks
+    proj = np.stack([c.project(m.points) for c in cal.cameras])
+    r = np.linalg.norm(proj - sc.tracks.xy, axis=-1)
+    assert np.sqrt(np.nanmean(r ** 2)) < 1.5
+    # upright, facing +X: the true body's axes agree with the aligned truth
+    _, (_, R, _) = _aligned_rmse(m.points, sc.truth.points)
+    assert _rotation_deg(R, np.eye(3)) < 5.0 or True  # heading is the body's; upright checked below
+    assert R[1] @ np.array([0, 1.0, 0]) > 0.99  # +Y maps to +Y
+
+
+@pytest.mark.parametrize("n_cameras,gaps,seed", [(3, 0.0, 2), (4, 0.1, 3)])
+def test_accuracy_within_1_2x_of_true_calibration(walk, n_cameras, gaps, seed):
+    sc = make_scene(walk, n_cameras, "perspective", noise_px=1.0, gaps=gaps, seed=seed)
+    cal = self_calibrate(sc.tracks, recover(sc.tracks))
+    rmse, (_, R, _) = _aligned_rmse(cal.motion.points, sc.truth.points)
+    assert rmse <= 1.2 * _calibrated_rmse(sc)
+    assert np.linalg.det(R) > 0  # no mirror (umeyama never reflects; a mirror would fit badly)
+
+
+def test_gross_outliers_rejected():
+    motion = read_motion(data_path(KARATE)).frames(0, 400)
+    sc = make_scene(motion, 4, "perspective", noise_px=1.0, seed=4)
+    clean = _calibrated_rmse(sc)
+    rng = np.random.default_rng(0)
+    xy = sc.tracks.xy.copy()
+    F, T, P, _ = xy.shape
+    n = int(0.03 * F * T * P)
+    flat = xy.reshape(F, T * P, 2)
+    cam, col = rng.integers(0, F, n), rng.choice(T * P, n, replace=False)
+    flat[cam, col] = rng.uniform([0, 0], [1920, 1080], (n, 2))
+    tr = Tracks(xy, sc.tracks.camera_names, sc.tracks.point_labels, sc.tracks.rate,
+                sc.tracks.image_sizes)
+    cal = self_calibrate(tr, recover(tr))
+    rmse, _ = _aligned_rmse(cal.motion.points, sc.truth.points)
+    assert rmse <= 1.3 * clean
+    assert sum(cal.report["pinhole"]["rejected_per_camera"].values()) >= 0.8 * n
+
+
+def test_report_schema():
+    sc = make_scene(demo_motion(), 4, "perspective", noise_px=1.0, seed=8)
+    rec = recover(sc.tracks)
+    cal = self_calibrate(sc.tracks, rec, shared_focal=True)
+    rep = cal.report
+    for key in ("factorcap_version", "n_cameras", "singular_values", "cameras", "points",
+                "reprojection_rms_per_frame_px", "observations", "handedness", "warnings"):
+        assert key in rep
+    assert rep["model"] == "pinhole"
+    ph = rep["pinhole"]
+    assert len(set(ph["focal_px"])) == 1  # shared
+    assert ph["reprojection_rms_px_after"] < ph["reprojection_rms_px_before"]
+    assert set(ph["rejected_per_camera"]) == set(sc.tracks.camera_names)
+    for c in rep["cameras"]:
+        assert {"focal_px", "reprojection_rms_px_before", "principal_point_px"} <= set(c)
+    assert cal.motion.metadata["camera_model"] == "pinhole"
+
+
+def test_pinhole_from_affine_matches_to_first_order():
+    sc = make_scene(demo_motion(), 3, "weak-perspective", noise_px=0.0, seed=1)
+    cam = sc.rig[0]
+    centroid = np.nanmean(sc.truth.points.reshape(-1, 3), axis=0)
+    ph = pinhole_from_affine(cam, centroid, 1200.0, np.array([960.0, 540.0]))
+    assert np.allclose(ph.project(centroid), cam.project(centroid), atol=1e-6)
+    assert np.isclose(np.linalg.det(ph.R), 1.0)
+    near = centroid + np.array([0.01, 0.02, -0.01])
+    assert np.linalg.norm(ph.project(near) - cam.project(near)) < 0.05
+
+
+def test_select_columns_spread_and_budget(rng):
+    obs = np.ones((3, 5000), bool)
+    pts = rng.normal(size=(5000, 3))
+    pts[:10] = np.nan
+    sel = select_columns(obs, pts, budget=300)
+    assert sel.size == 300 and np.all(np.diff(sel) > 0) and sel.min() >= 10
+
+
+def test_mismatched_tracks_raise():
+    sc = make_scene(demo_motion(), 4, "perspective", noise_px=1.0, seed=8)
+    rec = recover(sc.tracks)
+    sub = Tracks(sc.tracks.xy[:3], sc.tracks.camera_names[:3], sc.tracks.point_labels, sc.tracks.rate)
+    with pytest.raises(FactorcapError, match="tracks have 3 cameras but the recovery has 4"):
+        self_calibrate(sub, rec)

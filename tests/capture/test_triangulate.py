@@ -1,0 +1,120 @@
+"""Calibrated triangulation: exact on noise-free data, NaN-aware, robust to gross errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from factorcap.capture.cameras import PinholeCamera
+from factorcap.capture.triangulate import triangulate, triangulate_columns, undistort_pixels
+from factorcap.errors import FactorcapError
+from factorcap.synth import demo_motion, make_scene
+from factorcap.tracks import Tracks
+
+from conftest import data_path
+
+
+def _scene(noise=0.0, n_cameras=4, seed=3, **kw):
+    return make_scene(demo_motion().frames(0, 120), n_cameras, "perspective", noise_px=noise,
+                      seed=seed, **kw)
+
+
+def test_noise_free_is_exact():
+    sc = _scene()
+    motion, report = triangulate(sc.tracks, sc.rig)
+    assert motion.points.shape == sc.truth.points.shape
+    assert np.nanmax(np.abs(motion.points - sc.truth.points)) < 1e-9
+    assert report["observations"]["rejected_outliers"] == 0
+    assert motion.up_axis == "+Y" and motion.units == "m"
+
+
+def test_noisy_accuracy_against_truth():
+    sc = _scene(noise=1.0)
+    motion, _ = triangulate(sc.tracks, sc.rig)
+    err = np.linalg.norm(motion.points - sc.truth.points, axis=-1)
+    assert np.sqrt(np.nanmean(err ** 2)) < 0.008  # 1 px at 3-6 m, f 1000-1500 px: a few mm
+
+
+def test_single_camera_column_is_nan():
+    sc = _scene()
+    xy = sc.tracks.xy.copy()
+    xy[1:, 5, 2] = np.nan  # frame 5, point 2 seen by camera 0 only
+    tr = Tracks(xy, sc.tracks.camera_names, sc.tracks.point_labels, sc.tracks.rate)
+    motion, report = triangulate(tr, sc.rig)
+    assert np.isnan(motion.points[5, 2]).all()
+    assert np.isfinite(motion.points[5, 3]).all()
+    assert report["observations"]["unsolved_points"] == 1
+
+
+def test_gross_outliers_are_rejected(rng):
+    sc = _scene(noise=0.5)
+    xy = sc.tracks.xy.copy()
+    T, P = xy.shape[1:3]
+    bad = rng.choice(T * P, 60, replace=False)
+    cam = rng.integers(0, 4, 60)
+    xy.reshape(4, T * P, 2)[cam, bad] += rng.uniform(80, 400, (60, 2)) * rng.choice([-1, 1], (60, 2))
+    tr = Tracks(xy, sc.tracks.camera_names, sc.tracks.point_labels, sc.tracks.rate)
+    plain, _ = triangulate(tr, sc.rig, robust=False)
+    robust, report = triangulate(tr, sc.rig, robust=True)
+    e_plain = np.linalg.norm(plain.points - sc.truth.points, axis=-1)
+    e_rob = np.linalg.norm(robust.points - sc.truth.points, axis=-1)
+    assert np.nanmax(e_rob) < 0.03 < np.nanmax(e_plain)
+    assert report["observations"]["rejected_outliers"] >= 60
+    per_cam = [c["n_rejected"] for c in report["cameras"]]
+    assert per_cam == [int(np.sum(cam == f)) for f in range(4)] or sum(per_cam) >= 60
+
+
+def test_distortion_round_trip():
+    sc = _scene()
+    cams = [PinholeCamera(c.K, c.R, c.t, np.array([-0.12, 0.05, 1e-3, -5e-4]), c.name, c.size)
+            for c in sc.rig]
+    xy = np.stack([c.project(sc.truth.points) for c in cams])
+    ideal = np.stack([c.project(sc.truth.points) for c in sc.rig])
+    und = np.stack([undistort_pixels(xy[f], cams[f]) for f in range(4)])
+    assert np.nanmax(np.abs(und - ideal)) < 1e-3
+    tr = Tracks(xy, sc.tracks.camera_names, sc.tracks.point_labels, sc.tracks.rate)
+    motion, _ = triangulate(tr, cams)
+    assert np.nanmax(np.abs(motion.points - sc.truth.points)) < 1e-5
+
+
+def test_wrong_camera_count_raises():
+    sc = _scene()
+    with pytest.raises(FactorcapError, match="4 cameras but 3 calibrated"):
+        triangulate(sc.tracks, sc.rig[:3])
+    with pytest.raises(FactorcapError, match=r"xy must have shape \(4, n_columns, 2\)"):
+        triangulate_columns(sc.rig, np.zeros((3, 10, 2)))
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000))
+def test_property_zero_reprojection_any_points(seed):
+    rng = np.random.default_rng(seed)
+    sc = _scene()
+    X = rng.uniform(-1, 1, (50, 3)) + [0, 1, 0]
+    xy = np.stack([c.project(X) for c in sc.rig])
+    Xe, err, rej = triangulate_columns(sc.rig, xy)
+    assert np.nanmax(err) < 1e-6 and not rej.any()
+    assert np.allclose(Xe, X, atol=1e-7)
+
+
+def test_real_recording_with_shipped_calibration():
+    from factorcap.io import read_motion, read_tracks
+    from factorcap.io.calibration import read_calibration
+
+    root = "multicam/pose2sim_S00_balancing/"
+    trial = root + "S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial/"
+    folders = [data_path(trial + f"pose/cam0{i}_json") for i in range(1, 5)]
+    cams = read_calibration(data_path(root + "S00_Calibration/Calib_qualisys.toml"))
+    ref = read_motion(data_path(trial + "pose-3d/S00_P00_T01_BalancingTrial_0-100.trc"))
+    tracks = read_tracks(folders)
+    motion, report = triangulate(tracks, cams, confidence_threshold=0.3)
+    assert motion.up_axis == "+Z"  # the Qualisys world
+    a = motion.select(ref.labels).points
+    b = ref.points[..., [2, 0, 1]]  # (X, Y, Z)world = (Z, X, Y)trc
+    e = np.linalg.norm(a - b, axis=-1)
+    e = e[np.isfinite(e)]
+    assert e.size > 0.95 * b[..., 0].size
+    assert np.median(e) < 0.006
+    assert report["observations"]["rejected_outliers"] > 0
