@@ -140,7 +140,7 @@ def robust_similarity(src, dst, weights=None, *, scale: float | None = None, up=
     return SimilarityTransform.from_parts(s, R, t)
 
 
-def rigid_pairs(points, n_best: int | None = None, max_frames: int = 1500):
+def rigid_pairs(points, n_best: int | None = None, max_frames: int = 200):
     """Label pairs ranked by rigidity (coefficient of variation of their distance over the clip).
 
     Parameters
@@ -163,8 +163,11 @@ def rigid_pairs(points, n_best: int | None = None, max_frames: int = 1500):
     i, j = np.triu_indices(P.shape[1], 1)
     d = np.linalg.norm(P[:, i] - P[:, j], axis=2)
     with np.errstate(invalid="ignore"):
-        med = np.nanmedian(d, axis=0) if np.isfinite(d).any() else np.full(len(i), np.nan)
-        sd = np.nanstd(d, axis=0)
+        if np.isfinite(d).all():
+            med, sd = np.median(d, axis=0), d.std(axis=0)
+        else:
+            med = np.nanmedian(d, axis=0) if np.isfinite(d).any() else np.full(len(i), np.nan)
+            sd = np.nanstd(d, axis=0)
     cnt = np.isfinite(d).sum(0)
     cv = np.where((cnt >= max(3, 0.2 * P.shape[0])) & (med > 0), sd / np.where(med > 0, med, 1), np.inf)
     order = np.argsort(cv)
@@ -194,8 +197,8 @@ def rigid_pair_scale(fixed, moving, n_pairs: int = 20) -> float:
     B = np.asarray(moving, float)
     if A.shape[1:] != B.shape[1:]:
         raise FactorcapError(f"rigid_pair_scale needs the same points in both clips, got {A.shape} and {B.shape}")
-    pa, cva, meda = rigid_pairs(A)
-    pb, cvb, medb = rigid_pairs(B)
+    pa, cva, meda = rigid_pairs(A, max_frames=120)
+    pb, cvb, medb = rigid_pairs(B, max_frames=120)
     ka = {tuple(p): (c, m) for p, c, m in zip(pa.tolist(), cva, meda)}
     both = [(max(ka[tuple(p)][0], c), ka[tuple(p)][1] / m) for p, c, m in zip(pb.tolist(), cvb, medb)
             if tuple(p) in ka and m > 0]
@@ -272,8 +275,12 @@ def _boundary_points(fixed, moving, offset, window, extrapolate):
 
 def _is_mirrored(fixed, moving, labels, src, dst) -> bool:
     """True when ``moving`` is a mirror image of ``fixed`` (handedness signs, else residuals)."""
-    ha = handedness_score(labels, fixed.select(labels).points)
-    hb = handedness_score(labels, moving.select(labels).points)
+    def sub(m):
+        P = m.select(labels).points
+        return P[np.linspace(0, len(P) - 1, min(len(P), 60)).astype(int)]
+
+    ha = handedness_score(labels, sub(fixed))
+    hb = handedness_score(labels, sub(moving))
     if ha is not None and hb is not None and min(abs(ha), abs(hb)) > 0.2:
         return ha * hb < 0
     Tp = robust_similarity(src, dst)
@@ -330,8 +337,8 @@ def align_boundary(fixed: Motion, moving: Motion, *, offset: float = 1.0, window
     A = fixed.select(use).points
     B = moving.select(use).points
     src, dst = _boundary_points(A, B, offset, window, extrapolate)
+    mirror_guess = detect_mirror and not up_only and _is_mirrored(fixed, moving, use, src, dst)
     if scale == "auto":
-        mirror_guess = detect_mirror and not up_only and _is_mirrored(fixed, moving, use, src, dst)
         Tb = robust_similarity(src, dst, allow_reflection=mirror_guess, robust=robust)
         spread = float(np.sqrt(np.nanmean(np.sum((dst - np.nanmean(dst, 0)) ** 2, 1))))
         rms_b = float(np.sqrt(np.nanmean(Tb.residuals(src, dst) ** 2)))
@@ -356,7 +363,7 @@ def align_boundary(fixed: Motion, moving: Motion, *, offset: float = 1.0, window
     res = float(np.sqrt(np.nanmean(T.residuals(src, dst) ** 2)))
     details = {"n_correspondences": int(np.isfinite(src).all(1).sum()), "rms_proper": res}
     mirrored = False
-    if detect_mirror and not up_only and _is_mirrored(fixed, moving, use, src, dst):
+    if mirror_guess:
         Tm = robust_similarity(src, dst, scale=s_fixed, allow_reflection=True, robust=robust)
         res_m = float(np.sqrt(np.nanmean(Tm.residuals(src, dst) ** 2)))
         details["rms_reflected"] = res_m

@@ -91,7 +91,7 @@ def hermite_bridge(first, second, n: int, window: int = 2, keep_lengths: bool = 
 
 
 def _keep_lengths(X, a, b, max_cv, n_iter):
-    pairs, cv, _ = rigid_pairs(np.concatenate([a, b]))
+    pairs, cv, _ = rigid_pairs(np.concatenate([a[-240:], b[:240]]), max_frames=120)
     pairs = pairs[cv < max_cv]
     if pairs.size == 0:
         return X
@@ -104,16 +104,17 @@ def _keep_lengths(X, a, b, max_cv, n_iter):
     target = (1 - f) * la + f * lb  # (n, n_pairs)
     X0 = X
     X = X.copy()
+    inc = np.zeros((X.shape[1], len(i)))
+    inc[i, np.arange(len(i))] = 1.0
+    inc[j, np.arange(len(i))] = -1.0
     count = np.bincount(np.concatenate([i, j]), minlength=X.shape[1]).astype(float)
     count = np.maximum(count, 1.0)[None, :, None]
     for _ in range(n_iter):
         d = X[:, j] - X[:, i]
         L = np.linalg.norm(d, axis=2)
         corr = ((L - target) / np.where(L > 0, L, 1))[..., None] * d * 0.5
-        delta = np.zeros_like(X)
-        np.add.at(delta, (slice(None), i), corr)
-        np.add.at(delta, (slice(None), j), -corr)
-        X = X + np.nan_to_num(delta) / count
+        delta = np.matmul(np.nan_to_num(corr).transpose(0, 2, 1), inc.T).transpose(0, 2, 1)
+        X = X + delta / count
     # fade the correction in and out (zero value and slope at both seams: no jerk spike)
     w = np.sin(np.pi * f) ** 2
     C = gaussian_filter1d(np.nan_to_num(X - X0), sigma=max(1.0, X.shape[0] / 8), axis=0, mode="nearest")

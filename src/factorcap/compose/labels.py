@@ -1,0 +1,122 @@
+"""Label mapping between motions whose points carry different names (paper section 4: "If the number
+of recovered feature points is mutually different between two recovered motions ...").
+
+A label is mapped to a canonical name in three steps: a user mapping (file or dict) wins; else the
+subject prefix is stripped (``Male:LFHD`` -> ``LFHD``, :func:`factorcap.markersets.strip_prefix`);
+else an alias table of common sets renames it (Plug-in Gait ``LASI`` and the CMU/HDM05 ``LFWT`` are the
+same landmark; OpenPose ``LShoulder`` is ``LSHO`` ...). Matching is case-insensitive.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import tomllib
+from pathlib import Path
+
+from ..errors import FactorcapError, InputError
+from ..markersets import strip_prefix
+from ..motion import Motion
+
+__all__ = ["ALIASES", "canonical_label", "read_label_mapping", "map_labels", "common_labels"]
+
+# alias -> canonical (canonical names follow the CMU/HDM05 41-marker set where it has the landmark)
+ALIASES = {
+    # Plug-in Gait pelvis names
+    "LASI": "LFWT", "RASI": "RFWT", "LPSI": "LBWT", "RPSI": "RBWT",
+    "L.ASIS": "LFWT", "R.ASIS": "RFWT", "L.PSIS": "LBWT", "R.PSIS": "RBWT",
+    "LTIB": "LSHN", "RTIB": "RSHN", "LWRA": "LWRA", "RWRA": "RWRA",
+    # OpenPose / COCO keypoints onto the nearest marker
+    "LShoulder": "LSHO", "RShoulder": "RSHO", "LElbow": "LELB", "RElbow": "RELB",
+    "LWrist": "LWRA", "RWrist": "RWRA", "LKnee": "LKNE", "RKnee": "RKNE",
+    "LAnkle": "LANK", "RAnkle": "RANK", "LHeel": "LHEE", "RHeel": "RHEE",
+    "LBigToe": "LTOE", "RBigToe": "RTOE", "LSmallToe": "LMT5", "RSmallToe": "RMT5",
+    "left_shoulder": "LSHO", "right_shoulder": "RSHO", "left_elbow": "LELB", "right_elbow": "RELB",
+    "left_wrist": "LWRA", "right_wrist": "RWRA", "left_knee": "LKNE", "right_knee": "RKNE",
+    "left_ankle": "LANK", "right_ankle": "RANK",
+    # OpenCap / OpenSim style
+    "r_shoulder": "RSHO", "L_shoulder": "LSHO", "r_knee": "RKNE", "L_knee": "LKNE",
+    "r_ankle": "RANK", "L_ankle": "LANK", "r_calc": "RHEE", "L_calc": "LHEE",
+    "r_toe": "RTOE", "L_toe": "LTOE", "r_5meta": "RMT5", "L_5meta": "LMT5",
+    "r_ASIS": "RFWT", "L_ASIS": "LFWT", "r_PSIS": "RBWT", "L_PSIS": "LBWT",
+    "C7_study": "C7", "r_shoulder_study": "RSHO", "L_shoulder_study": "LSHO",
+}
+_ALIASES_CI = {k.lower(): v for k, v in ALIASES.items()}
+
+
+def canonical_label(label: str, mapping: dict | None = None) -> str:
+    """Canonical name of ``label`` (user mapping, then prefix stripping, then :data:`ALIASES`)."""
+    if mapping and label in mapping:
+        return str(mapping[label])
+    core = strip_prefix(label)
+    if mapping and core in mapping:
+        return str(mapping[core])
+    return _ALIASES_CI.get(core.lower(), core)
+
+
+def read_label_mapping(path) -> dict[str, str]:
+    """Read a user mapping ``old -> new`` from TOML (``[labels]`` table or top level), JSON (object)
+    or CSV (two columns ``from,to``, optional header ``from,to``)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as e:
+        raise InputError(f"cannot read label mapping: {e.strerror}", path) from None
+    try:
+        if path.suffix.lower() == ".toml":
+            data = tomllib.loads(text)
+            data = data.get("labels", data)
+        elif path.suffix.lower() == ".json":
+            data = json.loads(text)
+        elif path.suffix.lower() in (".csv", ".txt"):
+            rows = [r for r in csv.reader(text.splitlines()) if r and not r[0].startswith("#")]
+            if rows and [c.strip().lower() for c in rows[0][:2]] == ["from", "to"]:
+                rows = rows[1:]
+            bad = [r for r in rows if len(r) != 2]
+            if bad:
+                raise InputError(f"each line must be 'from,to'; got {','.join(bad[0])!r}", path)
+            data = {a.strip(): b.strip() for a, b in rows}
+        else:
+            raise InputError("label mapping must be .toml, .json or .csv", path)
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
+        raise InputError(f"label mapping is not valid: {e}", path) from None
+    if not isinstance(data, dict) or not all(isinstance(v, str) for v in data.values()):
+        raise InputError("label mapping must map each old label to a new label (strings)", path)
+    return {str(k): v for k, v in data.items()}
+
+
+def map_labels(motion: Motion, mapping: dict | None = None) -> Motion:
+    """``motion`` with canonical labels; a clash (two labels mapping to one name) is an error."""
+    new = [canonical_label(x, mapping) for x in motion.labels]
+    seen = {}
+    for old, n in zip(motion.labels, new):
+        if n in seen:
+            raise FactorcapError(f"labels {seen[n]!r} and {old!r} both map to {n!r}; give a label "
+                                 "mapping file that keeps them apart")
+        seen[n] = old
+    out = motion.with_points(motion.points.copy(), labels=new)
+    out.metadata["label_map"] = {o: n for o, n in zip(motion.labels, new) if o != n}
+    return out
+
+
+def common_labels(motions, mapping: dict | None = None, min_common: int = 3) -> list[Motion]:
+    """Map every motion's labels and keep the labels they all share, in the first motion's order.
+
+    Raises
+    ------
+    FactorcapError
+        When fewer than ``min_common`` labels are shared (naming the two label sets).
+    """
+    mapped = [map_labels(m, mapping) for m in motions]
+    shared = set(mapped[0].labels)
+    for m in mapped[1:]:
+        shared &= set(m.labels)
+    order = [x for x in mapped[0].labels if x in shared]
+    if len(order) < min_common:
+        a = ", ".join(mapped[0].labels[:6])
+        b = ", ".join(next((m.labels[:6] for m in mapped[1:] if len(shared & set(m.labels)) < min_common),
+                           mapped[-1].labels[:6]))
+        raise FactorcapError(
+            f"the motions share {len(order)} labels (need {min_common}); e.g. [{a}] vs [{b}]; "
+            "give a label mapping file (--map) that renames them to common names")
+    return [m.select(order) for m in mapped]
