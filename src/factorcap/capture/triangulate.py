@@ -58,41 +58,65 @@ def undistort_pixels(xy, camera, iterations: int = 8) -> np.ndarray:
     return np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], axis=-1)
 
 
+_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
+def _solve_sym3(n, b):
+    """Solve batched symmetric 3 x 3 systems by Cramer's rule.
+
+    ``n`` is a dict {(i, j): (N,)} of the upper triangle, ``b`` (N, 3). Returns x (N, 3) and det (N,).
+    """
+    a, bb, c = n[0, 0], n[0, 1], n[0, 2]
+    d, e, f = n[1, 1], n[1, 2], n[2, 2]
+    c00, c01, c02 = d * f - e * e, c * e - bb * f, bb * e - c * d
+    c11, c12, c22 = a * f - c * c, bb * c - a * e, a * d - bb * bb
+    det = a * c00 + bb * c01 + c * c02
+    ds = np.where(np.abs(det) > 0, det, 1.0)
+    x0 = (c00 * b[:, 0] + c01 * b[:, 1] + c02 * b[:, 2]) / ds
+    x1 = (c01 * b[:, 0] + c11 * b[:, 1] + c12 * b[:, 2]) / ds
+    x2 = (c02 * b[:, 0] + c12 * b[:, 1] + c22 * b[:, 2]) / ds
+    return np.stack([x0, x1, x2], axis=1), det
+
+
 def _dlt(P, xy, w):
     """Inhomogeneous weighted DLT. P (F,3,4), xy (F,N,2) finite, w (F,N) -> X (N,3), ok (N,)."""
-    r1 = xy[..., 0, None] * P[:, None, 2] - P[:, None, 0]  # (F, N, 4)
-    r2 = xy[..., 1, None] * P[:, None, 2] - P[:, None, 1]
-    # normalise each row so the DLT weighs cameras equally whatever their scale
-    n1 = np.linalg.norm(r1[..., :3], axis=-1, keepdims=True)
-    n2 = np.linalg.norm(r2[..., :3], axis=-1, keepdims=True)
-    r1 = r1 / np.where(n1 > 0, n1, 1.0)
-    r2 = r2 / np.where(n2 > 0, n2, 1.0)
-    A = np.einsum("fn,fni,fnj->nij", w, r1, r1) + np.einsum("fn,fni,fnj->nij", w, r2, r2)
-    N = A[:, :3, :3]
-    b = -A[:, :3, 3]
-    det = np.linalg.det(N)
-    scale = np.einsum("nii->n", N) ** 3
+    F, N = w.shape
+    n = {k: np.zeros(N) for k in _PAIRS}
+    b = np.zeros((N, 3))
+    for f in range(F):
+        for a in range(2):
+            r = xy[f, :, a, None] * P[f, 2] - P[f, a]  # (N, 4)
+            # normalise each row so the DLT weighs cameras equally whatever their scale
+            wr = w[f] / np.maximum(np.einsum("ni,ni->n", r[:, :3], r[:, :3]), 1e-300)
+            for i, j in _PAIRS:
+                n[i, j] += wr * r[:, i] * r[:, j]
+            b -= (wr * r[:, 3])[:, None] * r[:, :3]
+    X, det = _solve_sym3(n, b)
+    scale = (n[0, 0] + n[1, 1] + n[2, 2]) ** 3
     ok = np.abs(det) > 1e-12 * np.where(scale > 0, scale, 1.0)
-    N = np.where(ok[:, None, None], N, np.eye(3))
-    X = np.linalg.solve(N, b[..., None])[..., 0]
     return X, ok
 
 
 def _gauss_newton(P, xy, w, X, steps):
     """Gauss-Newton on the weighted reprojection error, batched. Returns refined X (N, 3)."""
+    F, N = w.shape
     for _ in range(steps):
-        Xh = np.concatenate([X, np.ones((X.shape[0], 1))], axis=1)
-        c = np.einsum("fij,nj->fni", P, Xh)  # (F, N, 3) homogeneous image points
-        z = c[..., 2]
-        zs = np.where(np.abs(z) > 1e-12, z, 1e-12)
-        u = c[..., :2] / zs[..., None]
-        e = (u - xy) * (w > 0)[..., None]  # (F, N, 2)
-        # d(u)/dX = (P_row(0..1)[:3] - u * P_row2[:3]) / z
-        J = (P[:, None, :2, :3] - u[..., None] * P[:, None, 2:3, :3]) / zs[..., None, None]
-        JtJ = np.einsum("fn,fnai,fnaj->nij", w, J, J)
-        Jte = np.einsum("fn,fnai,fna->ni", w, J, e)
-        lam = 1e-9 * np.einsum("nii->n", JtJ)[:, None, None] * np.eye(3)
-        dX = np.linalg.solve(JtJ + lam + 1e-300 * np.eye(3), Jte[..., None])[..., 0]
+        n = {k: np.zeros(N) for k in _PAIRS}
+        g = np.zeros((N, 3))
+        for f in range(F):
+            c = X @ P[f, :, :3].T + P[f, :, 3]  # (N, 3)
+            z = np.where(np.abs(c[:, 2]) > 1e-12, c[:, 2], 1e-12)
+            for a in range(2):
+                u = c[:, a] / z
+                e = (u - xy[f, :, a]) * (w[f] > 0)
+                J = (P[f, a, :3] - u[:, None] * P[f, 2, :3]) / z[:, None]  # d u / d X, (N, 3)
+                for i, j in _PAIRS:
+                    n[i, j] += w[f] * J[:, i] * J[:, j]
+                g += (w[f] * e)[:, None] * J
+        tr = n[0, 0] + n[1, 1] + n[2, 2]
+        for i in range(3):
+            n[i, i] = n[i, i] + 1e-9 * tr + 1e-300
+        dX, _ = _solve_sym3(n, g)
         X = X - np.where(np.isfinite(dX), dX, 0.0)
     return X
 
@@ -102,8 +126,7 @@ def reprojection_errors(P, xy, X) -> np.ndarray:
 
     Returns (F, N); NaN where ``xy`` or ``X`` is NaN or the point is behind the camera.
     """
-    Xh = np.concatenate([X, np.ones((X.shape[0], 1))], axis=1)
-    c = np.einsum("fij,nj->fni", P, Xh)
+    c = np.einsum("fij,nj->fni", P[:, :, :3], X) + P[:, None, :, 3]
     with np.errstate(divide="ignore", invalid="ignore"):
         u = c[..., :2] / c[..., 2:3]
         r = np.hypot(u[..., 0] - xy[..., 0], u[..., 1] - xy[..., 1])
