@@ -10,6 +10,7 @@ same landmark; OpenPose ``LShoulder`` is ``LSHO`` ...). Matching is case-insensi
 from __future__ import annotations
 
 import csv
+import re
 import json
 import tomllib
 from pathlib import Path
@@ -111,7 +112,8 @@ def common_labels(motions, mapping: dict | None = None, min_common: int = 3) -> 
     shared = set(mapped[0].labels)
     for m in mapped[1:]:
         shared &= set(m.labels)
-    order = [x for x in mapped[0].labels if x in shared]
+    # unlabelled points (C3D "*0", "*1" ...) are not the same landmark across takes
+    order = [x for x in mapped[0].labels if x in shared and not re.match(r"^\*\d+$", x)]
     if len(order) < min_common:
         a = ", ".join(mapped[0].labels[:6])
         b = ", ".join(next((m.labels[:6] for m in mapped[1:] if len(shared & set(m.labels)) < min_common),

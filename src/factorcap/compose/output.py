@@ -1,0 +1,59 @@
+"""Writing a composed motion: the motion file plus its per-frame provenance (CSV column, JSON file).
+
+``.c3d`` and ``.trc`` go through :func:`factorcap.io.write_motion`; ``.csv`` is the wide layout of
+:mod:`factorcap.io.motion_csv` with two more columns after ``time``: ``segment`` (the primitive or
+transition each frame came from) and ``source_frame`` (-1 in transitions). Beside every output a JSON
+side file ``<stem>.provenance.json`` holds the whole record. All writes are atomic.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..io import write_motion
+from ..io._atomic import atomic_text
+from .compose import ComposedMotion
+
+__all__ = ["write_composed", "provenance_path"]
+
+
+def provenance_path(path) -> Path:
+    """The JSON side file of output ``path``: ``out.c3d`` -> ``out.provenance.json``."""
+    path = Path(path)
+    return path.with_name(path.stem + ".provenance.json")
+
+
+def _fmt(v: float) -> str:
+    return "" if not np.isfinite(v) else f"{v:.6g}"
+
+
+def write_composed(composed: ComposedMotion, path) -> tuple[Path, Path]:
+    """Write ``composed`` to ``path`` (.c3d, .trc or .csv) and its provenance JSON side file.
+
+    Returns
+    -------
+    (motion_path, provenance_path)
+    """
+    path = Path(path)
+    m = composed.motion
+    if path.suffix.lower() == ".csv":
+        names = composed.frame_labels
+        with atomic_text(path, newline="") as fh:
+            fh.write(f"# factorcap motion: units={m.units} rate={m.rate:g} up_axis={m.up_axis}\n")
+            w = csv.writer(fh)
+            w.writerow(["frame", "time", "segment", "source_frame"]
+                       + [f"{lab}_{c}" for lab in m.labels for c in "xyz"])
+            flat = m.points.reshape(m.n_frames, -1)
+            for f in range(m.n_frames):
+                w.writerow([f, f"{f / m.rate:.6g}", names[f], int(composed.source_frame[f])]
+                           + [_fmt(v) for v in flat[f]])
+    else:
+        write_motion(m, path)
+    side = provenance_path(path)
+    with atomic_text(side) as fh:
+        json.dump(composed.provenance(), fh, indent=1)
+    return path, side

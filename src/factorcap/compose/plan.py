@@ -1,0 +1,141 @@
+"""Composition plans (TOML): which primitives, in which order, cut how, placed where, joined how.
+
+Example::
+
+    [[primitive]]
+    name = "stand_up"          # a primitive of the library ...
+    frames = "30:110"          # optional cut, Python slice semantics (stop exclusive)
+    transition = "hermite"     # into the next primitive: hermite | linear | crossfade | none
+    length = 12                # frames, or "auto" (transition frames chosen automatically)
+
+    [[primitive]]
+    file = "raise_hand.c3d"    # ... or a motion file (relative to the plan's folder)
+    frames = ["0:40", "50:59"] # several pieces, in order, not overlapping
+    turn = 90                  # degrees about the up axis
+    move = [0.5, 0.0, 0.0]     # along the floor, output units
+    repeat = 2
+
+The plan is only read here; :func:`factorcap.compose.connect` does the work.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import InputError
+from ..motion import Motion
+from .compose import ComposedMotion, Placement, connect
+from .transitions import TRANSITIONS
+
+__all__ = ["PlanItem", "read_plan", "run_plan", "parse_range"]
+
+_KEYS = {"name", "file", "frames", "transition", "length", "turn", "move", "repeat"}
+
+
+@dataclass(frozen=True)
+class PlanItem:
+    """One ``[[primitive]]`` of a plan."""
+
+    source: str
+    is_file: bool
+    ranges: tuple
+    transition: str = "hermite"
+    length: int | str | None = None
+    placement: Placement = Placement()
+    repeat: int = 1
+
+
+def parse_range(text: str, where: str = "frames") -> tuple[int, int]:
+    """``"A:B"`` -> ``(A, B)``; errors for anything else or an empty range."""
+    try:
+        a, b = str(text).split(":")
+        a, b = int(a), int(b)
+    except ValueError:
+        raise InputError(f"{where}: frame range must be 'A:B' with integers, got {text!r}") from None
+    if a < 0 or b <= a:
+        raise InputError(f"{where}: frame range {a}:{b} is empty or negative (need 0 <= A < B)")
+    return a, b
+
+
+def read_plan(path) -> list[PlanItem]:
+    """Parse and check a plan file (missing keys, bad ranges, overlapping ranges, unknown keys)."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise InputError(f"cannot read plan: {e.strerror}", path) from None
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"plan is not valid TOML: {e}", path) from None
+    raw = data.get("primitive")
+    if not isinstance(raw, list) or not raw:
+        raise InputError("plan needs at least one [[primitive]] table", path)
+    items = []
+    for k, p in enumerate(raw, 1):
+        where = f"primitive {k}"
+        unknown = set(p) - _KEYS
+        if unknown:
+            raise InputError(f"{where}: unknown keys {', '.join(sorted(unknown))}; allowed: "
+                             f"{', '.join(sorted(_KEYS))}", path)
+        if ("name" in p) == ("file" in p):
+            raise InputError(f"{where}: give exactly one of 'name' (library) or 'file'", path)
+        fr = p.get("frames")
+        texts = [] if fr is None else ([fr] if isinstance(fr, str) else list(fr))
+        try:
+            ranges = tuple(parse_range(t, where) for t in texts)
+        except InputError as e:
+            raise InputError(str(e), path) from None
+        srt = sorted(ranges)
+        for (a0, b0), (a1, b1) in zip(srt, srt[1:]):
+            if a1 < b0:
+                raise InputError(f"{where}: frame ranges {a0}:{b0} and {a1}:{b1} overlap", path)
+        tr = p.get("transition", "hermite")
+        if tr not in TRANSITIONS:
+            raise InputError(f"{where}: transition must be one of {', '.join(TRANSITIONS)}, got {tr!r}",
+                             path)
+        length = p.get("length")
+        if length is not None and length != "auto" and (not isinstance(length, int) or length < 0):
+            raise InputError(f"{where}: length must be a number of frames >= 0 or \"auto\"", path)
+        rep = p.get("repeat", 1)
+        if not isinstance(rep, int) or rep < 1:
+            raise InputError(f"{where}: repeat must be an integer >= 1, got {rep!r}", path)
+        move = p.get("move", (0.0, 0.0, 0.0))
+        if len(move) != 3:
+            raise InputError(f"{where}: move must be three numbers [x, y, z]", path)
+        src = p.get("name") or str((path.parent / p["file"]).resolve())
+        items.append(PlanItem(src, "file" in p, ranges, tr, length,
+                              Placement(float(p.get("turn", 0.0)), tuple(float(x) for x in move)), rep))
+    return items
+
+
+def run_plan(items, load_primitive, label_map=None, resample_rates=False,
+             up_only=False) -> ComposedMotion:
+    """Compose the plan ``items``; ``load_primitive(item) -> Motion`` resolves names and files.
+
+    Each range of an item (or the whole motion) becomes one primitive; ``repeat`` repeats the item;
+    placements apply to the item's first piece; the item's transition joins it to what follows.
+    """
+    motions, names, trans, lens, places = [], [], [], [], []
+    auto = False
+    for item in items:
+        m: Motion = load_primitive(item)
+        label = Path(item.source).stem if item.is_file else item.source
+        ranges = item.ranges or ((0, m.n_frames),)
+        for a, b in ranges:
+            if b > m.n_frames:
+                raise InputError(f"frame range {a}:{b} is outside the {m.n_frames} frames of "
+                                 f"{label!r}", item.source if item.is_file else None)
+        for r in range(item.repeat):
+            for k, (a, b) in enumerate(ranges):
+                piece = m.frames(a, b)
+                piece.metadata["source_start"] = a
+                motions.append(piece)
+                names.append(f"{label}[{a}:{b}]" + (f"#{r + 1}" if item.repeat > 1 else ""))
+                places.append(item.placement if (k == 0 and r == 0) else None)
+                trans.append(item.transition)
+                lens.append(None if item.length == "auto" else item.length)
+                auto = auto or item.length == "auto"
+    return connect(motions, trans[:-1], lens[:-1], names=names, placements=places,
+                   label_map=label_map, resample_rates=resample_rates, up_only=up_only,
+                   auto_window=int(round(0.25 * motions[0].rate)) if auto else None)
