@@ -1,0 +1,118 @@
+"""Gap filling and transitions against the removed ground truth of real recordings."""
+
+import numpy as np
+import pytest
+
+from conftest import data_path
+from factorcap.compose.gaps import fill_gaps, find_gaps
+from factorcap.compose.transitions import best_transition, crossfade, hermite_bridge, linear_bridge
+from factorcap.errors import FactorcapError
+from factorcap.io import read_motion
+
+
+@pytest.fixture(scope="module")
+def hdm():
+    m = read_motion(data_path("cmu_hdm05/hdm05_bd_05-01_01.c3d"))
+    return m.select([x for x in m.labels if not x.startswith("*")]).frames(0, 2400)
+
+
+@pytest.fixture(scope="module")
+def cmu():
+    return read_motion(data_path("cmu_hdm05/cmu_135_02_karate_empi.c3d")).frames(0, 2400)
+
+
+def test_find_gaps():
+    m = np.zeros((10, 2), bool)
+    m[2:5, 0] = True
+    m[8:, 1] = True
+    assert [(g.point, g.start, g.stop) for g in find_gaps(m)] == [(0, 2, 5), (1, 8, 10)]
+
+
+def test_bad_method(hdm):
+    with pytest.raises(FactorcapError, match="method must be one of"):
+        fill_gaps(hdm, "magic")
+
+
+def test_every_filled_sample_reported(hdm):
+    P = hdm.points.copy()
+    P[100:105, 3] = np.nan
+    P[300:500, [5, 9]] = np.nan
+    P[:10, 7] = np.nan  # touches the edge: reported, not filled
+    out, rep = fill_gaps(hdm.with_points(P))
+    assert rep.n_filled == 5 + 400
+    assert np.array_equal(rep.filled, np.isnan(P[..., 0]) & ~np.isnan(out.points[..., 0]))
+    methods = {(g["label"], g["method"]) for g in rep.gaps}
+    assert (hdm.labels[3], "spline") in methods and (hdm.labels[7], "unfilled") in methods
+    assert out.metadata["fill"]["n_filled_samples"] == 405
+    assert np.isnan(out.points[:10, 7]).all()
+
+
+@pytest.mark.parametrize("name,length,limit", [("hdm", 60, 5), ("hdm", 120, 12), ("cmu", 240, 20)])
+def test_fill_accuracy(request, name, length, limit):
+    """5 markers removed at once; mean error against the removed truth (targets 5 / 12 / 20 mm)."""
+    m = request.getfixturevalue(name)
+    rng = np.random.default_rng(length)
+    errs = []
+    for _ in range(4):
+        pts = rng.choice(m.n_points, 5, replace=False)
+        s = int(rng.integers(50, m.n_frames - length - 50))
+        P = m.points.copy()
+        P[s:s + length, pts] = np.nan
+        out, _ = fill_gaps(m.with_points(P))
+        errs.append(np.nanmean(np.linalg.norm(out.points[s:s + length, pts] - m.points[s:s + length, pts],
+                                              axis=-1)))
+    assert np.mean(errs) <= limit
+
+
+def test_linear_bridge_is_the_paper_formula():
+    a = np.zeros((3, 2, 3))
+    b = np.ones((3, 2, 3)) * 4.0
+    br = linear_bridge(a, b, 3)
+    np.testing.assert_allclose(br[:, 0, 0], [1.0, 2.0, 3.0])
+
+
+def test_hermite_matches_velocity_at_seams():
+    t = np.arange(40.0)
+    X = np.stack([np.sin(t / 7)[:, None] * np.ones((1, 3))] * 2, axis=1)  # (40, 2, 3)
+    br = hermite_bridge(X[:15], X[25:], 10, keep_lengths=False)
+    full = np.concatenate([X[:15], br, X[25:]])
+    v = np.diff(full[:, 0, 0])
+    assert np.abs(np.diff(v)).max() < 0.05  # no kink
+    assert np.abs(br - X[15:25]).max() < 0.01
+
+
+@pytest.mark.parametrize("n,limit", [(15, 2.0), (30, 10.0)])
+def test_transition_rebuilds_removed_frames(hdm, n, limit):
+    """Cut a real recording, remove n frames, rebuild: error, seam acceleration and jerk."""
+    P = hdm.points
+    errs, acc, jerk = [], [], []
+    for k in range(300, 2100, 300):
+        A, B, truth = P[k - 120:k], P[k + n:k + n + 120], P[k:k + n]
+        br = hermite_bridge(A, B, n)
+        errs.append(np.nanmean(np.linalg.norm(br - truth, axis=-1)))
+        full, orig = np.concatenate([A, br, B]), np.concatenate([A, truth, B])
+        for d, out in ((2, acc), (3, jerk)):
+            got = np.linalg.norm(np.diff(full, d, axis=0), axis=-1)[116:122 + n].max()
+            own = np.linalg.norm(np.diff(orig, d, axis=0), axis=-1).max()
+            out.append(got / own)
+        lin = linear_bridge(A, B, n)
+        assert errs[-1] < np.nanmean(np.linalg.norm(lin - truth, axis=-1)) + 0.5
+    assert np.mean(errs) <= limit
+    assert np.mean(acc) <= 1.3 and np.mean(jerk) <= 1.3
+
+
+def test_crossfade_ends():
+    a = np.zeros((10, 1, 3))
+    b = np.ones((10, 1, 3))
+    c = crossfade(a, b)
+    assert c[0, 0, 0] < 0.05 and c[-1, 0, 0] > 0.95 and np.all(np.diff(c[:, 0, 0]) > 0)
+    with pytest.raises(FactorcapError, match="equal length"):
+        crossfade(a, b[:5])
+
+
+def test_best_transition_finds_the_matching_frame(hdm):
+    P = hdm.points
+    A = P[0:400]
+    B = P[380:800]  # B[0] is A[380]: the best pair is (i, j) with A[i] == B[j]
+    i, j, cost = best_transition(A, B, 40, 40, up=[0, 0, 1])
+    assert i - j == 380 and cost < 1e-6
