@@ -107,7 +107,7 @@ def test_cli_connect_compose_and_outputs(cmu, tmp_path, capsys):
     assert main(["library", "add", str(a), "--name", "first", "--frames", "0:200", "--library", str(lib)]) == 0
     plan = tmp_path / "plan.toml"
     plan.write_text(f'[[primitive]]\nname = "first"\nlength = 10\n[[primitive]]\nfile = "b.c3d"\n'
-                    f'frames = "0:100"\nturn = 45\nrepeat = 2\n')
+                    f'frames = "0:100"\nturn = 45\nrepeat = 2\nlength = 12\n')
     assert main(["compose", str(plan), "-o", str(tmp_path / "c.c3d"), "--library", str(lib)]) == 0
     assert read_motion(tmp_path / "c.c3d").n_frames == 200 + 10 + 100 + 12 + 100
     plan.write_text('[[primitive]]\nname = "nope"\n')

@@ -91,6 +91,13 @@ def resample(motion: Motion, rate: float) -> Motion:
     return res
 
 
+def _peak_speed(P) -> float:
+    """Largest per-frame displacement of any point, in the motion's units."""
+    with np.errstate(invalid="ignore"):
+        v = np.linalg.norm(np.diff(P, axis=0), axis=-1)
+    return float(np.nanmax(v)) if np.isfinite(v).any() else 0.0
+
+
 def _place(points, up, placement):
     if placement is None or (placement.turn == 0 and not np.any(placement.move)):
         return points
@@ -105,7 +112,8 @@ def _place(points, up, placement):
 
 def connect(motions, transition: str = "hermite", length=None, *, names=None, placements=None,
             label_map: dict | None = None, resample_rates: bool = False, up_only: bool = False,
-            auto_window: int | None = None, align: bool = True) -> ComposedMotion:
+            auto_window: int | None = None, align: bool = True,
+            floor: bool = True) -> ComposedMotion:
     """Connect primitives one after another (paper section 4).
 
     Parameters
@@ -116,7 +124,8 @@ def connect(motions, transition: str = "hermite", length=None, *, names=None, pl
         Per seam (one value for all, or ``len(motions) - 1`` values). "linear" is the paper's linear
         interpolation; "crossfade" blends over an overlap of ``length`` frames.
     length : int or list of int, optional
-        Transition frames per seam (default 10% of a second... i.e. ``round(0.1 * rate)``, at least 1).
+        Transition frames per seam. Default: automatic, from 0.1 s lengthened (up to 1 s) until no
+        point moves faster in the bridge than anywhere in the two motions.
     names : list of str, optional
         Primitive names for the record (default ``p0, p1, ...``).
     placements : list of Placement or None, optional
@@ -132,6 +141,9 @@ def connect(motions, transition: str = "hermite", length=None, *, names=None, pl
         each pair (:func:`factorcap.compose.transitions.best_transition`).
     align : bool
         Fit a similarity at each seam (False: the primitives already share a frame and units).
+    floor : bool
+        Keep the feet on the floor: after alignment, move each primitive along the up axis so that
+        its lowest point at the seam (median over 5 frames) is as high as the previous one's.
 
     Returns
     -------
@@ -188,6 +200,7 @@ def connect(motions, transition: str = "hermite", length=None, *, names=None, pl
         nxt_m = mapped[i]
         method = trans[i - 1]
         n = lens[i - 1]
+        auto_len = n is None and method in ("hermite", "linear")
         n = max(1, int(round(0.1 * rate))) if n is None else int(n)
         if n < 0:
             raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
@@ -210,6 +223,12 @@ def connect(motions, transition: str = "hermite", length=None, *, names=None, pl
         else:
             Bt = B[b0:].copy()
             info = {"transform_paper": np.eye(4).tolist(), "mirrored": False, "scale": 1.0}
+        if floor and align:
+            lo_a = np.nanmedian(np.nanmin(A[-5:] @ up, axis=1))
+            lo_b = np.nanmedian(np.nanmin(Bt[:5] @ up, axis=1))
+            if np.isfinite(lo_a) and np.isfinite(lo_b):
+                Bt = Bt + (lo_a - lo_b) * up
+                info["floor_shift"] = float(lo_a - lo_b)
         Bt = _place(Bt, up, placements[i])
         if method == "crossfade":
             n = int(min(n, len(A), len(Bt)))
@@ -223,7 +242,14 @@ def connect(motions, transition: str = "hermite", length=None, *, names=None, pl
             add_piece(A, "primitive", names[i - 1],
                       (starts[i - 1] + cur_start, starts[i - 1] + cur_start + len(A)), **cur_info)
             if method != "none" and n > 0:
-                br = linear_bridge(A, Bt, n) if method == "linear" else hermite_bridge(A, Bt, n)
+                bridge = linear_bridge if method == "linear" else hermite_bridge
+                br = bridge(A, Bt, n)
+                if auto_len:
+                    # lengthen (up to 1 s) until the bridge is no faster than the motions themselves
+                    own = max(_peak_speed(A), _peak_speed(Bt))
+                    while _peak_speed(np.concatenate([A[-2:], br, Bt[:2]])) > own and n < rate:
+                        n = int(min(rate, round(n * 1.5)))
+                        br = bridge(A, Bt, n)
                 add_piece(br, "transition", f"transition:{method}", method=method, length=n,
                           between=[names[i - 1], names[i]])
             cur, cur_start = Bt, b0
