@@ -98,27 +98,37 @@ def _dlt(P, xy, w):
 
 
 def _gauss_newton(P, xy, w, X, steps):
-    """Gauss-Newton on the weighted reprojection error, batched. Returns refined X (N, 3)."""
+    """Gauss-Newton on the weighted reprojection error, batched. Returns refined X (N, 3).
+
+    Written with 1-D arrays only (no tiny matrix products), which is what makes it fast in numpy.
+    """
     F, N = w.shape
+    obs = [(np.ascontiguousarray(xy[f, :, 0]), np.ascontiguousarray(xy[f, :, 1])) for f in range(F)]
+    wm = [np.where(w[f] > 0, w[f], 0.0) for f in range(F)]
+    x = [np.ascontiguousarray(X[:, i]) for i in range(3)]
     for _ in range(steps):
         n = {k: np.zeros(N) for k in _PAIRS}
-        g = np.zeros((N, 3))
+        g = [np.zeros(N) for _ in range(3)]
         for f in range(F):
-            c = X @ P[f, :, :3].T + P[f, :, 3]  # (N, 3)
-            z = np.where(np.abs(c[:, 2]) > 1e-12, c[:, 2], 1e-12)
+            Pf = P[f]
+            c = [Pf[r, 0] * x[0] + Pf[r, 1] * x[1] + Pf[r, 2] * x[2] + Pf[r, 3] for r in range(3)]
+            iz = 1.0 / np.where(np.abs(c[2]) > 1e-12, c[2], 1e-12)
             for a in range(2):
-                u = c[:, a] / z
-                e = (u - xy[f, :, a]) * (w[f] > 0)
-                J = (P[f, a, :3] - u[:, None] * P[f, 2, :3]) / z[:, None]  # d u / d X, (N, 3)
+                u = c[a] * iz
+                e = u - obs[f][a]
+                J = [(Pf[a, i] - u * Pf[2, i]) * iz for i in range(3)]
+                wJ = [wm[f] * Ji for Ji in J]
                 for i, j in _PAIRS:
-                    n[i, j] += w[f] * J[:, i] * J[:, j]
-                g += (w[f] * e)[:, None] * J
+                    n[i, j] += wJ[i] * J[j]
+                for i in range(3):
+                    g[i] += wJ[i] * e
         tr = n[0, 0] + n[1, 1] + n[2, 2]
         for i in range(3):
             n[i, i] = n[i, i] + 1e-9 * tr + 1e-300
-        dX, _ = _solve_sym3(n, g)
-        X = X - np.where(np.isfinite(dX), dX, 0.0)
-    return X
+        dX, _ = _solve_sym3(n, np.stack(g, axis=1))
+        dX = np.where(np.isfinite(dX), dX, 0.0)
+        x = [x[i] - dX[:, i] for i in range(3)]
+    return np.stack(x, axis=1)
 
 
 def reprojection_errors(P, xy, X) -> np.ndarray:
@@ -126,11 +136,14 @@ def reprojection_errors(P, xy, X) -> np.ndarray:
 
     Returns (F, N); NaN where ``xy`` or ``X`` is NaN or the point is behind the camera.
     """
-    c = np.einsum("fij,nj->fni", P[:, :, :3], X) + P[:, None, :, 3]
+    F = P.shape[0]
+    x = [X[:, i] for i in range(3)]
+    r = np.empty((F, X.shape[0]))
     with np.errstate(divide="ignore", invalid="ignore"):
-        u = c[..., :2] / c[..., 2:3]
-        r = np.hypot(u[..., 0] - xy[..., 0], u[..., 1] - xy[..., 1])
-    r[~(c[..., 2] > 0)] = np.nan
+        for f in range(F):
+            c = [P[f, k, 0] * x[0] + P[f, k, 1] * x[1] + P[f, k, 2] * x[2] + P[f, k, 3] for k in range(3)]
+            r[f] = np.hypot(c[0] / c[2] - xy[f, :, 0], c[1] / c[2] - xy[f, :, 1])
+            r[f][~(c[2] > 0)] = np.nan
     return r
 
 
