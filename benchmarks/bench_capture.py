@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from factorcap import Motion
-from factorcap.capture import measurement_matrix, recover
+from factorcap.capture import factorize, measurement_matrix, recover
 from factorcap.synth import make_scene
 
 
@@ -68,11 +68,15 @@ def case(name, motion, n_cameras, repeat):
     scene_aff = make_scene(motion, n_cameras, "weak-perspective", noise_px=1.0, seed=1)
     mm = measurement_matrix(scene_aff.tracks)
     t_bare, _ = _best(lambda: bare_rank3(mm.W), repeat)
+    t_fac, _ = _best(lambda: factorize(mm, robust=False), repeat)
     t_rec, _ = _best(lambda: recover(scene_aff.tracks), repeat)
     q = mm.W.shape[1]
     print(f"{name}: W is {mm.W.shape[0]} x {q}")
-    print(f"  bare numpy rank-3 step      {1000 * t_bare:9.1f} ms")
-    print(f"  factorcap recover (all)     {1000 * t_rec:9.1f} ms   ratio {t_rec / t_bare:5.2f}x bare")
+    print(f"  bare numpy rank-3 step (same W)          {1000 * t_bare:9.1f} ms")
+    print(f"  factorcap factorize (same W, metric)     {1000 * t_fac:9.1f} ms   "
+          f"ratio {t_fac / t_bare:5.2f}x bare")
+    print(f"  factorcap recover (tracks in: W, upgrade, handedness, placement, report)"
+          f" {1000 * t_rec:9.1f} ms   ratio {t_rec / t_bare:5.2f}x bare")
     scene_p = make_scene(motion, n_cameras, "perspective", noise_px=1.0, seed=1)
     t_ani = aniposelib_triangulate(scene_p)
     if t_ani is not None:

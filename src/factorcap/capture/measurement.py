@@ -90,11 +90,10 @@ def measurement_matrix(tracks: Tracks, min_cameras: int = 2) -> MeasurementMatri
     keep = count >= min_cameras
     cols = np.flatnonzero(keep)
     n_single = int(count[~keep].sum())
-    flat = xy.reshape(F, T * P, 2)
-    if keep.all():
-        W = np.concatenate([flat[:, :, 0], flat[:, :, 1]], axis=0)
-    else:
-        W = np.concatenate([flat[:, cols, 0], flat[:, cols, 1]], axis=0)
+    # (F, T, P, 2) -> (2, F, T*P) -> (2F, Q): rows x of every camera, then y (Eq. 1)
+    W = np.ascontiguousarray(np.moveaxis(xy, 3, 0)).reshape(2 * F, T * P)
+    if not keep.all():
+        W = W[:, cols]
     if tracks.confidence is not None:
         conf = tracks.confidence.reshape(F, T * P)
         w = np.where(np.isnan(conf), 0.0, np.clip(conf, 0.0, None))

@@ -52,7 +52,8 @@ def resolve_handedness(labels, points, up=None):
     resolved : bool
         False when the evidence is absent or too weak (|score| < 0.2).
     """
-    score = handedness_score(labels, points, fallback_up=up)
+    step = max(1, points.shape[0] // 500)  # a median over <= 500 evenly spaced frames suffices
+    score = handedness_score(labels, points[::step], fallback_up=up)
     if score is None or abs(score) < HANDEDNESS_MIN_SCORE:
         return False, score, False
     return score < 0, score, True
@@ -94,8 +95,9 @@ def world_frame(labels, points, up: np.ndarray, cam_axes: np.ndarray):
         ``"body"`` or ``"cameras"``.
     """
     R_up = _rotation_to(up / np.linalg.norm(up), np.array([0.0, 1.0, 0.0]))
-    p = points @ R_up.T
-    fwd = body_axes(labels, p)["forward"]
+    first = next((f for f in range(points.shape[0]) if np.isfinite(points[f]).all(axis=1).any()), 0)
+    head = points[first:first + 50] @ R_up.T  # the heading is taken at the start
+    fwd = body_axes(labels, head)["forward"]
     heading_from = "cameras"
     h = None
     if fwd is not None:
@@ -110,13 +112,11 @@ def world_frame(labels, points, up: np.ndarray, cam_axes: np.ndarray):
     ca, sa = np.cos(ang), np.sin(ang)
     R_h = np.array([[ca, 0, sa], [0, 1, 0], [-sa, 0, ca]])
     R = R_h @ R_up
-    p = points @ R.T
-    flat = p.reshape(-1, 3)
-    heights = flat[::max(1, len(flat) // 200_000), 1]
+    flat = points.reshape(-1, 3)
+    heights = flat[::max(1, len(flat) // 200_000)] @ R[1]
     heights = heights[np.isfinite(heights)]
     floor = np.percentile(heights, 0.5) if heights.size else 0.0
-    first = next((f for f in range(p.shape[0]) if np.isfinite(p[f]).all(axis=1).any()), 0)
-    centre = np.nanmean(p[first], axis=0)
+    centre = np.nanmean(points[first] @ R.T, axis=0)
     c = -np.array([centre[0], floor, centre[2]])
     return R, c, heading_from
 

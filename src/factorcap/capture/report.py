@@ -20,14 +20,6 @@ import numpy as np
 __all__ = ["build_report", "format_report"]
 
 
-def _rms(a, axis=None):
-    with np.errstate(invalid="ignore"):
-        n = np.sum(np.isfinite(a), axis=axis)
-        s = np.nansum(np.square(a), axis=axis)
-        out = np.sqrt(s / np.where(n > 0, n, 1))
-    return np.where(n > 0, out, np.nan)
-
-
 def _f(x):
     x = float(x)
     return None if not np.isfinite(x) else round(x, 6)
@@ -41,12 +33,16 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
     from .. import __version__
 
     F = mm.n_cameras
-    used = info["weights"] > 0
+    used = info["weights"] > 0  # (F, Q)
     rej = info["rejected"]
-    r_used = np.where(used, resid, np.nan)  # (F, Q)
     total_possible = tracks.n_cameras * tracks.n_frames * tracks.n_points
     n_obs = int(tracks.observed.sum())
     sv = info["singular_values"]
+    # squared reprojection errors of the observations used (0 elsewhere), and their counts
+    r2 = np.square(resid)
+    r2[~(used & np.isfinite(r2))] = 0.0
+    n_used = (used & np.isfinite(resid)).astype(np.float64)
+    cam_rms = np.sqrt(r2.sum(axis=1) / np.maximum(n_used.sum(axis=1), 1))
     cams = []
     for f, cam in enumerate(cameras):
         cams.append({
@@ -55,26 +51,22 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
             "image_down": [_f(v) for v in cam.image_down],
             "scale": _f(cam.scale),
             "rank3_rms_px": _f(info["rank3_rms_px"][f]),
-            "reprojection_rms_px": _f(_rms(r_used[f])),
+            "reprojection_rms_px": _f(cam_rms[f]) if n_used[f].any() else None,
             "n_observations": int(used[f].sum()),
             "n_rejected": int(rej[f].sum()),
         })
     P = mm.n_points
-    # squared error sums per (frame, point) over the cameras that were used
-    r2 = np.where(used, resid, 0.0)
-    np.square(r2, out=r2)
-    n_used = used.sum(axis=0)
     cells = mm.n_frames * P
     flat = mm.frame * P + mm.point
     grid_s = np.bincount(flat, weights=r2.sum(axis=0), minlength=cells).reshape(mm.n_frames, P)
-    grid_n = np.bincount(flat, weights=n_used, minlength=cells).reshape(mm.n_frames, P)
+    grid_n = np.bincount(flat, weights=n_used.sum(axis=0), minlength=cells).reshape(mm.n_frames, P)
     missing = motion.missing
     with np.errstate(invalid="ignore", divide="ignore"):
         point_rms = np.sqrt(grid_s.sum(axis=0) / grid_n.sum(axis=0))
         per_frame = np.sqrt(grid_s.sum(axis=1) / grid_n.sum(axis=1))
     per_point = [{"label": motion.labels[p], "reprojection_rms_px": _f(point_rms[p]),
                   "n_frames_missing": int(missing[:, p].sum())} for p in range(P)]
-    unsolved = int((~np.isfinite(mm.W[:F]) == False).sum() - used.sum() - rej.sum())  # noqa: E712
+    unsolved = int(np.sum(used & ~np.isfinite(resid)))
     warnings = []
     if not handedness["resolved"]:
         warnings.append("handedness unresolved: the labels give no left/right and front/back cues; "
@@ -101,13 +93,13 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
         "cameras": cams,
         "points": per_point,
         "reprojection_rms_per_frame_px": [_f(v) for v in per_frame],
-        "reprojection_rms_px": _f(_rms(r_used)),
+        "reprojection_rms_px": _f(np.sqrt(r2.sum() / max(n_used.sum(), 1))),
         "observations": {
             "total": n_obs,
             "used": int(used.sum()),
             "single_camera_dropped": int(mm.n_single),
             "rejected_outliers": int(rej.sum()),
-            "unsolved": max(unsolved, 0),
+            "unsolved": unsolved,
             "unobserved": int(total_possible - n_obs),
         },
         "n_complete_columns": info["n_complete_columns"],

@@ -76,16 +76,18 @@ def solve_cameras(W, S, weights):
     return sol[:, :3], sol[:, 3]
 
 
-def residuals(W, t, M, S):
+def residuals(W, t, M, S, chunk: int = 1 << 16):
     """Reprojection error per observation in px, shape (F, Q); NaN where unobserved or unsolved."""
     F = M.shape[0] // 2
-    E = M @ S  # NaN columns of S stay NaN
-    E += t[:, None]
-    E -= W
-    np.square(E, out=E)
-    r = E[:F]
-    r += E[F:]
-    return np.sqrt(r, out=r)
+    Q = W.shape[1]
+    out = np.empty((F, Q))
+    for a in range(0, Q, chunk):  # in chunks, so that the temporaries stay small
+        E = M @ S[:, a:a + chunk]  # NaN columns of S stay NaN
+        E += t[:, None]
+        E -= W[:, a:a + chunk]
+        np.square(E, out=E)
+        np.sqrt(E[:F] + E[F:], out=out[:, a:a + chunk])
+    return out
 
 
 def leave_one_out_errors(W, t, M, weights):
