@@ -1,0 +1,32 @@
+"""The real 4-camera recording of ../shared/data/multicam (Pose2Sim S00 balancing trial)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from real_motions import DATA
+
+TRIAL = DATA / "multicam/pose2sim_S00_balancing/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
+CALIBRATION = DATA / "multicam/pose2sim_S00_balancing/S00_Calibration/Calib_qualisys.toml"
+REFERENCE = TRIAL / "pose-3d/S00_P00_T01_BalancingTrial_0-100.trc"
+
+
+def load_multicam():
+    """(tracks, reference): raw OpenPose detections of the 4 cameras at 60 Hz, and the reference TRC."""
+    from factorcap.io import read_motion, read_tracks
+
+    tracks = read_tracks(sorted((TRIAL / "pose").glob("cam0*_json")), rate=60)
+    return tracks, read_motion(REFERENCE)
+
+
+def error_against_reference(motion, reference):
+    """RMSE / median after similarity alignment over the keypoints both have, and per keypoint."""
+    from factorcap.evaluate import aligned_error
+
+    common = [lab for lab in reference.labels if lab in motion.labels]
+    n = min(motion.n_frames, reference.n_frames)
+    return aligned_error(motion.select(common).frames(0, n), reference.select(common).frames(0, n))
+
+
+__all__ = ["TRIAL", "CALIBRATION", "REFERENCE", "load_multicam", "error_against_reference",
+           "Path"]
