@@ -18,18 +18,13 @@ from scipy.spatial.transform import Rotation
 from factorcap import SimilarityTransform
 from factorcap.compose import align_boundary, connect, fill_gaps, hermite_bridge, linear_bridge, map_labels
 from factorcap.compose.align import rigid_pairs
+from factorcap.compose.labels import BVH_TO_OPENCAP
 from factorcap.io import read_motion
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 FILES = ["cmu_hdm05/cmu_85_02_jumptwist.c3d", "cmu_hdm05/cmu_135_02_karate_empi.c3d",
          "cmu_hdm05/hdm05_bd_05-01_01.c3d", "cmu_hdm05/hdm05_mm_01-02_03_hop_crawl_getup.c3d"]
 
-# BVH joint centres -> the nearest OpenCap marker of the sit-to-stand file (the paper's experiment)
-BVH_TO_STS = {"LowerLeg_R": "r_knee", "LowerLeg_L": "L_knee", "Foot_R": "r_ankle", "Foot_L": "L_ankle",
-              "Toes_R": "r_toe", "Toes_L": "L_toe", "UpperLeg_R": "R_HJC", "UpperLeg_L": "L_HJC",
-              "UpperArm_R": "R_Shoulder", "UpperArm_L": "L_Shoulder", "LowerArm_R": "R_elbow_lat",
-              "LowerArm_L": "L_elbow_lat", "Hand_R": "R_wrist_radius", "Hand_L": "L_wrist_radius",
-              "Neck": "C7"}
 
 
 def load(rel):
@@ -44,6 +39,7 @@ def _sim(rng, mirror):
 
 def bench_alignment(ms, trials):
     print("\n== alignment: primitive moved by a random similarity (half mirrored), put back ==")
+    print("(boundary-Umeyama columns: the unmirrored half only, since it cannot fit a mirror)")
     print(f"{'file':28s} {'gap':>4s} {'ours mm':>8s} {'deg':>6s} {'scale%':>7s} {'mirrors':>8s} "
           f"{'boundary-Umeyama mm':>20s} {'deg':>6s}")
     tot = {0: [], 12: []}
@@ -67,13 +63,15 @@ def bench_alignment(ms, trials):
                     L = E.params[:3, :3] / E.scale
                     ang = np.degrees(Rotation.from_matrix(L).magnitude()) if np.linalg.det(L) > 0 else 180.0
                     out += [err, ang, abs(E.scale - 1) * 100, al.mirrored == mirror]
+                if mirror:  # the plain baseline cannot represent a mirror: compare on proper trials
+                    out[4:6] = [np.nan, np.nan]
                 r.append(out)
             r = np.array(r, float)
-            tot[gap].append(r.mean(0))
+            tot[gap].append(np.nanmean(r, 0))
             print(f"{name:28s} {gap:4d} {r[:, 0].mean():8.2f} {r[:, 1].mean():6.2f} {r[:, 2].mean():7.3f} "
-                  f"{int(r[:, 3].sum()):4d}/{trials:<3d} {r[:, 4].mean():20.1f} {r[:, 5].mean():6.2f}")
+                  f"{int(r[:, 3].sum()):4d}/{trials:<3d} {np.nanmean(r[:, 4]):20.1f} {np.nanmean(r[:, 5]):6.2f}")
     for gap, target in ((0, "<= 0.5 mm, <= 0.1 %"), (12, "<= 40 mm, <= 1.5 deg")):
-        a = np.mean(tot[gap], 0)
+        a = np.nanmean(tot[gap], 0)
         print(f"  mean over files, gap {gap:2d}: {a[0]:.2f} mm {a[1]:.2f} deg scale {a[2]:.3f} % "
               f"(target {target}); boundary Umeyama {a[4]:.1f} mm {a[5]:.2f} deg")
 
@@ -185,8 +183,8 @@ def bench_paper_experiment():
     print("\n== the paper's experiment: stand up, then raise the right hand ==")
     sts = read_motion(DATA / "sit_to_stand/opencap_STS1_sit_to_stand_x5.trc").frames(30, 111)
     arm = read_motion(DATA / "arm_raise/bandai2_raise-up-right-hand_normal_001.bvh")
-    arm = arm.select(list(BVH_TO_STS)).to_units("mm")
-    arm = resample(arm.with_points(arm.points, labels=[BVH_TO_STS[x] for x in arm.labels]), sts.rate)
+    arm = arm.select(list(BVH_TO_OPENCAP)).to_units("mm")
+    arm = resample(arm.with_points(arm.points, labels=[BVH_TO_OPENCAP[x] for x in arm.labels]), sts.rate)
     sts = sts.select(arm.labels)
     truths = [sts.to_units("m"), arm.to_units("m")]
     recs = []

@@ -6,14 +6,9 @@ import pytest
 
 from conftest import data_path
 from factorcap.compose import connect, resample
+from factorcap.compose.labels import BVH_TO_OPENCAP
 from factorcap.io import read_motion
 
-# BVH joint centres -> the nearest marker of the sit-to-stand file
-BVH_TO_STS = {"LowerLeg_R": "r_knee", "LowerLeg_L": "L_knee", "Foot_R": "r_ankle", "Foot_L": "L_ankle",
-              "Toes_R": "r_toe", "Toes_L": "L_toe", "UpperLeg_R": "R_HJC", "UpperLeg_L": "L_HJC",
-              "UpperArm_R": "R_Shoulder", "UpperArm_L": "L_Shoulder", "LowerArm_R": "R_elbow_lat",
-              "LowerArm_L": "L_elbow_lat", "Hand_R": "R_wrist_radius", "Hand_L": "L_wrist_radius",
-              "Neck": "C7"}
 
 
 @pytest.mark.slow
@@ -22,8 +17,8 @@ def test_stand_up_then_raise_hand():
     capture = pytest.importorskip("factorcap.capture")
     sts = read_motion(data_path("sit_to_stand/opencap_STS1_sit_to_stand_x5.trc")).frames(30, 111)
     arm = read_motion(data_path("arm_raise/bandai2_raise-up-right-hand_normal_001.bvh"))
-    arm = arm.select(list(BVH_TO_STS)).to_units("mm")
-    arm = resample(arm.with_points(arm.points, labels=[BVH_TO_STS[x] for x in arm.labels]), sts.rate)
+    arm = arm.select(list(BVH_TO_OPENCAP)).to_units("mm")
+    arm = resample(arm.with_points(arm.points, labels=[BVH_TO_OPENCAP[x] for x in arm.labels]), sts.rate)
     sts = sts.select(arm.labels)
     recs = []
     for k, truth in enumerate((sts.to_units("m"), arm.to_units("m"))):

@@ -19,7 +19,7 @@ from ..errors import FactorcapError, InputError
 from ..markersets import strip_prefix
 from ..motion import Motion
 
-__all__ = ["ALIASES", "canonical_label", "read_label_mapping", "map_labels", "common_labels"]
+__all__ = ["ALIASES", "BVH_TO_OPENCAP", "canonical_label", "read_label_mapping", "map_labels", "common_labels"]
 
 # alias -> canonical (canonical names follow the CMU/HDM05 41-marker set where it has the landmark)
 ALIASES = {
@@ -41,6 +41,14 @@ ALIASES = {
     "r_toe": "RTOE", "L_toe": "LTOE", "r_5meta": "RMT5", "L_5meta": "LMT5",
     "r_ASIS": "RFWT", "L_ASIS": "LFWT", "r_PSIS": "RBWT", "L_PSIS": "LBWT",
     "C7_study": "C7", "r_shoulder_study": "RSHO", "L_shoulder_study": "LSHO",
+}
+# joint centres of the Bandai BVH skeleton -> the nearest marker of the OpenCap sit-to-stand set
+# (used by the paper's experiment: stand up from STS1, then raise the right hand from the BVH file)
+BVH_TO_OPENCAP = {
+    "LowerLeg_R": "r_knee", "LowerLeg_L": "L_knee", "Foot_R": "r_ankle", "Foot_L": "L_ankle",
+    "Toes_R": "r_toe", "Toes_L": "L_toe", "UpperLeg_R": "R_HJC", "UpperLeg_L": "L_HJC",
+    "UpperArm_R": "R_Shoulder", "UpperArm_L": "L_Shoulder", "LowerArm_R": "R_elbow_lat",
+    "LowerArm_L": "L_elbow_lat", "Hand_R": "R_wrist_radius", "Hand_L": "L_wrist_radius", "Neck": "C7",
 }
 _ALIASES_CI = {k.lower(): v for k, v in ALIASES.items()}
 
