@@ -23,20 +23,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from multicam import error_against_reference, load_multicam  # noqa: E402
 from real_motions import MOTION_FILES, load  # noqa: E402
 
-from factorcap.capture import measurement_matrix, recover, solve_points  # noqa: E402
+from factorcap.capture import recover, triangulate_affine  # noqa: E402
 from factorcap.evaluate import aligned_error, is_mirrored  # noqa: E402
 from factorcap.synth import make_scene  # noqa: E402
 
 
 def true_camera_ls(scene):
-    rig = scene.rig
-    M = np.vstack([np.stack([c.A[0] for c in rig]), np.stack([c.A[1] for c in rig])])
-    t = np.concatenate([[c.b[0] for c in rig], [c.b[1] for c in rig]])
-    mm = measurement_matrix(scene.tracks)
-    S = solve_points(mm.W, t, M, mm.weights)
-    pts = np.full((mm.n_frames, mm.n_points, 3), np.nan)
-    pts[mm.frame, mm.point] = S.T
-    return scene.truth.with_points(pts)
+    """Least squares with the TRUE affine cameras: the best any method can do with these tracks."""
+    return triangulate_affine(scene.tracks, scene.rig, scene.truth)
 
 
 def main():

@@ -4,27 +4,15 @@ import numpy as np
 import pytest
 
 from factorcap import Tracks
-from factorcap.capture import recover, solve_points
-from factorcap.capture.cameras import AffineCamera
+from factorcap.capture import recover, triangulate_affine
 from factorcap.errors import FactorcapError
 from factorcap.evaluate import aligned_error, is_mirrored
-from factorcap.motion import Motion
 from factorcap.synth import demo_motion, make_scene
 
 
-def true_camera_ls(scene) -> Motion:
+def true_camera_ls(scene):
     """Least squares with the TRUE affine cameras: the best any method can do with these tracks."""
-    from factorcap.capture import measurement_matrix
-
-    rig = scene.rig
-    F = len(rig)
-    M = np.vstack([np.stack([c.A[0] for c in rig]), np.stack([c.A[1] for c in rig])])
-    t = np.concatenate([[c.b[0] for c in rig], [c.b[1] for c in rig]])
-    mm = measurement_matrix(scene.tracks)
-    S = solve_points(mm.W, t, M, mm.weights)
-    pts = np.full((mm.n_frames, mm.n_points, 3), np.nan)
-    pts[mm.frame, mm.point] = S.T
-    return scene.truth.with_points(pts)
+    return triangulate_affine(scene.tracks, scene.rig, scene.truth)
 
 
 @pytest.mark.parametrize("missing", [0.0, 0.3])

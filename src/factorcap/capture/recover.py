@@ -27,7 +27,7 @@ from .orient import (camera_up, resolve_handedness, scale_from_height, scale_fro
 from .report import build_report
 from .solve import leave_one_out_errors, residuals, robust_weights, solve_cameras, solve_points
 
-__all__ = ["Recovery", "recover", "factorize"]
+__all__ = ["Recovery", "recover", "factorize", "triangulate_affine"]
 
 
 @dataclass
@@ -176,6 +176,30 @@ def _to_columns(mm: MeasurementMatrix, points: np.ndarray) -> np.ndarray:
     if _all_columns(mm):
         return points.reshape(-1, 3).T
     return points[mm.frame, mm.point].T
+
+
+def triangulate_affine(tracks: Tracks, cameras: list, template: Motion | None = None) -> Motion:
+    """Least-squares 3-D points from tracks and KNOWN affine cameras (Eq. 6 inverted per column).
+
+    With the true cameras this is the best any method can do with the observations: the yardstick of
+    the accuracy tests. Points seen by fewer than 2 cameras are NaN.
+
+    Parameters
+    ----------
+    tracks : Tracks
+    cameras : list of AffineCamera, one per camera of ``tracks``
+    template : Motion, optional
+        Rate, units and up axis of the result (default: unknown units, +Y).
+    """
+    if len(cameras) != tracks.n_cameras:
+        raise FactorcapError(f"{len(cameras)} cameras given for tracks of {tracks.n_cameras} cameras")
+    mm = measurement_matrix(tracks)
+    M = np.vstack([np.stack([c.A[0] for c in cameras]), np.stack([c.A[1] for c in cameras])])
+    t = np.concatenate([[c.b[0] for c in cameras], [c.b[1] for c in cameras]])
+    pts = _to_grid(mm, solve_points(mm.W, t, M, mm.weights))
+    if template is not None:
+        return template.with_points(pts)
+    return Motion(pts, tracks.point_labels, rate=tracks.rate)
 
 
 def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool | None = None,
