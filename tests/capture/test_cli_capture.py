@@ -117,3 +117,45 @@ def test_project_refuses_unknown_scale(tmp_path, capsys):
     m = demo_motion()
     src = write_motion(m.with_points(m.points, units="unknown"), tmp_path / "u.trc")
     _fails(capsys, ["project", str(src), "-o", str(tmp_path / "t.csv")], "no metric units")
+
+
+def test_pinhole_model_and_filter_from_the_command_line(tmp_path, truth_file, capsys):
+    tracks = tmp_path / "tracks.csv"
+    assert main(["project", str(truth_file), "-o", str(tracks), "--cameras", "4", "--seed", "5",
+                 "--distance", "3", "4"]) == 0
+    out = tmp_path / "rec.trc"
+    assert main(["recover", str(tracks), "-o", str(out), "--camera-model", "pinhole",
+                 "--lowpass", "8"]) == 0
+    text = capsys.readouterr().out
+    assert "focal" in text
+    truth = read_motion(truth_file).to_up_axis("+Y")
+    rec = read_motion(out)
+    affine = tmp_path / "aff.trc"
+    assert main(["recover", str(tracks), "-o", str(affine), "--quiet"]) == 0
+    assert aligned_error(rec, truth).rmse < 0.6 * aligned_error(read_motion(affine), truth).rmse
+    from factorcap.io.calibration import read_calibration
+
+    assert len(read_calibration(tmp_path / "rec.cameras.toml")) == 4
+
+
+def test_recover_with_a_shipped_calibration(tmp_path, capsys):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    from multicam import CALIBRATION, REFERENCE, TRIAL
+
+    if not REFERENCE.exists():
+        pytest.skip("real data not available")
+    out = tmp_path / "cal.trc"
+    folders = [str(p) for p in sorted((TRIAL / "pose").glob("cam0*_json"))]
+    assert main(["recover", *folders, "--rate", "60", "--calibration", str(CALIBRATION),
+                 "--confidence-threshold", "0.3", "-o", str(out), "--quiet"]) == 0
+    rec = read_motion(out)
+    ref = read_motion(REFERENCE)
+    common = [lab for lab in ref.labels if lab in rec.labels]
+    # calibrated triangulation lands in the calibration's world: (X, Y, Z)world = (Z, X, Y)trc
+    r = rec.select(common).to_up_axis("+Z").points
+    t = ref.select(common).points[:, :, [2, 0, 1]]
+    d = np.linalg.norm(r - t, axis=-1)
+    assert np.nanmedian(d) < 0.006  # m, no alignment at all: measured 5.1 mm

@@ -118,9 +118,14 @@ def format_report(report: dict) -> str:
     lines.append("singular values: " + ", ".join(f"{v:.4g}" for v in sv[:6] if v is not None))
     lines.append(f"reprojection RMS {report['reprojection_rms_px']:.2f} px")
     for c in report["cameras"]:
-        lines.append(f"  {c['name']}: rank-3 residual {c['rank3_rms_px']:.2f} px, reprojection "
-                     f"{c['reprojection_rms_px']:.2f} px, {c['n_observations']} observations, "
-                     f"{c['n_rejected']} rejected")
+        focal = f", focal {c['focal_px']:.0f} px" if c.get("focal_px") else ""
+        before = (f" (affine {c['reprojection_rms_px_before']:.2f} px)"
+                  if c.get("reprojection_rms_px_before") is not None else "")
+        rank3 = f"rank-3 residual {c['rank3_rms_px']:.2f} px, " if c.get("rank3_rms_px") is not None else ""
+        reproj = c.get("reprojection_rms_px")
+        lines.append(f"  {c['name']}: {rank3}reprojection "
+                     + (f"{reproj:.2f} px" if reproj is not None else "n/a") + f"{before}{focal}, "
+                     f"{c.get('n_observations', 0)} observations, {c.get('n_rejected', 0)} rejected")
     o = report["observations"]
     lines.append(f"observations: {o['used']} used of {o['total']}, {o['rejected_outliers']} rejected as "
                  f"inconsistent, {o['single_camera_dropped']} seen by one camera only (dropped)")

@@ -46,8 +46,8 @@ def run_recovery(tracks, model, robust, confidence_threshold, flip, known_length
         from ..io.calibration import read_calibration
 
         cams = read_calibration(calibration)
-        motion, report = triangulate(tracks, cams, robust=robust,
-                                     confidence_threshold=confidence_threshold)
+        motion, report = triangulate(tracks, cams, robust=True if robust is None else robust,
+                                     confidence_threshold=confidence_threshold, units=units)
         from ..capture.recover import Recovery
 
         return Recovery(motion, cams, report)
@@ -60,7 +60,8 @@ def run_recovery(tracks, model, robust, confidence_threshold, flip, known_length
         if model == "pinhole":
             from ..capture.pinhole import self_calibrate
 
-            rec = self_calibrate(tracks, rec, robust=robust, progress=update)
+            rec = self_calibrate(tracks, rec, robust=True if robust is None else robust,
+                                 confidence_threshold=confidence_threshold, progress=update)
     finally:
         close()
     if up_axis != "+Y":
@@ -105,13 +106,20 @@ def _to_up(rec, up_axis):
 @click.option("--flip", is_flag=True, help="Mirror the result (when handedness is unresolved).")
 @click.option("--confidence-threshold", default=0.0, show_default=True, type=float,
               help="Ignore detections with a lower confidence; weight the others by it.")
-@click.option("--no-robust", is_flag=True, help="Keep observations inconsistent with the other cameras.")
+@click.option("--robust/--no-robust", default=None,
+              help="Reject observations inconsistent with the other cameras [default: on for "
+                   "detector output with confidences, off for marker tracks].")
+@click.option("--lowpass", type=float, default=None, metavar="HZ",
+              help="Butterworth low-pass the 3-D result at this cut-off (recorded in the metadata).")
+@click.option("--one-euro", nargs=2, type=float, default=None, metavar="MIN_CUTOFF_HZ BETA",
+              help="One-euro filter the 3-D result (recorded in the metadata).")
 @click.option("--rate", type=float, default=None, help="Frame rate in Hz (for inputs that have none).")
 @click.option("--report", "report_path", type=click.Path(path_type=Path), help="Write the report as JSON.")
 @click.option("--report-html", type=click.Path(path_type=Path), help="Write a visual HTML report.")
 @click.option("--quiet", is_flag=True, help="Do not print the report.")
 def recover_cmd(tracks, output, model, calibration, known_length, height, units, up_axis, flip,
-                confidence_threshold, no_robust, rate, report_path, report_html, quiet):
+                confidence_threshold, robust, lowpass, one_euro, rate, report_path, report_html,
+                quiet):
     """Recover a 3-D motion from 2-D tracks of 3 or more uncalibrated cameras.
 
     TRACKS is one native tracks CSV (frame,camera,point,x,y[,confidence]), or one OpenPose JSON
@@ -126,9 +134,17 @@ def recover_cmd(tracks, output, model, calibration, known_length, height, units,
     options = {"rate": rate} if rate else {}
     tr = read_tracks(list(tracks), **options)
     up = up_axis or FORMAT_UP[output.suffix.lower()]
-    rec = run_recovery(tr, model, not no_robust, confidence_threshold, flip, known_length, height,
+    rec = run_recovery(tr, model, robust, confidence_threshold, flip, known_length, height,
                        units, up, calibration)
     motion = rec.motion
+    if lowpass is not None or one_euro is not None:
+        from ..capture.filters import butterworth
+        from ..capture.filters import one_euro as one_euro_filter
+
+        if lowpass is not None:
+            motion = butterworth(motion, lowpass)
+        if one_euro is not None:
+            motion = one_euro_filter(motion, *one_euro)
     write_motion(motion, output)
     cam_file = write_cameras(rec.cameras, cameras_path(output),
                              {"units": motion.units, "up_axis": motion.up_axis, "model": model})
