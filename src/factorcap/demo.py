@@ -1,8 +1,12 @@
 """The paper's experiment, end to end, on the built-in synthetic human (no download needed).
 
-A person sitting on a chair stands up and then raises the right hand (paper section 4). Three virtual
-pinhole cameras film it; factorcap recovers the 3-D motion without calibration and compares it with
-the ground truth.
+A person sitting on a chair stands up and then raises the right hand (paper section 4).
+
+1. Capture: three virtual pinhole cameras film the whole take; factorcap recovers the 3-D motion
+   without calibration and compares it with the ground truth (:func:`run_capture_demo`).
+2. Compose: the two primitives are filmed *separately* by two different rigs and recovered
+   separately, so each lives in its own frame and scale; they are registered and connected with a
+   seamless transition, and the compound motion is compared with the truth (:func:`run_compose_demo`).
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ import numpy as np
 from .evaluate import aligned_error, is_mirrored
 from .synth import demo_motion, make_scene
 
-__all__ = ["run_capture_demo"]
+__all__ = ["run_capture_demo", "run_compose_demo"]
 
 
 def run_capture_demo(output_dir, *, n_cameras: int = 3, seed: int = 7, progress=None) -> dict:
@@ -66,3 +70,63 @@ def run_capture_demo(output_dir, *, n_cameras: int = 3, seed: int = 7, progress=
         "recovery": rec,
         "scene": scene,
     }
+
+
+def run_compose_demo(output_dir, *, seed: int = 11) -> dict:
+    """Capture the two primitives separately, register and connect them, write the compound motion.
+
+    Returns
+    -------
+    dict
+        Files written, the compound motion and its record, the RMSE (mm) of its primitive frames
+        against the truth after one similarity alignment, and seam smoothness figures.
+    """
+    from .capture import recover
+    from .compose import connect
+    from .compose.output import write_composed
+    from .io import write_motion
+
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    truth = demo_motion()
+    phases = truth.metadata["phases"]
+    prims, names, files = [], [], {}
+    for k, (name, (a, b)) in enumerate(phases.items()):
+        part = truth.frames(a, b)
+        scene = make_scene(part, 3, "perspective", noise_px=1.0, seed=seed + k,
+                           distance=(4.0, 6.0), focal=(1200.0, 1500.0))
+        rec = recover(scene.tracks)  # own frame, unknown scale
+        prims.append(rec.motion)
+        names.append(name)
+        files[name] = write_motion(rec.motion, out / f"primitive_{name}.c3d")
+    composed = connect(prims, "hermite", None, names=names, up_only=True)
+    files["compound"], files["provenance"] = write_composed(composed, out / "compound.c3d")
+    files["compound_csv"], _ = write_composed(composed, out / "compound.csv")
+    # accuracy: primitive frames against the truth frames they came from, after one alignment
+    starts = [a for a, _ in phases.values()]
+    seg_prim = {}
+    for idx, seg in enumerate(composed.segments):
+        if seg["kind"] == "primitive":
+            seg_prim[idx] = len(seg_prim)
+    rows, truth_rows = [], []
+    for f in range(composed.motion.n_frames):
+        seg = int(composed.segment[f])
+        if seg in seg_prim and composed.source_frame[f] >= 0:
+            rows.append(f)
+            truth_rows.append(starts[seg_prim[seg]] + int(composed.source_frame[f]))
+    est = composed.motion.with_points(composed.motion.points[rows])
+    tru = truth.with_points(truth.points[truth_rows])
+    err = aligned_error(est, tru)
+    speed = np.linalg.norm(np.diff(composed.motion.points, axis=0), axis=-1)  # (n-1, points)
+    bridge = np.flatnonzero(composed.segment == 1)
+    k0, k1 = max(bridge[0] - 1, 0), min(bridge[-1] + 1, len(speed))
+    seam_peak = float(np.nanmax(speed[k0:k1]))
+    own_peak = float(max(np.nanmax(speed[:k0]), np.nanmax(speed[k1:])))
+    from .view.html import write_viewer_html
+
+    files["viewer"] = out / "compound.html"
+    write_viewer_html([composed.motion], files["viewer"], names=["compound"],
+                      provenance=[composed.frame_labels])
+    return {"files": files, "composed": composed, "rmse_mm": 1000 * err.rmse,
+            "mirrored": is_mirrored(est, tru),
+            "seam_speed_ratio": seam_peak / own_peak, "n_transition_frames": int(bridge.size)}

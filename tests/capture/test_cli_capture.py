@@ -64,8 +64,23 @@ def test_c3d_output_is_z_up_by_default(tmp_path):
 def test_demo_runs_and_reports_small_error(tmp_path, capsys):
     assert main(["demo", "-o", str(tmp_path / "demo")]) == 0
     out = capsys.readouterr().out
-    assert "RMSE" in out and "mirrored: no" in out
-    assert (tmp_path / "demo" / "recovered.c3d").exists()
+    assert "RMSE" in out and "mirrored: no" in out and "YES" not in out
+    for name in ("recovered.c3d", "compound.c3d", "compound.csv", "compound.provenance.json",
+                 "compound.html", "primitive_stand_up.c3d", "primitive_raise_right_hand.c3d"):
+        assert (tmp_path / "demo" / name).exists(), name
+
+
+def test_demo_composition_is_seamless_and_close_to_the_truth(tmp_path):
+    from factorcap.demo import run_compose_demo
+
+    res = run_compose_demo(tmp_path)
+    assert res["rmse_mm"] < 50 and not res["mirrored"]
+    assert res["seam_speed_ratio"] <= 1.0  # no visible jump: the seam is no faster than the motion
+    c = res["composed"]
+    up = c.motion.up_vector
+    feet = [c.motion.index(x) for x in ("LHEE", "RHEE")]
+    low = np.nanmin(c.motion.points[:, feet] @ up, axis=1)
+    assert np.ptp(low) < 0.05 * np.ptp(c.motion.points @ up)  # feet stay on the floor
 
 
 def test_two_cameras_refused(tmp_path, capsys):

@@ -15,7 +15,7 @@ import click
 def demo_cmd(output_dir, n_cameras, seed):
     """Stand up from a chair, then raise the right hand: film, recover, compare with the truth."""
     from ..capture import format_report
-    from ..demo import run_capture_demo
+    from ..demo import run_capture_demo, run_compose_demo
     from .capture import progress_bar
 
     click.echo(f"1. A built-in person stands up from a chair and raises the right hand "
@@ -35,3 +35,15 @@ def demo_cmd(output_dir, n_cameras, seed):
     click.echo("4. Outputs:")
     for kind, path in res["files"].items():
         click.echo(f"   {kind:8s} {path}")
+    click.echo("5. Compose (paper section 4): 'stand up' and 'raise the right hand' filmed separately by "
+               "two different rigs, each recovered in its own frame and scale, registered and connected:")
+    comp = run_compose_demo(output_dir, seed=seed + 4)
+    c = comp["composed"]
+    click.echo(f"   compound motion: {c.motion.n_frames} frames, {comp['n_transition_frames']} of them a "
+               f"velocity-matched transition; primitive frames vs ground truth after one similarity: "
+               f"RMSE {comp['rmse_mm']:.1f} mm; mirrored: {'YES' if comp['mirrored'] else 'no'}; peak "
+               f"speed at the seam {comp['seam_speed_ratio']:.2f}x the motion's own peak.")
+    for kind in ("compound", "compound_csv", "provenance", "viewer"):
+        click.echo(f"   {kind:12s} {comp['files'][kind]}")
+    click.echo(f"   look at it: open {comp['files']['viewer']} in a browser, or "
+               f"factorcap render {comp['files']['compound']} -o compound.mp4")
