@@ -62,10 +62,9 @@ def main():
                 f" {mirrored}/{unresolved}")
         print(row, flush=True)
     tracks, ref = load_multicam()
-    for label, kw in [("textbook (no weights, no rejection)", dict(robust=False)),
-                      ("factorcap default (confidence weights, rejection)", {})]:
-        tr = tracks if kw else type(tracks)(tracks.xy, tracks.camera_names, tracks.point_labels,
-                                             rate=tracks.rate)
+    plain = type(tracks)(tracks.xy, tracks.camera_names, tracks.point_labels, rate=tracks.rate)
+    for label, tr, kw in [("textbook (no weights, no rejection)", plain, dict(robust=False)),
+                          ("factorcap default (confidence weights, rejection)", tracks, {})]:
         e = error_against_reference(recover(tr, **kw).motion, ref)
         print(f"multicam, {label}: RMSE {1000 * e.rmse:.1f} mm, median {1000 * e.median:.1f} mm")
     print("  per keypoint (mm): " + ", ".join(f"{k} {1000 * v:.0f}" for k, v in e.per_point.items()))
