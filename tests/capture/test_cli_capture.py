@@ -174,3 +174,13 @@ def test_recover_with_a_shipped_calibration(tmp_path, capsys):
     t = ref.select(common).points[:, :, [2, 0, 1]]
     d = np.linalg.norm(r - t, axis=-1)
     assert np.nanmedian(d) < 0.006  # m, no alignment at all: measured 5.1 mm
+
+
+def test_report_html_written_with_the_recovery(tmp_path):
+    scene = make_scene(demo_motion(), 3, "weak-perspective", seed=4)
+    tracks = write_tracks(scene.tracks, tmp_path / "t.csv")
+    html = tmp_path / "r.html"
+    assert main(["recover", str(tracks), "-o", str(tmp_path / "r.trc"), "--quiet",
+                 "--report-html", str(html)]) == 0
+    page = html.read_text()
+    assert "cam1" in page and "<svg" in page
