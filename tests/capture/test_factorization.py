@@ -83,3 +83,31 @@ def test_upgrade_property_any_rig(F, seed):
     M = M_hat @ upgrade_matrix(M_hat, "weak-perspective")[0]
     I, J = M[:F], M[F:]
     assert np.allclose(np.einsum("ij,ij->i", I, J), 0, atol=1e-6 * np.abs(M).max() ** 2)
+
+
+def test_refined_upgrade_beats_clipping_when_linear_solution_is_indefinite():
+    """3 perspective cameras on a short real clip: the linear L is indefinite in some rigs; the
+    PSD-by-construction refinement must give a far better shape than clipping its eigenvalues."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    from real_motions import DATA, load
+
+    from factorcap.capture import recover
+    from factorcap.evaluate import aligned_error
+    from factorcap.synth import make_scene
+
+    if not DATA.is_dir():
+        pytest.skip("real data not available")
+    m = load("arm_raise/bandai2_raise-up-both-hands_normal_001.bvh")
+    errors = []
+    for seed in range(1000, 1050):
+        scene = make_scene(m, 3, "perspective", noise_px=1.0, seed=seed)
+        rec = recover(scene.tracks)
+        if rec.report["upgrade"]["psd_repaired"]:
+            assert rec.report["upgrade"]["refined"]
+            errors.append(aligned_error(rec.motion, scene.truth).rmse)
+    assert errors, "no indefinite case in these rigs"
+    # measured: 34 and 147 mm, where eigenvalue clipping gave 410 and 291 mm
+    assert max(errors) < 0.2

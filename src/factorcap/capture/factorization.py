@@ -120,6 +120,65 @@ def upgrade_matrix(M_hat: np.ndarray, model: str = "weak-perspective"):
         floor = 1e-6 * max(evals.max(), 1e-12)
         evals = np.clip(evals, floor, None)  # nearest PSD (Higham), kept positive definite
     Q = evecs * np.sqrt(evals)
-    info = {"psd_repaired": repaired, "eigenvalues": before,
-            "condition": float(evals.max() / evals.min())}
+    refined = False
+    if repaired:
+        Q, refined = _refine_upgrade(M_hat, Q, model)
+    info = {"psd_repaired": repaired, "refined": refined, "eigenvalues": before,
+            "condition": float(np.linalg.cond(Q) ** 2)}
     return Q, info
+
+
+def _constraint_residuals(M_hat, Q, model):
+    F = M_hat.shape[0] // 2
+    M = M_hat @ Q
+    I, J = M[:F], M[F:]
+    ii, jj, ij = (I * I).sum(1), (J * J).sum(1), (I * J).sum(1)
+    if model == "orthographic":
+        return np.concatenate([ii - 1, jj - 1, ij])
+    n = ii + jj
+    return np.concatenate([(ii - jj) / n, 2 * ij / n])
+
+
+def _refine_upgrade(M_hat, Q0, model):
+    """Non-linear metric upgrade with ``L = Q Q^T`` positive definite by construction.
+
+    When the linear solution for L is indefinite (noise, or perspective images seen as affine), the
+    nearest PSD matrix is nearly singular and flattens the shape. Instead, minimise the camera
+    constraints of Eq. (8) (normalised, for weak perspective) over a Cholesky factor of L, started
+    from the repaired solution and from the identity, and keep the best.
+    """
+    from scipy.optimize import least_squares
+
+    tri = np.tril_indices(3)
+
+    def unpack(x):
+        C = np.zeros((3, 3))
+        C[tri] = x
+        return C
+
+    def fun(x):
+        return _constraint_residuals(M_hat, unpack(x), model)
+
+    L0 = Q0 @ Q0.T
+    starts = []
+    try:
+        starts.append(np.linalg.cholesky(L0 + 1e-9 * np.trace(L0) * np.eye(3))[tri])
+    except np.linalg.LinAlgError:
+        pass
+    scale = np.sqrt(3.0 / max(np.sum(M_hat ** 2) / (M_hat.shape[0] / 2), 1e-300))
+    starts.append((np.eye(3) * scale)[tri])
+    best, best_cost = None, np.inf
+    for x0 in starts:
+        res = least_squares(fun, x0, method="lm", max_nfev=2000)
+        if res.cost < best_cost:
+            best, best_cost = res.x, res.cost
+    if best is None:
+        return Q0, False
+    Q = unpack(best)
+    if model == "weak-perspective":
+        F = M_hat.shape[0] // 2
+        M = M_hat @ Q
+        Q = Q / np.sqrt(np.mean((M * M).sum(1)))
+    if not np.isfinite(Q).all() or abs(np.linalg.det(Q)) < 1e-12 * np.abs(Q).max() ** 3:
+        return Q0, False
+    return Q, True
