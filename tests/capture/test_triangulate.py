@@ -118,3 +118,37 @@ def test_real_recording_with_shipped_calibration():
     assert e.size > 0.95 * b[..., 0].size
     assert np.median(e) < 0.006
     assert report["observations"]["rejected_outliers"] > 0
+    # Pose2Sim's rule (camera subsets, mean error < 15 px, plain DLT) reproduces the reference TRC
+    p2s, _ = triangulate(tracks, cams, confidence_threshold=0.3, threshold_px=15.0, steps=0,
+                         rejection="subsets")
+    e = np.linalg.norm(p2s.select(ref.labels).points - b, axis=-1)
+    e = e[np.isfinite(e)]
+    assert e.size > 0.95 * b[..., 0].size
+    assert np.sqrt(np.mean(e ** 2)) < 0.006 and np.median(e) < 0.001
+
+
+@pytest.mark.parametrize("rejection", ["subsets", "subsets-max"])
+def test_subset_rejection_drops_the_bad_camera(rng, rejection):
+    sc = _scene(noise=0.5)
+    xy = sc.tracks.xy.copy()
+    T, P = xy.shape[1:3]
+    bad = rng.choice(T * P, 60, replace=False)
+    cam = rng.integers(0, 4, 60)
+    xy.reshape(4, T * P, 2)[cam, bad] += rng.uniform(80, 400, (60, 2)) * rng.choice([-1, 1], (60, 2))
+    X, err, rej = triangulate_columns(sc.rig, xy.reshape(4, T * P, 2), rejection=rejection)
+    e = np.linalg.norm(X - sc.truth.points.reshape(-1, 3), axis=-1)
+    assert np.nanmax(e) < 0.03
+    assert rej[cam, bad].all()
+    assert rej.sum() < 60 + 0.01 * rej.size  # few good observations are lost
+
+
+def test_homogeneous_dlt_is_exact_without_noise():
+    sc = _scene()
+    X, err, _ = triangulate_columns(sc.rig, sc.tracks.xy.reshape(4, -1, 2), steps=0)
+    assert np.nanmax(np.abs(X - sc.truth.points.reshape(-1, 3))) < 1e-8
+
+
+def test_unknown_rejection_raises():
+    sc = _scene()
+    with pytest.raises(FactorcapError, match="rejection must be 'leave-one-out'"):
+        triangulate(sc.tracks, sc.rig, rejection="ransac")

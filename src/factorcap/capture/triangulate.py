@@ -17,6 +17,8 @@ Cost and memory are linear in the number of columns Q (processed in chunks).
 
 from __future__ import annotations
 
+from itertools import combinations
+
 import numpy as np
 
 from ..errors import FactorcapError
@@ -86,8 +88,8 @@ def _dlt(P, xy, w):
     for f in range(F):
         for a in range(2):
             r = xy[f, :, a, None] * P[f, 2] - P[f, a]  # (N, 4)
-            # normalise each row so the DLT weighs cameras equally whatever their scale
-            wr = w[f] / np.maximum(np.einsum("ni,ni->n", r[:, :3], r[:, :3]), 1e-300)
+            # rows w (x P3 - P1), unnormalised, as Pose2Sim and aniposelib build them
+            wr = w[f] * w[f]
             for i, j in _PAIRS:
                 n[i, j] += wr * r[:, i] * r[:, j]
             b -= (wr * r[:, 3])[:, None] * r[:, :3]
@@ -95,6 +97,25 @@ def _dlt(P, xy, w):
     scale = (n[0, 0] + n[1, 1] + n[2, 2]) ** 3
     ok = np.abs(det) > 1e-12 * np.where(scale > 0, scale, 1.0)
     return X, ok
+
+
+def _dlt_homogeneous(P, xy, w):
+    """Homogeneous DLT (the SVD solution of Pose2Sim and aniposelib), batched -> X (N, 3), ok (N,).
+
+    The null vector of the rows ``w (x P3 - P1)`` is the eigenvector of the smallest eigenvalue of
+    the 4 x 4 normal matrix.
+    """
+    F, N = w.shape
+    A = np.zeros((N, 4, 4))
+    for f in range(F):
+        for a in range(2):
+            r = xy[f, :, a, None] * P[f, 2] - P[f, a]  # (N, 4)
+            A += (w[f] * w[f])[:, None, None] * r[:, :, None] * r[:, None, :]
+    vec = np.linalg.eigh(A)[1][:, :, 0]
+    h = vec[:, 3]
+    ok = np.abs(h) > 1e-12 * np.abs(vec).max(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return vec[:, :3] / h[:, None], ok
 
 
 def _gauss_newton(P, xy, w, X, steps):
@@ -149,7 +170,7 @@ def reprojection_errors(P, xy, X) -> np.ndarray:
 
 def _solve(P, xy, w, steps, min_cameras=2):
     n_cam = (w > 0).sum(axis=0)
-    X, ok = _dlt(P, np.nan_to_num(xy), w)
+    X, ok = (_dlt_homogeneous if steps == 0 else _dlt)(P, np.nan_to_num(xy), w)
     X = _gauss_newton(P, np.nan_to_num(xy), w, X, steps)
     X[~ok | (n_cam < min_cameras) | ~np.isfinite(X).all(axis=1)] = np.nan
     return X
@@ -197,8 +218,45 @@ def _best_drop(P, xy, w, active, thr, steps):
     return drop, Xb, eb
 
 
+def _subset_search(P, xy, w, active, thr, steps, score="mean"):
+    """For each column, the largest subset of cameras that agrees, and among those the best one.
+
+    Subsets of the active cameras are tried from the largest down (as Pose2Sim does); a subset
+    agrees when its ``score`` -- the mean (or max) over its cameras of the reprojection error relative
+    to the camera's threshold -- is below 1. At the first size where some subset agrees, the one with
+    the lowest score is kept. Returns points (N, 3) (NaN where no pair agrees), the kept cameras
+    (F, N) and the errors (F, N) of every observation against the kept points.
+    """
+    F, N = active.shape
+    Xb = np.full((N, 3), np.nan)
+    eb = np.full((F, N), np.nan)
+    keep = np.zeros((F, N), dtype=bool)
+    done = np.zeros(N, dtype=bool)
+    for k in range(F, 1, -1):
+        level = np.full(N, np.inf)
+        for subset in combinations(range(F), k):
+            m = np.zeros(F, dtype=bool)
+            m[list(subset)] = True
+            cand = np.flatnonzero(~done & active[m].all(axis=0))
+            if cand.size == 0:
+                continue
+            Xc = _solve(P, xy[:, cand], np.where(m[:, None], w[:, cand], 0.0), steps)
+            ec = reprojection_errors(P, xy[:, cand], Xc)
+            rel = np.where(np.isfinite(ec[m]), ec[m] / thr[m, None], np.inf)
+            sc = rel.mean(axis=0) if score == "mean" else rel.max(axis=0)
+            better = sc < level[cand]
+            idx = cand[better]
+            level[idx] = sc[better]
+            Xb[idx], eb[:, idx] = Xc[better], ec[:, better]
+            keep[:, idx] = m[:, None]
+        done |= level < 1.0
+    Xb[~done] = np.nan
+    keep[:, ~done] = False
+    return Xb, keep, eb
+
+
 def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, threshold_px=None,
-                        steps: int = 3, chunk: int = _CHUNK):
+                        steps: int = 3, rejection: str = "leave-one-out", chunk: int = _CHUNK):
     """Triangulate every column (a point at a frame) from calibrated pinhole cameras.
 
     Parameters
@@ -215,7 +273,15 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
     threshold_px : float or array (F,), optional
         Rejection threshold in px; default :func:`outlier_thresholds` of the first-pass errors.
     steps : int
-        Gauss-Newton steps after the DLT.
+        Gauss-Newton steps on the reprojection error after the DLT; 0: the homogeneous (SVD) DLT
+        alone, as Pose2Sim and aniposelib's ``triangulate`` compute it.
+    rejection : {"leave-one-out", "subsets", "subsets-max"}
+        How ``robust`` drops cameras. ``leave-one-out``: while some camera exceeds its threshold,
+        drop the one whose removal leaves the most consistent column. ``subsets``: where the mean
+        error relative to the thresholds exceeds 1, search the camera subsets from the largest down
+        and keep the best one whose mean relative error is below 1 (Pose2Sim's rule; with
+        ``threshold_px=15`` and ``steps=0`` it reproduces Pose2Sim); ``subsets-max``: the same with
+        the largest relative error. Subsets are searched only for the inconsistent columns.
 
     Returns
     -------
@@ -229,6 +295,9 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
     """
     xy = np.asarray(xy, dtype=np.float64)
     F = len(cameras)
+    if rejection not in ("leave-one-out", "subsets", "subsets-max"):
+        raise FactorcapError(f"rejection must be 'leave-one-out', 'subsets' or 'subsets-max', "
+                             f"got {rejection!r}")
     if xy.ndim != 3 or xy.shape[0] != F or xy.shape[2] != 2:
         raise FactorcapError(f"xy must have shape ({F}, n_columns, 2) for {F} cameras, got {xy.shape}")
     N = xy.shape[1]
@@ -252,6 +321,18 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
         thr = (outlier_thresholds(err, w) if threshold_px is None
                else np.broadcast_to(np.asarray(threshold_px, dtype=np.float64), (F,)))
         active = w > 0
+        if rejection in ("subsets", "subsets-max"):
+            ok = active & np.isfinite(err)
+            ratio = np.where(ok, err / thr[:, None], 0.0)
+            sc = (ratio.sum(axis=0) / np.maximum(ok.sum(axis=0), 1) if rejection == "subsets"
+                  else ratio.max(axis=0))
+            sc[active.sum(axis=0) != ok.sum(axis=0)] = np.inf
+            cols = np.flatnonzero(~(sc < 1.0))
+            Xc, keep, ec = _subset_search(P, und[:, cols], w[:, cols], active[:, cols], thr, steps,
+                                          "mean" if rejection == "subsets" else "max")
+            rejected[:, cols] = active[:, cols] & ~keep
+            X[cols], err[:, cols] = Xc, ec
+            return X, err, rejected
         for _ in range(F - 2):
             ratio = np.where(active & np.isfinite(err), err / thr[:, None], 0.0)
             bad = ratio.max(axis=0) > 1.0
@@ -278,7 +359,8 @@ def camera_up_axis(cameras) -> str:
 
 
 def triangulate(tracks: Tracks, cameras, *, robust: bool = True, confidence_threshold: float = 0.0,
-                threshold_px=None, units: str = "m", up_axis: str | None = None, steps: int = 3):
+                threshold_px=None, units: str = "m", up_axis: str | None = None, steps: int = 3,
+                rejection: str = "leave-one-out"):
     """3-D motion from 2-D tracks and calibrated pinhole cameras (the calibrated path).
 
     Parameters
@@ -298,6 +380,10 @@ def triangulate(tracks: Tracks, cameras, *, robust: bool = True, confidence_thre
         Units of the cameras' translations (calibration files use m).
     up_axis : str, optional
         Up axis of the calibration's world; by default the axis nearest the cameras' image up.
+    steps, rejection
+        As in :func:`triangulate_columns`. ``steps=0, rejection="subsets", threshold_px=15`` with
+        ``confidence_threshold=0.3`` is Pose2Sim's triangulation (measured: its TRC of the real
+        4-camera recording is reproduced to 5.2 mm RMSE, 0.0 mm median).
 
     Returns
     -------
@@ -319,7 +405,7 @@ def triangulate(tracks: Tracks, cameras, *, robust: bool = True, confidence_thre
         w = np.nan_to_num(tr.confidence.reshape(F, T * P))
         xy = np.where((w > 0)[..., None], xy, np.nan)
     X, err, rej = triangulate_columns(cameras, xy, w, robust=robust, threshold_px=threshold_px,
-                                      steps=steps)
+                                      steps=steps, rejection=rejection)
     up = up_axis or camera_up_axis(cameras)
     motion = Motion(X.reshape(T, P, 3), list(tr.point_labels), rate=tr.rate, units=units, up_axis=up,
                     metadata={"source": tr.metadata.get("source", ""), "recovered_by": "factorcap",

@@ -1,0 +1,138 @@
+"""Pinhole self-calibration against the DLT with the TRUE cameras, on every real motion.
+
+For every motion of ``real_motions.MOTION_FILES`` (up to ``--max-frames`` frames) seen by virtual
+pinhole rigs (f 1000-1500 px, 1 px noise) the table gives the RMSE after similarity alignment of
+
+- ``affine``: the weak-perspective factorization (:func:`factorcap.capture.recover`);
+- ``self``: pinhole self-calibration (:func:`factorcap.capture.pinhole.self_calibrate`);
+- ``true``: the DLT (+ Gauss-Newton, no rejection) with the TRUE cameras on the CLEAN observations,
+
+and the ratio self / true, for these cases (one column each):
+
+- ``3c``, ``4c``: 3 and 4 cameras at 3-6 m;
+- ``3c gaps``, ``4c gaps``: the same with 10 % occlusion gaps;
+- ``4c rand``: 3 % of the observations replaced by random pixels;
+- ``4c swap``: 3 % of the observations swapped left/right (a detector confusing the sides);
+- ``8c``: 8 cameras at 3-6 m; ``4c 2.5m``: 4 cameras at 2.5 m (pushed back to 1.5 m beyond the
+  subject's reach, as :func:`factorcap.synth.make_scene` does for every rig).
+
+The targets of issue 5 are ratio <= 1.2 (clean) and <= 1.3 (outliers), and no mirrored result (a
+mirror shows as ``M``). Run: ``python benchmarks/pinhole_accuracy.py [--max-frames 600] [--cases ..]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from real_motions import MOTION_FILES, load  # noqa: E402
+
+from factorcap.capture import recover  # noqa: E402
+from factorcap.capture.pinhole import self_calibrate  # noqa: E402
+from factorcap.capture.triangulate import triangulate  # noqa: E402
+from factorcap.evaluate import aligned_error, is_mirrored  # noqa: E402
+from factorcap.markersets import side_pairs  # noqa: E402
+from factorcap.synth import make_scene  # noqa: E402
+from factorcap.tracks import Tracks  # noqa: E402
+
+CASES = {
+    "3c": dict(n_cameras=3),
+    "4c": dict(n_cameras=4),
+    "3c gaps": dict(n_cameras=3, gaps=0.1),
+    "4c gaps": dict(n_cameras=4, gaps=0.1),
+    "4c rand": dict(n_cameras=4, outliers="random"),
+    "4c swap": dict(n_cameras=4, outliers="swap"),
+    "8c": dict(n_cameras=8),
+    "4c 2.5m": dict(n_cameras=4, distance=(2.5, 2.5)),
+}
+
+
+def with_outliers(tracks: Tracks, kind: str, fraction: float = 0.03, seed: int = 0) -> Tracks:
+    """Tracks with ``fraction`` of the observations corrupted.
+
+    ``random``: replaced by uniform pixels in the image. ``swap``: a left point and its right partner
+    exchanged in one camera at one frame (both observations count).
+    """
+    rng = np.random.default_rng(seed)
+    xy = tracks.xy.copy()
+    F, T, P, _ = xy.shape
+    n = int(fraction * np.isfinite(xy[..., 0]).sum())
+    if kind == "random":
+        flat = xy.reshape(F, T * P, 2)
+        seen = np.argwhere(np.isfinite(flat[..., 0]))
+        pick = seen[rng.choice(len(seen), n, replace=False)]
+        size = tracks.image_sizes[pick[:, 0]] if tracks.image_sizes is not None else 1000.0
+        flat[pick[:, 0], pick[:, 1]] = rng.uniform(0, 1, (n, 2)) * size
+    else:
+        pairs = side_pairs(tracks.point_labels)
+        if not pairs:
+            return tracks
+        k = 0
+        while k < n:
+            f, t = rng.integers(F), rng.integers(T)
+            left, right = pairs[rng.integers(len(pairs))]
+            a, b = xy[f, t, left].copy(), xy[f, t, right].copy()
+            if np.isfinite(a).all() and np.isfinite(b).all():
+                xy[f, t, left], xy[f, t, right] = b, a
+                k += 2
+    return Tracks(xy, tracks.camera_names, tracks.point_labels, tracks.rate, tracks.image_sizes)
+
+
+def run(motion, case, seed):
+    opts = dict(CASES[case])
+    n_cameras = opts.pop("n_cameras")
+    outliers = opts.pop("outliers", None)
+    sc = make_scene(motion, n_cameras, "perspective", noise_px=1.0, seed=seed, **opts)
+    true, _ = triangulate(sc.tracks, sc.rig, robust=False)
+    tracks = sc.tracks if outliers is None else with_outliers(sc.tracks, outliers, seed=seed)
+    t0 = time.perf_counter()
+    rec = recover(tracks)
+    cal = self_calibrate(tracks, rec)
+    dt = time.perf_counter() - t0
+    true_e = aligned_error(true, sc.truth).rmse
+    return {"affine": aligned_error(rec.motion, sc.truth).rmse,
+            "self": aligned_error(cal.motion, sc.truth).rmse, "true": true_e,
+            "mirrored": is_mirrored(cal.motion, sc.truth), "seconds": dt,
+            "start": cal.report["pinhole"]["start"]}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--max-frames", type=int, default=600)
+    ap.add_argument("--cases", nargs="*", default=list(CASES))
+    ap.add_argument("--motions", nargs="*", default=None, help="substrings of motion file names")
+    ap.add_argument("--seed", type=int, default=7)
+    args = ap.parse_args()
+    files = [f for f in MOTION_FILES if not args.motions or any(s in f for s in args.motions)]
+    print(f"{'motion':30s} {'T':>5s} {'P':>3s} | " + " | ".join(f"{c:>17s}" for c in args.cases))
+    print(f"{'':30s} {'':5s} {'':3s} | " + " | ".join(f"{'self/true mm (x)':>17s}" for _ in args.cases))
+    worst = {c: 0.0 for c in args.cases}
+    ratios = {c: [] for c in args.cases}
+    seconds = []
+    for rel in files:
+        m = load(rel, args.max_frames)
+        cells = []
+        for case in args.cases:
+            r = run(m, case, args.seed)
+            ratio = r["self"] / r["true"]
+            worst[case] = max(worst[case], ratio)
+            ratios[case].append(ratio)
+            seconds.append(r["seconds"])
+            flag = "M" if r["mirrored"] else ("*" if r["start"].startswith("two") else " ")
+            cells.append(f"{1000 * r['self']:6.1f}/{1000 * r['true']:4.1f} {ratio:4.2f}{flag}")
+        print(f"{Path(rel).stem[:30]:30s} {m.n_frames:5d} {m.n_points:3d} | " + " | ".join(cells),
+              flush=True)
+    print(f"{'worst ratio':40s} | " + " | ".join(f"{worst[c]:17.2f}" for c in args.cases))
+    print(f"{'median ratio':40s} | " + " | ".join(f"{np.median(ratios[c]):17.2f}" for c in args.cases))
+    print(f"self-calibration time per run: median {np.median(seconds):.2f} s, max {max(seconds):.2f} s")
+    print("true = DLT with the TRUE cameras on the clean observations; M = mirrored; * = two-view start")
+
+
+if __name__ == "__main__":
+    main()
