@@ -53,3 +53,17 @@ def test_errors_name_the_file(tmp_path, body, message):
     with pytest.raises(InputError, match=r"bad\.csv: .*" + message):
         read_motion(p)
     assert only_files(tmp_path) == ["bad.csv"]
+
+
+def test_extra_text_columns_are_kept_not_parsed(tmp_path):
+    from factorcap.io import read_motion
+
+    p = tmp_path / "composed.csv"
+    p.write_text("# factorcap motion: units=m rate=10 up_axis=+Y\n"
+                 "frame,time,segment,source_frame,A_x,A_y,A_z\n"
+                 "0,0.0,stand_up,0,1,2,3\n"
+                 "1,0.1,transition:hermite,-1,4,5,6\n")
+    m = read_motion(p)
+    assert m.labels == ["A"] and m.points.shape == (2, 1, 3)
+    assert m.points[1, 0, 2] == 6.0
+    assert m.metadata["columns"]["segment"] == ["stand_up", "transition:hermite"]

@@ -68,7 +68,11 @@ def read_motion_csv(path) -> Motion:
                              "read it with read_tracks", path)
         raise InputError(f"motion CSV must start with columns 'frame,time,<label>_x,...', got "
                          f"{','.join(header[:4])!r}", path)
-    coords = header[2:]
+    # coordinate columns come in <label>_x, _y, _z triplets; any other column after frame,time
+    # (e.g. the ``segment`` and ``source_frame`` record of a composed motion) is kept as text
+    coord_idx = [j for j in range(2, len(header)) if header[j][-2:] in ("_x", "_y", "_z")]
+    extra_idx = [j for j in range(2, len(header)) if j not in set(coord_idx)]
+    coords = [header[j] for j in coord_idx]
     if not coords or len(coords) % 3:
         raise InputError(f"motion CSV needs 3 columns per label after frame,time; got {len(coords)}",
                          path)
@@ -81,18 +85,22 @@ def read_motion_csv(path) -> Motion:
         labels.append(stems.pop())
     width = len(header)
     first_data = lines.index(body[0]) + 2
-    rows = []
+    rows, extra = [], []
+    numeric = [1] + coord_idx
     for number, row in enumerate(csv.reader(io.StringIO("\n".join(body[1:]))), start=first_data):
         if len(row) != width:
             raise InputError(f"row at line {number} has {len(row)} fields, expected {width} "
                              "(truncated file?)", path)
-        rows.append([parse_float(v, path, f"line {number}, column {j + 1}")
-                     for j, v in enumerate(row)])
+        rows.append([0.0] + [parse_float(row[j], path, f"line {number}, column {j + 1}")
+                             for j in numeric])
+        extra.append([row[j] for j in extra_idx])
     if not rows:
         raise InputError("motion CSV has a header but no data rows", path)
     data = np.asarray(rows)
     info = parse_comment(comments)
     meta = {"source": str(path), "format": "csv"}
+    if extra_idx:
+        meta["columns"] = {header[j]: [r[k] for r in extra] for k, j in enumerate(extra_idx)}
     assumed = []
     if "rate" in info:
         rate = parse_float(info["rate"], path, "the comment line (rate)")
