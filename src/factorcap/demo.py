@@ -91,11 +91,15 @@ def run_compose_demo(output_dir, *, seed: int = 11) -> dict:
     truth = demo_motion()
     phases = truth.metadata["phases"]
     prims, names, files = [], [], {}
+    pelvis = np.linalg.norm(truth.points[0, truth.index("LASI")] - truth.points[0, truth.index("RASI")])
     for k, (name, (a, b)) in enumerate(phases.items()):
         part = truth.frames(a, b)
         scene = make_scene(part, 3, "perspective", noise_px=1.0, seed=seed + k,
                            distance=(4.0, 6.0), focal=(1200.0, 1500.0))
-        rec = recover(scene.tracks)  # own frame, unknown scale
+        # each in its own frame; the first made metric by its pelvis width, the second of unknown
+        # scale, so that the composition has to find the scale between them
+        known = ("LASI", "RASI", float(pelvis)) if k == 0 else None
+        rec = recover(scene.tracks, known_length=known, units="m")
         prims.append(rec.motion)
         names.append(name)
         files[name] = write_motion(rec.motion, out / f"primitive_{name}.c3d")
