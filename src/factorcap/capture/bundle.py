@@ -25,8 +25,10 @@ __all__ = ["bundle_adjust"]
 class _Params:
     """Camera parameters as arrays of shape (F, ...) and the index of each in the unknown vector."""
 
-    def __init__(self, cameras, shared_focal, free_pp, distortion):
+    def __init__(self, cameras, shared_focal, free_pp, distortion, focal_range=None):
         F = len(cameras)
+        self.focal_range = (np.broadcast_to(np.asarray(focal_range, float), (F, 2)) if focal_range
+                            is not None else np.array([[0.0, np.inf]] * F))
         self.F, self.shared, self.free_pp, self.distortion = F, shared_focal, free_pp, distortion
         self.R = np.stack([c.R for c in cameras])
         self.t = np.stack([c.t for c in cameras]).astype(float)
@@ -69,7 +71,8 @@ class _Params:
         D[:, self.used] = d[self.idx]
         out.R = Rotation.from_rotvec(D[:, :3]).as_matrix() @ self.R
         out.t = self.t + D[:, 3:6]
-        out.f = np.maximum(self.f + D[:, 6], 0.2 * self.f)  # focal lengths stay positive
+        f = np.maximum(self.f + D[:, 6], 0.2 * self.f)  # focal lengths stay positive
+        out.f = np.clip(f, self.focal_range[:, 0], self.focal_range[:, 1])
         out.pp = self.pp + D[:, 7:9]
         out.k = self.k + D[:, 9:11]
         return out
@@ -130,7 +133,7 @@ def _robust(e2, loss, s):
 
 def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal_point=False,
                   distortion=False, loss: str = "soft_l1", f_scale: float = 2.0,
-                  max_iterations: int = 50, tol: float = 1e-9):
+                  max_iterations: int = 50, tol: float = 1e-9, focal_range=None):
     """Refine pinhole cameras and 3-D points to minimise the robust reprojection error.
 
     Parameters
@@ -149,6 +152,9 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
     f_scale : float
         Scale of the robust loss (px).
     max_iterations : int
+    focal_range : array-like, shape (2,) or (F, 2), optional
+        Bounds (px) the focal lengths are kept in (a guard against a focal length collapsing
+        towards 0 or running off to infinity in a poorly determined scene).
 
     Returns
     -------
@@ -157,7 +163,8 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
     cost : float
         Mean robust cost per used observation (px^2) at the solution.
     """
-    par = _Params(cameras, shared_focal, free_principal_point, distortion)
+    par = _Params(cameras, shared_focal, free_principal_point, distortion, focal_range)
+    par.f = np.clip(par.f, par.focal_range[:, 0], par.focal_range[:, 1])
     use = np.isfinite(xy).all(axis=2) & (weights > 0)
     cam, pt = np.nonzero(use)
     obs = xy[cam, pt]

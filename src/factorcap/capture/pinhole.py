@@ -38,6 +38,7 @@ from .measurement import measurement_matrix
 from .orient import camera_up, world_frame
 from .recover import Recovery
 from .report import build_report
+from .starts import image_centre, nominal_focal, two_view_start
 from .triangulate import triangulate_columns
 
 __all__ = ["self_calibrate", "pinhole_from_affine", "select_columns"]
@@ -80,7 +81,9 @@ def select_columns(observed, points, budget: int = 2000, seed: int = 0) -> np.nd
     """A well-spread subset of columns for the bundle adjustment.
 
     Columns seen by the most cameras are preferred; among them one column per cell of a coarse 3-D
-    grid over ``points`` is taken in turn (spread in space), then the rest at random (spread in time).
+    grid over the 2-98 % extent of ``points`` is taken in turn (spread in space; columns far
+    outside that extent, typically wrecked by a gross error, are left to the random draw), then the
+    rest at random (spread in time).
 
     Parameters
     ----------
@@ -103,10 +106,13 @@ def select_columns(observed, points, budget: int = 2000, seed: int = 0) -> np.nd
     good = cand[n_cam[cand] >= need]
     pool = good if good.size >= budget else cand
     p = points[pool]
-    lo, hi = np.nanmin(p, axis=0), np.nanmax(p, axis=0)
+    # robust extent: a column wrecked by a gross error lies far out and would own a cell of its own
+    lo, hi = np.percentile(p, 2, axis=0), np.percentile(p, 98, axis=0)
+    margin = 0.1 * (hi - lo)
+    inside = np.all((p >= lo - margin) & (p <= hi + margin), axis=1)
     cell = np.floor((p - lo) / np.maximum(hi - lo, 1e-12) * 12).clip(0, 11).astype(int)
     key = (cell[:, 0] * 12 + cell[:, 1]) * 12 + cell[:, 2]
-    order = rng.permutation(pool.size)
+    order = rng.permutation(np.flatnonzero(inside))
     _, first = np.unique(key[order], return_index=True)
     spread = pool[order[first]]
     if spread.size >= budget:
@@ -116,119 +122,12 @@ def select_columns(observed, points, budget: int = 2000, seed: int = 0) -> np.nd
     return np.sort(np.concatenate([spread, extra]))
 
 
-def _image_centre(tracks, f):
-    if tracks.image_sizes is not None and np.isfinite(tracks.image_sizes[f]).all():
-        return np.asarray(tracks.image_sizes[f], float) / 2.0
-    xy = tracks.xy[f].reshape(-1, 2)
-    return np.nanmedian(xy, axis=0) if np.isfinite(xy).any() else np.zeros(2)
-
-
-def _nominal_focal(tracks, f):
-    if tracks.image_sizes is not None and np.isfinite(tracks.image_sizes[f]).all():
-        return float(np.hypot(*tracks.image_sizes[f]))
-    xy = tracks.xy[f].reshape(-1, 2)
-    span = np.nanpercentile(xy, 99, axis=0) - np.nanpercentile(xy, 1, axis=0)
-    return float(2.0 * np.hypot(*span))
-
-
-def _start(affine, tracks, X, focal_factor):
+def _start(affine, tracks, X, focal_factor, focal_range):
     centroid = np.nanmean(X, axis=0)
-    return [pinhole_from_affine(cam, centroid, focal_factor * _nominal_focal(tracks, f),
-                                _image_centre(tracks, f)) for f, cam in enumerate(affine)]
+    return [pinhole_from_affine(cam, centroid,
+                                float(np.clip(focal_factor * nominal_focal(tracks, f), *focal_range[f])),
+                                image_centre(tracks, f)) for f, cam in enumerate(affine)]
 
-
-
-# --- a perspective start that needs no affine upgrade: two views, then resection -------------------
-def _normalised(tracks, xy, focal_factor):
-    """Pixels (F, N, 2) -> normalised image coordinates with a nominal focal length; and the K's."""
-    Ks = []
-    out = np.empty_like(xy)
-    for f in range(xy.shape[0]):
-        fl = focal_factor * _nominal_focal(tracks, f)
-        c = _image_centre(tracks, f)
-        Ks.append(np.array([[fl, 0, c[0]], [0, fl, c[1]], [0, 0, 1.0]]))
-        out[f] = (xy[f] - c) / fl
-    return out, Ks
-
-
-def _essential(a, b, iterations: int = 6):
-    """Essential matrix from normalised correspondences a, b (n, 2): 8-point with Cauchy IRLS."""
-    A = np.stack([b[:, 0] * a[:, 0], b[:, 0] * a[:, 1], b[:, 0], b[:, 1] * a[:, 0], b[:, 1] * a[:, 1],
-                  b[:, 1], a[:, 0], a[:, 1], np.ones(len(a))], axis=1)
-    w = np.ones(len(a))
-    for _ in range(iterations):
-        _, _, Vt = np.linalg.svd(A * w[:, None], full_matrices=False)
-        E = Vt[-1].reshape(3, 3)
-        U, _, Vt2 = np.linalg.svd(E)
-        E = U @ np.diag([1.0, 1.0, 0.0]) @ Vt2
-        ah = np.column_stack([a, np.ones(len(a))])
-        bh = np.column_stack([b, np.ones(len(b))])
-        Ea, Etb = ah @ E.T, bh @ E
-        r = np.einsum("ij,ij->i", bh, Ea)
-        d = r * r / (Ea[:, 0] ** 2 + Ea[:, 1] ** 2 + Etb[:, 0] ** 2 + Etb[:, 1] ** 2 + 1e-30)
-        sig = max(np.median(d), 1e-14)
-        w = 1.0 / np.sqrt(1.0 + d / (4 * sig))
-    return E
-
-
-def _pose_from_essential(E, a, b):
-    """(R, t) of the second camera (first at the origin) with the most points in front of both."""
-    U, _, Vt = np.linalg.svd(E)
-    U = U * np.sign(np.linalg.det(U))
-    Vt = Vt * np.sign(np.linalg.det(Vt))
-    Wm = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
-    best, best_n = None, -1
-    I = PinholeCamera(np.eye(3), np.eye(3), np.zeros(3))
-    for R in (U @ Wm @ Vt, U @ Wm.T @ Vt):
-        for t in (U[:, 2], -U[:, 2]):
-            cam = PinholeCamera(np.eye(3), R, t)
-            X, _, _ = triangulate_columns([I, cam], np.stack([a, b]), robust=False, steps=0)
-            n = int(np.sum(((X @ R.T + t)[:, 2] > 0) & (X[:, 2] > 0)))
-            if n > best_n:
-                best, best_n = (R, t), n
-    return best
-
-
-def _resect(X, uv):
-    """World-to-camera (R, t) from 3-D points X (n, 3) and normalised image points uv (n, 2): DLT."""
-    ok = np.isfinite(X).all(axis=1) & np.isfinite(uv).all(axis=1)
-    X, uv = X[ok], uv[ok]
-    Xh = np.column_stack([X, np.ones(len(X))])
-    Z = np.zeros_like(Xh)
-    A = np.vstack([np.hstack([Xh, Z, -uv[:, :1] * Xh]), np.hstack([Z, Xh, -uv[:, 1:] * Xh])])
-    P = np.linalg.svd(A, full_matrices=False)[2][-1].reshape(3, 4)
-    P = P * np.sign(np.median(Xh @ P[2]))  # the DLT is defined up to sign: points in front
-    U, sv, Vt = np.linalg.svd(P[:, :3])
-    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
-    return U @ D @ Vt, P[:, 3] / np.mean(sv)
-
-
-def _two_view_start(tracks, xy, w, focal_factor):
-    """Pinhole cameras from the best-covered camera pair (essential matrix) and resection of the rest."""
-    F = xy.shape[0]
-    n, Ks = _normalised(tracks, xy, focal_factor)
-    seen = np.isfinite(xy).all(axis=2) & (w > 0)
-    pairs = [(i, j) for i in range(F) for j in range(i + 1, F)]
-    i, j = max(pairs, key=lambda p: int(np.sum(seen[p[0]] & seen[p[1]])))
-    both = seen[i] & seen[j]
-    if both.sum() < 8:
-        return None
-    E = _essential(n[i, both], n[j, both])
-    R, t = _pose_from_essential(E, n[i, both], n[j, both])
-    ident = PinholeCamera(np.eye(3), np.eye(3), np.zeros(3))
-    X, _, _ = triangulate_columns([ident, PinholeCamera(np.eye(3), R, t)], n[[i, j]], robust=False)
-    poses = {i: (np.eye(3), np.zeros(3)), j: (R, t)}
-    for f in range(F):
-        if f not in poses:
-            ok = seen[f] & np.isfinite(X).all(axis=1)
-            if ok.sum() < 6:
-                return None
-            poses[f] = _resect(X[ok], n[f, ok])
-    names = tracks.camera_names
-    sizes = [None if tracks.image_sizes is None else tuple(tracks.image_sizes[f]) for f in range(F)]
-    cams = [PinholeCamera(Ks[f], *poses[f], None, names[f], sizes[f]) for f in range(F)]
-    X, _, _ = triangulate_columns(cams, xy, w, robust=True)
-    return cams, X
 
 @dataclass
 class _ReportCamera:
@@ -251,34 +150,62 @@ def _robust_sigma(cams, xy, w, X):
     return float(1.4826 * np.median(np.abs(r))) if r.size else 1.0
 
 
-FOCAL_FACTORS = (0.35, 0.6, 1.0, 1.7)
+FOCAL_FACTORS = (0.35, 0.6, 1.0, 1.7)  # affine starts: focal / image diagonal
+TWO_VIEW_FACTORS = (0.45, 0.8)  # two-view starts
+FOCAL_LIMITS = (0.1, 10.0)  # allowed focal lengths, times the image diagonal
+MAX_PAIRS = 6
+
+
+def _pairs(w):
+    """Camera pairs by the number of columns both see, most first (at most MAX_PAIRS)."""
+    seen = w > 0
+    F = seen.shape[0]
+    pairs = [(i, j) for i in range(F) for j in range(i + 1, F)]
+    pairs.sort(key=lambda p: -int(np.sum(seen[p[0]] & seen[p[1]])))
+    return pairs[:MAX_PAIRS]
 
 
 def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, progress):
-    """Focal search and mirror test on a small subset, then the full subset BA. Returns a dict."""
+    """Screen many starts on a small subset, refine the best, then the full subset BA. A dict.
+
+    Starts: the metric affine cameras (both mirrors when undecided) at several focal lengths, and
+    two-view starts (:func:`factorcap.capture.starts.two_view_start`) from every well-covered
+    camera pair at two focal lengths. Each gets a short robust (Cauchy) bundle adjustment on a
+    small subset of columns; the three cheapest are continued, and the best one is refined on the
+    full subset with the robust loss scaled by the residuals.
+    """
     loss = "soft_l1" if robust else "linear"
-    small = select_columns(w > 0, X, budget=400, seed=1)
+    F = xy.shape[0]
+    focal_range = np.array([[FOCAL_LIMITS[0] * nominal_focal(tracks, f),
+                             FOCAL_LIMITS[1] * nominal_focal(tracks, f)] for f in range(F)])
+    options = {**options, "focal_range": focal_range}
+    small = select_columns(w > 0, X, budget=300, seed=1)
     starts = []
     for mirror in mirrors:
         sgn = -1.0 if mirror else 1.0
         aff = [type(c)(sgn * c.A, c.b, c.name, c.size) for c in affine]
         for k in FOCAL_FACTORS:
-            starts.append(("weak-perspective factorization", mirror, k, _start(aff, tracks, sgn * X, k),
-                           sgn * X[small]))
-    for k in FOCAL_FACTORS[1:3]:
-        two = _two_view_start(tracks, xy[:, small], w[:, small], k)
-        if two is not None:
-            starts.append(("two-view essential matrix", None, k, two[0], two[1]))
+            starts.append(("weak-perspective factorization", mirror, k,
+                           _start(aff, tracks, sgn * X, k, focal_range), sgn * X[small]))
+    for pair in _pairs(w[:, small]):
+        for k in TWO_VIEW_FACTORS:
+            two = two_view_start(tracks, xy[:, small], w[:, small], pair, k, focal_range)
+            if two is not None:
+                starts.append(("two-view essential matrix", None, k, two[0], two[1]))
+    ba = dict(loss="cauchy" if robust else loss, f_scale=5.0, **options)
     trials = []
     for name, mirror, k, cams0, X0 in starts:
         X0 = np.where(np.isfinite(X0), X0, np.nanmean(X0, axis=0))
-        cams, Xs, cost = bundle_adjust(cams0, xy[:, small], w[:, small], X0,
-                                       loss="cauchy" if robust else loss, f_scale=5.0,
-                                       max_iterations=25, **options)
-        trials.append({"start": name, "mirror": mirror, "focal_factor": k, "cost": cost, "cams": cams})
+        cams, Xs, cost = bundle_adjust(cams0, xy[:, small], w[:, small], X0, max_iterations=6, **ba)
+        trials.append({"start": name, "mirror": mirror, "focal_factor": k, "cost": cost, "cams": cams,
+                       "X": Xs})
         if progress is not None:
-            progress(len(trials), len(starts) + 3)
-    best = min(trials, key=lambda d: d["cost"])
+            progress(len(trials), len(starts) + 6)
+    trials.sort(key=lambda d: d["cost"])
+    for d in trials[:3]:
+        d["cams"], d["X"], d["cost"] = bundle_adjust(d["cams"], xy[:, small], w[:, small], d["X"],
+                                                     max_iterations=30, **ba)
+    best = min(trials[:3], key=lambda d: d["cost"])
     mirror = best["mirror"]
     costs = {m: min(d["cost"] for d in trials if d["mirror"] == m) for m in mirrors}
     costs_start = {d["start"]: min(e["cost"] for e in trials if e["start"] == d["start"]) for d in trials}
@@ -286,7 +213,7 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
     cams = best["cams"]
     Xt, _, _ = triangulate_columns(cams, xy, w, robust=robust)
     Xt = np.where(np.isfinite(Xt), Xt, np.nanmean(Xt, axis=0))
-    sigma = max(_robust_sigma(cams, xy[:, :], w, Xt), 0.3)
+    sigma = max(_robust_sigma(cams, xy, w, Xt), 0.3)
     cams, Xb, _ = bundle_adjust(cams, xy, w, Xt, loss=loss, f_scale=2.0 * sigma, **options)
     if robust:
         # second round without the observations the refined cameras reject
@@ -294,8 +221,11 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
         w2 = np.where(rej, 0.0, w)
         sigma = max(_robust_sigma(cams, xy, w2, Xb), 0.3)
         cams, Xb, _ = bundle_adjust(cams, xy, w2, Xb, loss=loss, f_scale=2.0 * sigma, **options)
+    if progress is not None:
+        progress(len(starts) + 6, len(starts) + 6)
     return {"cameras": cams, "mirror": mirror, "focal_factor": best["focal_factor"],
-            "mirror_costs": costs, "sigma_px": sigma, "start": best["start"], "start_costs": costs_start}
+            "mirror_costs": costs, "sigma_px": sigma, "start": best["start"], "start_costs": costs_start,
+            "n_starts": len(starts)}
 
 
 def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
