@@ -120,7 +120,7 @@ def test_real_recording_with_shipped_calibration():
     assert report["observations"]["rejected_outliers"] > 0
     # Pose2Sim's rule (camera subsets, mean error < 15 px, plain DLT) reproduces the reference TRC
     p2s, _ = triangulate(tracks, cams, confidence_threshold=0.3, threshold_px=15.0, steps=0,
-                         rejection="subsets")
+                         rejection="subsets", temporal=False)
     e = np.linalg.norm(p2s.select(ref.labels).points - b, axis=-1)
     e = e[np.isfinite(e)]
     assert e.size > 0.95 * b[..., 0].size

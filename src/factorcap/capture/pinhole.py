@@ -34,12 +34,14 @@ from ..motion import up_rotation
 from ..transforms import umeyama
 from .bundle import bundle_adjust
 from .cameras import PinholeCamera
-from .measurement import measurement_matrix
+from .cameras import affine_from_measurement_rows
+from .measurement import MeasurementMatrix, measurement_matrix
+from .recover import factorize
 from .orient import camera_up, world_frame
 from .recover import Recovery
 from .report import build_report
 from .starts import image_centre, nominal_focal, two_view_start
-from .triangulate import triangulate_columns
+from .triangulate import reprojection_errors, temporal_repair, triangulate_columns, undistort_pixels
 
 __all__ = ["self_calibrate", "pinhole_from_affine", "select_columns"]
 
@@ -165,7 +167,8 @@ def _pairs(w):
     return pairs[:MAX_PAIRS]
 
 
-def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, progress):
+def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, progress,
+                      robust_affine=False):
     """Screen many starts on a small subset, refine the best, then the full subset BA. A dict.
 
     Starts: the metric affine cameras (both mirrors when undecided) at several focal lengths, and
@@ -187,6 +190,22 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
         for k in FOCAL_FACTORS:
             starts.append(("weak-perspective factorization", mirror, k,
                            _start(aff, tracks, sgn * X, k, focal_range), sgn * X[small]))
+    if robust_affine:
+        # the recovery did not reject gross errors: a robust factorization of the subset alone
+        sub = MeasurementMatrix(np.concatenate([xy[..., 0], xy[..., 1]]), np.arange(xy.shape[1]),
+                                np.zeros(xy.shape[1], int), w, xy.shape[1], 1)
+        try:
+            M, t, S, _ = factorize(sub, robust=True)
+        except FactorcapError:
+            M = None
+        if M is not None:
+            sizes = None if tracks.image_sizes is None else tracks.image_sizes
+            Xr = S.T
+            for sgn in (1.0, -1.0):
+                aff = affine_from_measurement_rows(sgn * M, t, tracks.camera_names, sizes)
+                for k in FOCAL_FACTORS[:3]:
+                    starts.append(("robust weak-perspective factorization", None, k,
+                                   _start(aff, tracks, sgn * Xr, k, focal_range), sgn * Xr[small]))
     for pair in _pairs(w[:, small]):
         for k in TWO_VIEW_FACTORS:
             two = two_view_start(tracks, xy[:, small], w[:, small], pair, k, focal_range)
@@ -282,11 +301,21 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     options = dict(shared_focal=shared_focal, free_principal_point=free_principal_point,
                    distortion=distortion)
     fit = _calibrate_subset(recovery.cameras, tr, xy[:, sub], w[:, sub], X_rec[sub], options=options,
-                            robust=robust, mirrors=mirrors, progress=progress)
+                            robust=robust, mirrors=mirrors, progress=progress,
+                            robust_affine=robust and not recovery.report.get("robust", False))
     cams = fit["cameras"]
     X, err, rej = triangulate_columns(cams, xy, w, robust=robust)
     pts = np.full((mm.n_frames, mm.n_points, 3), np.nan)
     pts[mm.frame, mm.point] = X
+    if robust:
+        # points that several cameras got wrong together (a left/right swap) leave their track
+        wg = None if tr.confidence is None else np.nan_to_num(tr.confidence)
+        pts, dropped, fixed = temporal_repair(cams, tr.xy, wg, pts)
+        fix = fixed[mm.frame, mm.point]
+        rej[:, fix] = dropped[:, mm.frame, mm.point][:, fix]
+        X = pts[mm.frame, mm.point]
+        und = np.stack([undistort_pixels(xy[f, fix], c) for f, c in enumerate(cams)])
+        err[:, fix] = reprojection_errors(np.stack([c.P for c in cams]), und, X[fix])
     # gauge: the recovery's placement, and its scale
     labels = list(tracks.point_labels)
     Rc = np.stack([c.R for c in cams])
@@ -327,7 +356,7 @@ def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, headin
             "n_complete_columns": int(mm.complete.sum())}
     if fit["mirror"] is None:
         handed = {**handed, "resolved": True, "mirror_corrected": False,
-                  "method": "perspective (a two-view pinhole start has no mirror ambiguity)"}
+                  "method": "perspective (the pinhole fit of a perspective or robust start fixes the mirror)"}
     elif fit["mirror"] and len(fit["mirror_costs"]) > 1:
         handed = {**handed, "resolved": True, "mirror_corrected": not handed.get("mirror_corrected", False),
                   "method": "reprojection (the pinhole fit of the other mirror is worse)"}

@@ -69,7 +69,7 @@ def _sampson(E, a, b):
     return r * r / (Ea[..., 0] ** 2 + Ea[..., 1] ** 2 + Etb[..., 0] ** 2 + Etb[..., 1] ** 2 + 1e-30)
 
 
-def essential_ransac(a, b, threshold: float, hypotheses: int = 256, seed: int = 0):
+def essential_ransac(a, b, threshold: float, hypotheses: int = 128, seed: int = 0):
     """Essential matrix of normalised correspondences a, b (n, 2): RANSAC 8-point, then IRLS.
 
     Parameters

@@ -1,0 +1,107 @@
+"""Perspective starts and temporal repair, against ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from factorcap.capture.starts import essential_ransac, resect, two_view_start
+from factorcap.capture.triangulate import triangulate, temporal_repair
+from factorcap.markersets import side_pairs
+from factorcap.synth import demo_motion, make_scene
+from factorcap.tracks import Tracks
+
+
+def _deg(Ra, Rb):
+    return float(np.degrees(np.arccos(np.clip((np.trace(Ra.T @ Rb) - 1) / 2, -1, 1))))
+
+
+def _scene(noise=0.0, n_cameras=4, seed=3):
+    return make_scene(demo_motion().frames(0, 120), n_cameras, "perspective", noise_px=noise, seed=seed)
+
+
+def test_essential_ransac_relative_pose_with_outliers(rng):
+    sc = _scene()
+    c0, c1 = sc.rig[0], sc.rig[2]
+    X = sc.truth.points.reshape(-1, 3)[::7]
+    a = (c0.project(X) - c0.K[:2, 2]) / c0.K[0, 0]
+    b = (c1.project(X) - c1.K[:2, 2]) / c1.K[0, 0]
+    ok = np.isfinite(a).all(1) & np.isfinite(b).all(1)
+    a, b = a[ok], b[ok]
+    bad = rng.choice(len(a), len(a) // 10, replace=False)
+    b[bad] += rng.uniform(-0.2, 0.2, (bad.size, 2))
+    E, inl = essential_ransac(a, b, threshold=3.0 / c0.K[0, 0])
+    assert inl[bad].sum() <= 2 and inl.sum() >= 0.85 * (len(a) - bad.size)
+    from factorcap.capture.starts import _pose_from_essential
+
+    R, t = _pose_from_essential(E, a[inl], b[inl])
+    R_true = c1.R @ c0.R.T
+    t_true = c1.t - R_true @ c0.t
+    assert _deg(R, R_true) < 0.5
+    assert t @ t_true / np.linalg.norm(t_true) > 0.999
+
+
+def test_resect_is_exact_without_noise():
+    sc = _scene()
+    cam = sc.rig[1]
+    X = sc.truth.points.reshape(-1, 3)[::5]
+    uv = cam.project(X) - cam.K[:2, 2]
+    R, t, f = resect(X, uv, (100.0, 1e5))
+    assert _deg(R, cam.R) < 1e-4 and np.allclose(t, cam.t, atol=1e-6) and abs(f / cam.K[0, 0] - 1) < 1e-6
+    R, t, f = resect(X, uv, (100.0, 1e5), focal=cam.K[0, 0])
+    assert _deg(R, cam.R) < 1e-4 and f == cam.K[0, 0]
+    assert resect(X[:5], uv[:5], (100.0, 1e5)) is None
+
+
+def test_two_view_start_is_similar_to_the_truth():
+    sc = _scene()
+    F = len(sc.rig)
+    xy = sc.tracks.xy.reshape(F, -1, 2)[:, ::3]
+    w = np.isfinite(xy).all(axis=2).astype(float)
+    f_true = np.array([c.K[0, 0] for c in sc.rig])
+    diag = float(np.hypot(1920, 1080))
+    cams, X = two_view_start(sc.tracks, xy, w, (0, 2), float(f_true[0] / diag),
+                             np.array([[0.1 * diag, 10 * diag]] * F))
+    # one focal length for both cameras of the pair (camera 2's is 10 % longer): a start, not the fit
+    assert _deg(cams[2].R @ cams[0].R.T, sc.rig[2].R @ sc.rig[0].R.T) < 3.0
+    for c, true in zip(cams, sc.rig):
+        assert _deg(c.R @ cams[0].R.T, true.R @ sc.rig[0].R.T) < 6.0
+    assert np.isfinite(X).all(axis=1).mean() > 0.95
+
+
+def _swap(tracks, cams, frames, pair):
+    xy = tracks.xy.copy()
+    left, right = pair
+    for f in cams:
+        xy[f, frames, left], xy[f, frames, right] = tracks.xy[f, frames, right], tracks.xy[f, frames, left]
+    return Tracks(xy, tracks.camera_names, tracks.point_labels, tracks.rate, tracks.image_sizes)
+
+
+def test_temporal_repair_undoes_swaps_two_cameras_agree_on():
+    sc = _scene(noise=0.5)
+    pairs = side_pairs(sc.tracks.point_labels)
+    frames = np.arange(10, 110, 9)
+    tr = _swap(sc.tracks, [0, 1], frames, pairs[0])
+    plain, _ = triangulate(tr, sc.rig, temporal=False)
+    fixed, report = triangulate(tr, sc.rig)
+    e_plain = np.linalg.norm(plain.points - sc.truth.points, axis=-1)
+    e_fixed = np.linalg.norm(fixed.points - sc.truth.points, axis=-1)
+    assert np.nanmax(e_plain[frames][:, list(pairs[0])]) > 0.05  # two cameras against two: lost
+    assert np.nanmax(e_fixed) < 0.02
+    assert report["observations"]["rejected_outliers"] >= 2 * 2 * frames.size
+
+
+def test_temporal_repair_exchanges_points_most_cameras_swapped():
+    sc = _scene(noise=0.0)
+    left, right = side_pairs(sc.tracks.point_labels)[1]
+    X = sc.truth.points.copy()
+    X[50, [left, right]] = X[50, [right, left]]
+    Xr, dropped, fixed = temporal_repair(sc.rig, sc.tracks.xy, None, X)
+    assert np.allclose(Xr, sc.truth.points, equal_nan=True)
+    assert fixed[50, left] and fixed[50, right] and fixed.sum() == 2 and not dropped.any()
+
+
+def test_temporal_repair_leaves_clean_motion_alone():
+    sc = _scene(noise=1.0)
+    motion, _ = triangulate(sc.tracks, sc.rig, temporal=False)
+    Xr, dropped, fixed = temporal_repair(sc.rig, sc.tracks.xy, None, motion.points)
+    assert np.array_equal(Xr, motion.points, equal_nan=True) or fixed.sum() < 0.002 * fixed.size
