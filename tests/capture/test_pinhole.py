@@ -149,3 +149,14 @@ def test_mismatched_tracks_raise():
     sub = Tracks(sc.tracks.xy[:3], sc.tracks.camera_names[:3], sc.tracks.point_labels, sc.tracks.rate)
     with pytest.raises(FactorcapError, match="tracks have 3 cameras but the recovery has 4"):
         self_calibrate(sub, rec)
+
+
+def test_short_clip_three_cameras_where_the_affine_start_fails():
+    # 187 frames of a waving hand, 3 cameras: the affine start is ~0.5 m off; the two-view start
+    # (essential matrix from one camera pair, resection of the third) must carry it
+    motion = read_motion(data_path("arm_raise/bandai2_wave-right-hand_normal_001.bvh"))
+    motion = motion.select([lab for lab in motion.labels if lab != "joint_Root"])
+    sc = make_scene(motion, 3, "perspective", noise_px=1.0, seed=7)
+    cal = self_calibrate(sc.tracks, recover(sc.tracks))
+    rmse, _ = _aligned_rmse(cal.motion.points, sc.truth.points)
+    assert rmse <= 1.2 * _calibrated_rmse(sc)
