@@ -107,6 +107,8 @@ def select_columns(observed, points, budget: int = 2000, seed: int = 0) -> np.nd
     need = min(3, observed.shape[0])
     good = cand[n_cam[cand] >= need]
     pool = good if good.size >= budget else cand
+    if pool.size > 100 * budget:  # the spread needs only a sample (keeps the cost flat in Q)
+        pool = np.sort(rng.choice(pool, 100 * budget, replace=False))
     p = points[pool]
     # robust extent: a column wrecked by a gross error lies far out and would own a cell of its own
     lo, hi = np.percentile(p, 2, axis=0), np.percentile(p, 98, axis=0)
@@ -119,8 +121,9 @@ def select_columns(observed, points, budget: int = 2000, seed: int = 0) -> np.nd
     spread = pool[order[first]]
     if spread.size >= budget:
         return np.sort(rng.choice(spread, budget, replace=False))
-    rest = np.setdiff1d(pool, spread)
-    extra = rng.choice(rest, budget - spread.size, replace=False)
+    free = np.ones(pool.size, dtype=bool)
+    free[order[first]] = False
+    extra = rng.choice(pool[free], budget - spread.size, replace=False)
     return np.sort(np.concatenate([spread, extra]))
 
 
