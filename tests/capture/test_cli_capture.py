@@ -174,6 +174,13 @@ def test_recover_with_a_shipped_calibration(tmp_path, capsys):
     t = ref.select(common).points[:, :, [2, 0, 1]]
     d = np.linalg.norm(r - t, axis=-1)
     assert np.nanmedian(d) < 0.006  # m, no alignment at all: measured 5.1 mm
+    # Pose2Sim's own rule reproduces the reference (which is Pose2Sim's output): RMSE <= 6 mm
+    out2 = tmp_path / "p2s.trc"
+    assert main(["recover", *folders, "--rate", "60", "--calibration", str(CALIBRATION),
+                 "--pose2sim", "-o", str(out2), "--quiet"]) == 0
+    r2 = read_motion(out2).select(common).to_up_axis("+Z").points
+    d2 = np.linalg.norm(r2 - t, axis=-1)
+    assert np.sqrt(np.nanmean(d2 ** 2)) < 0.006
 
 
 def test_report_html_written_with_the_recovery(tmp_path):

@@ -36,8 +36,12 @@ def _check_output(path: Path, suffixes=MOTION_SUFFIXES) -> Path:
     return path
 
 
+POSE2SIM = {"confidence_threshold": 0.3, "threshold_px": 15.0, "steps": 0,
+            "rejection": "subsets", "temporal": False}
+
+
 def run_recovery(tracks, model, robust, confidence_threshold, flip, known_length, height, units,
-                 up_axis, calibration=None):
+                 up_axis, calibration=None, triangulation=None):
     """Library calls behind ``recover`` (also used by ``demo``)."""
     from ..capture import recover
 
@@ -46,8 +50,10 @@ def run_recovery(tracks, model, robust, confidence_threshold, flip, known_length
         from ..io.calibration import read_calibration
 
         cams = read_calibration(calibration)
+        options = dict(triangulation or {})
+        options.setdefault("confidence_threshold", confidence_threshold)
         motion, report = triangulate(tracks, cams, robust=True if robust is None else robust,
-                                     confidence_threshold=confidence_threshold, units=units)
+                                     units=units, **options)
         from ..capture.recover import Recovery
 
         return Recovery(motion, cams, report)
@@ -96,6 +102,13 @@ def _to_up(rec, up_axis):
               help="Camera model of the reconstruction.")
 @click.option("--calibration", type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="Use a known calibration (anipose/Pose2Sim TOML) instead of self-calibration.")
+@click.option("--rejection", type=click.Choice(["leave-one-out", "subsets", "subsets-max"]),
+              default=None, help="With --calibration: how inconsistent cameras are dropped.")
+@click.option("--threshold-px", type=float, default=None,
+              help="With --calibration: reprojection threshold for rejecting a camera (px).")
+@click.option("--pose2sim", is_flag=True,
+              help="With --calibration: Pose2Sim's triangulation (confidence >= 0.3, subsets under "
+                   "15 px, DLT only, no temporal repair) for results comparable with it.")
 @click.option("--known-length", nargs=3, type=(str, str, float), default=None,
               metavar="LABEL_A LABEL_B LENGTH", help="Distance between two labels, for a metric scale.")
 @click.option("--height", type=float, default=None, help="Height of the marker set, for a metric scale.")
@@ -117,9 +130,9 @@ def _to_up(rec, up_axis):
 @click.option("--report", "report_path", type=click.Path(path_type=Path), help="Write the report as JSON.")
 @click.option("--report-html", type=click.Path(path_type=Path), help="Write a visual HTML report.")
 @click.option("--quiet", is_flag=True, help="Do not print the report.")
-def recover_cmd(tracks, output, model, calibration, known_length, height, units, up_axis, flip,
-                confidence_threshold, robust, lowpass, one_euro, rate, report_path, report_html,
-                quiet):
+def recover_cmd(tracks, output, model, calibration, rejection, threshold_px, pose2sim, known_length,
+                height, units, up_axis, flip, confidence_threshold, robust, lowpass, one_euro, rate,
+                report_path, report_html, quiet):
     """Recover a 3-D motion from 2-D tracks of 3 or more uncalibrated cameras.
 
     TRACKS is one native tracks CSV (frame,camera,point,x,y[,confidence]), or one OpenPose JSON
@@ -134,8 +147,15 @@ def recover_cmd(tracks, output, model, calibration, known_length, height, units,
     options = {"rate": rate} if rate else {}
     tr = read_tracks(list(tracks), **options)
     up = up_axis or FORMAT_UP[output.suffix.lower()]
+    triangulation = dict(POSE2SIM) if pose2sim else {}
+    if rejection:
+        triangulation["rejection"] = rejection
+    if threshold_px is not None:
+        triangulation["threshold_px"] = threshold_px
+    if triangulation and calibration is None:
+        raise FactorcapError("--pose2sim, --rejection and --threshold-px apply to --calibration only")
     rec = run_recovery(tr, model, robust, confidence_threshold, flip, known_length, height,
-                       units, up, calibration)
+                       units, up, calibration, triangulation)
     motion = rec.motion
     if lowpass is not None or one_euro is not None:
         from ..capture.filters import butterworth
