@@ -199,7 +199,7 @@ def bench_paper_experiment():
     own = max(np.nanmax(v[:seam[0] - 2]), np.nanmax(v[seam[-1] + 2:]))
     at = np.nanmax(v[seam[0] - 2:seam[-1] + 2])
     up = c.motion.up_vector
-    feet = [c.motion.index(x) for x in ("RANK", "LANK", "RTOE", "LTOE")]
+    feet = [c.motion.index(x) for x in ("r_ankle", "L_ankle", "r_toe", "L_toe")]
     h = P[:, feet] @ up
     height = np.nanmax(P @ up) - np.nanmin(P @ up)
     low = np.nanmin(h, axis=1)

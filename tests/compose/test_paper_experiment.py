@@ -33,7 +33,7 @@ def test_stand_up_then_raise_hand():
     own = max(np.nanmax(v[:bridge[0] - 2]), np.nanmax(v[bridge[-1] + 2:]))
     assert np.nanmax(v[bridge[0] - 2:bridge[-1] + 2]) <= own  # no visible jump
     up = c.motion.up_vector
-    feet = [c.motion.index(x) for x in ("RANK", "LANK", "RTOE", "LTOE")]
+    feet = [c.motion.index(x) for x in ("r_ankle", "L_ankle", "r_toe", "L_toe")]
     low = np.nanmin(P[:, feet] @ up, axis=1)
     height = np.nanmax(P @ up) - np.nanmin(P @ up)
     assert (np.nanmax(low) - np.nanmin(low)) < 0.03 * height  # feet stay on the floor

@@ -10,16 +10,19 @@ a Hermite bridge, or a cross-fade). Every output frame records where it came fro
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import FactorcapError
+from ..errors import DegenerateError, FactorcapError
 from ..motion import Motion
 from .align import align_boundary
-from .labels import common_labels
+from .labels import map_labels
 from .paper import paper_from_params
-from .transitions import TRANSITIONS, best_transition, crossfade, hermite_bridge, linear_bridge
+from .points import transfer_point
+from .transitions import (BRIDGES, TRANSITIONS, auto_bridge, best_transition, crossfade, hermite_bridge,
+                          linear_bridge, quintic_bridge)
 
 __all__ = ["ComposedMotion", "Placement", "connect", "resample"]
 
@@ -41,7 +44,8 @@ class ComposedMotion:
     Attributes
     ----------
     motion : Motion
-        The composition (labels, rate, units, up axis of the first primitive after label mapping).
+        The composition: the first primitive's rate, units, up axis and own label names (then the
+        labels only later primitives have, under their own names).
     segment : ndarray of int, shape (n_frames,)
         Index into ``segments`` for every frame.
     source_frame : ndarray of int, shape (n_frames,)
@@ -50,13 +54,19 @@ class ComposedMotion:
     segments : list of dict
         ``kind`` ("primitive" or "transition"), ``name``, and for primitives the source frame range,
         the alignment (paper matrix ``T`` of Eq. 11, ``mirrored``, ``scale``), for transitions the
-        method and length.
+        method and length. A primitive that lacked points has ``filled_points``: per point its
+        ``label``, the primitive it was learned ``from``, the ``neighbours``, the ``model`` and its
+        ``holdout_rms`` (output units), or ``model = "unfilled"`` with a ``reason``.
+    filled : ndarray of bool, shape (n_frames, n_points), optional
+        True for every sample that is not measured data of its primitive: points filled from
+        neighbours, and transition frames of such points.
     """
 
     motion: Motion
     segment: np.ndarray
     source_frame: np.ndarray
     segments: list = field(default_factory=list)
+    filled: np.ndarray | None = None
 
     @property
     def frame_labels(self) -> list[str]:
@@ -66,8 +76,11 @@ class ComposedMotion:
 
     def provenance(self) -> dict:
         """JSON-serialisable record: segments and, per frame, segment index and source frame."""
+        filled = [] if self.filled is None else [
+            {"label": self.motion.labels[p], "n_samples": int(self.filled[:, p].sum())}
+            for p in np.flatnonzero(self.filled.any(0))]
         return {"n_frames": self.motion.n_frames, "rate": self.motion.rate, "units": self.motion.units,
-                "labels": list(self.motion.labels), "segments": self.segments,
+                "labels": list(self.motion.labels), "segments": self.segments, "filled": filled,
                 "frames": {"segment": self.segment.tolist(), "source_frame": self.source_frame.tolist()}}
 
     def provenance_json(self) -> str:
@@ -110,19 +123,91 @@ def _place(points, up, placement):
     return (points - c) @ R.T + c + mv
 
 
-def connect(motions, transition: str = "hermite", length=None, *, names=None, placements=None,
+def _union_labels(motions, label_map, min_common):
+    """Canonical labels of every motion, the union in order of first appearance, output names."""
+    mapped = [map_labels(m, label_map) for m in motions]
+    union, own = [], {}
+    for m, orig in zip(mapped, motions):
+        for c, o in zip(m.labels, orig.labels):
+            # unlabelled points (C3D "*0", "*1" ...) are not the same landmark across takes
+            if c not in own and not re.match(r"^\*\d+$", c):
+                own[c] = o
+                union.append(c)
+    for k in range(1, len(mapped)):
+        shared = [x for x in mapped[k - 1].labels if x in set(mapped[k].labels) and x in own]
+        if len(shared) < min_common:
+            a = ", ".join(mapped[k - 1].labels[:6])
+            b = ", ".join(mapped[k].labels[:6])
+            raise FactorcapError(
+                f"the motions share {len(shared)} labels (need {min_common}); e.g. [{a}] vs [{b}]; "
+                "give a label mapping file (--map) that renames them to common names")
+    return mapped, union, [own[c] for c in union]
+
+
+def _expand(m: Motion, union) -> tuple[np.ndarray, np.ndarray]:
+    """Points of ``m`` in the ``union`` columns (NaN where it lacks a label) and the presence mask."""
+    col = {x: i for i, x in enumerate(m.labels)}
+    has = np.array([x in col for x in union])
+    X = np.full((m.n_frames, len(union), 3), np.nan)
+    idx = [col[x] for x in union if x in col]
+    X[:, has] = m.points[:, idx]
+    return X, has
+
+
+def _near_seam(X, at_end, n=600):
+    return X[-n:] if at_end else X[:n]
+
+
+def _fill_missing_points(prims, has, names, union, own):
+    """Fill, in each aligned primitive, the points it lacks from the nearest primitive that has them.
+
+    Returns per primitive the list of fill records and the (n_points,) mask of filled columns.
+    """
+    records = [[] for _ in prims]
+    for i, X in enumerate(prims):
+        for u in np.flatnonzero(~has[i]):
+            srcs = sorted((j for j in range(len(prims)) if has[j][u]), key=lambda j: (abs(j - i), j))
+            entry = {"label": own[u], "from": None, "model": "unfilled"}
+            for j in srcs:
+                cand = np.flatnonzero(has[i] & has[j])
+                try:
+                    vals, info = transfer_point(prims[j], X, int(u), cand)
+                except DegenerateError as e:
+                    entry["reason"] = str(e)
+                    continue
+                X[:, u] = vals
+                entry = {"label": own[u], "from": names[j], "model": info["model"],
+                         "neighbours": [own[k] for k in info["neighbours"]],
+                         "holdout_rms": info["holdout_rms"], "n_frames": int(np.isfinite(vals[:, 0]).sum())}
+                break
+            records[i].append(entry)
+    return records
+
+
+def connect(motions, transition: str = "auto", length=None, *, names=None, placements=None,
             label_map: dict | None = None, resample_rates: bool = False, up_only: bool = False,
             auto_window: int | None = None, align: bool = True,
-            floor: bool = True) -> ComposedMotion:
+            floor: bool = True, fill_points: bool = True) -> ComposedMotion:
     """Connect primitives one after another (paper section 4).
+
+    Labels are matched through :func:`factorcap.compose.labels.map_labels` (prefixes, aliases, the
+    user's mapping) but the output keeps the first primitive's own label names (a label first seen in
+    a later primitive keeps that primitive's name). The output has every label of any primitive: a
+    point that a primitive lacks is filled in 3-D from its rigid neighbours, learned from the nearest
+    primitive that has it (paper: "the coordinates of the missing feature points are interpolated in a
+    3-D way to make the number identical"; :mod:`factorcap.compose.points`), after alignment, and
+    reported in ``segments[k]["filled_points"]`` and :attr:`ComposedMotion.filled`.
 
     Parameters
     ----------
     motions : list of Motion
         Two or more primitives, each in its own frame and units.
-    transition : {"hermite", "linear", "crossfade", "none"} or list of them
+    transition : {"auto", "quintic", "hermite", "linear", "crossfade", "none"} or list of them
         Per seam (one value for all, or ``len(motions) - 1`` values). "linear" is the paper's linear
-        interpolation; "crossfade" blends over an overlap of ``length`` frames.
+        interpolation; "hermite" / "quintic" match velocities / accelerations and move rigid body
+        segments rigidly; "auto" picks, per seam, the bridge that best rebuilds frames held out of
+        the two motions (:func:`factorcap.compose.transitions.auto_bridge`); "crossfade" blends over
+        an overlap of ``length`` frames.
     length : int or list of int, optional
         Transition frames per seam. Default: automatic, from 0.1 s lengthened (up to 1 s) until no
         point moves faster in the bridge than anywhere in the two motions.
@@ -131,7 +216,7 @@ def connect(motions, transition: str = "hermite", length=None, *, names=None, pl
     placements : list of Placement or None, optional
         Per primitive: turn about the up axis and move on the floor after alignment.
     label_map : dict, optional
-        User label mapping (see :mod:`factorcap.compose.labels`).
+        User label mapping (see :mod:`factorcap.compose.labels`), used for matching only.
     resample_rates : bool
         Resample primitives whose rate differs from the first's (else refuse with an error).
     up_only : bool
@@ -144,6 +229,8 @@ def connect(motions, transition: str = "hermite", length=None, *, names=None, pl
     floor : bool
         Keep the feet on the floor: after alignment, move each primitive along the up axis so that
         its lowest point at the seam (median over 5 frames) is as high as the previous one's.
+    fill_points : bool
+        Fill the points a primitive lacks (False: keep them missing, NaN, and still report them).
 
     Returns
     -------
@@ -173,91 +260,136 @@ def connect(motions, transition: str = "hermite", length=None, *, names=None, pl
                     "resample it first or allow resampling (--resample)")
             m = resample(m, rate)
         fixed.append(m)
-    mapped = common_labels(fixed, label_map)
+    mapped, union, own = _union_labels(fixed, label_map, 3)
     first = mapped[0]
-    up_axis = first.up_axis
-    units = first.units
-    for i, m in enumerate(mapped):
+    up_axis, units = first.up_axis, first.units
+    X, has = [], []
+    for m in mapped:
         if m.up_axis != up_axis:
             m = m.to_up_axis(up_axis)
         if units not in ("unknown",) and m.units not in ("unknown", units):
             m = m.to_units(units)
-        mapped[i] = m
+        x, h = _expand(m, union)
+        X.append(x)
+        has.append(h)
     up = first.up_vector
-    pieces, seg, srcf, segments = [], [], [], []
     starts = [m.metadata.get("source_start", 0) for m in motions]
 
-    def add_piece(points, kind, name, frames=None, **info):
-        segments.append({"kind": kind, "name": name, **info})
-        pieces.append(points)
-        seg.append(np.full(len(points), len(segments) - 1))
-        srcf.append(np.arange(*frames) if frames is not None else np.full(len(points), -1))
-
-    cur = _place(mapped[0].points, up, placements[0])
-    cur_start = 0
-    cur_info = {"transform_paper": np.eye(4).tolist(), "mirrored": False, "scale": 1.0}
-    for i in range(1, len(mapped)):
-        nxt_m = mapped[i]
-        method = trans[i - 1]
-        n = lens[i - 1]
-        auto_len = n is None and method in ("hermite", "linear")
+    # pass 1: align every primitive onto the previous one (real points only), cut the overlaps
+    Y = [_place(X[0], up, placements[0])]
+    lo, hi = [0], [len(X[0])]
+    infos = [{"transform_paper": np.eye(4).tolist(), "mirrored": False, "scale": 1.0}]
+    seams = []
+    for i in range(1, len(X)):
+        method, n = trans[i - 1], lens[i - 1]
+        auto_len = n is None and method in BRIDGES
         n = max(1, int(round(0.1 * rate))) if n is None else int(n)
         if n < 0:
             raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
-        B = nxt_m.points
-        b0 = 0
-        a_stop = len(cur)
+        cur = Y[-1][lo[-1]:]
+        B = X[i]
+        shared = [x for x, a, b in zip(union, has[i - 1], has[i]) if a and b]
+        b0, a_stop = 0, len(cur)
         if auto_window:
-            ia, jb, _ = best_transition(cur, B, auto_window, auto_window, up=up)
+            cols = np.flatnonzero(has[i - 1] & has[i])
+            ia, jb, _ = best_transition(cur[:, cols], B[:, cols], auto_window, auto_window, up=up)
             a_stop, b0 = ia + 1, jb
+        hi[-1] = lo[-1] + a_stop
         A = cur[:a_stop]
-        prev_m = Motion(A, first.labels, rate, units, up_axis)
-        moving = Motion(B[b0:], first.labels, rate, nxt_m.units, up_axis)
         offset = -(n - 1) if method == "crossfade" else (n + 1 if method != "none" else 1)
         if align:
-            al = align_boundary(prev_m, moving, offset=offset, up_only=up_only)
-            Bt = al.transform(B[b0:])
+            prev_m = Motion(_near_seam(A, True), union, rate, units, up_axis)
+            moving = Motion(_near_seam(B[b0:], False), union, rate, mapped[i].units, up_axis)
+            al = align_boundary(prev_m, moving, offset=offset, up_only=up_only, labels=shared)
+            Bt = al.transform(B)
             info = {"transform_paper": paper_from_params(al.transform.params).tolist(),
                     "mirrored": al.mirrored, "scale": al.transform.scale,
                     "scale_source": al.scale_source, "seam_rms": al.rms}
         else:
-            Bt = B[b0:].copy()
+            Bt = B.copy()
             info = {"transform_paper": np.eye(4).tolist(), "mirrored": False, "scale": 1.0}
         if floor and align:
-            lo_a = np.nanmedian(np.nanmin(A[-5:] @ up, axis=1))
-            lo_b = np.nanmedian(np.nanmin(Bt[:5] @ up, axis=1))
+            with np.errstate(invalid="ignore"):
+                lo_a = np.nanmedian(np.nanmin(A[-5:] @ up, axis=1))
+                lo_b = np.nanmedian(np.nanmin(Bt[b0:b0 + 5] @ up, axis=1))
             if np.isfinite(lo_a) and np.isfinite(lo_b):
                 Bt = Bt + (lo_a - lo_b) * up
                 info["floor_shift"] = float(lo_a - lo_b)
-        Bt = _place(Bt, up, placements[i])
+        if placements[i] is not None:
+            Bt = np.concatenate([Bt[:b0], _place(Bt[b0:], up, placements[i])])
         if method == "crossfade":
-            n = int(min(n, len(A), len(Bt)))
-            keep_a = A[:len(A) - n]
-            add_piece(keep_a, "primitive", names[i - 1],
-                      (starts[i - 1] + cur_start, starts[i - 1] + cur_start + len(keep_a)), **cur_info)
-            add_piece(crossfade(A[len(A) - n:], Bt[:n]), "transition", f"transition:crossfade",
-                      method="crossfade", length=n, between=[names[i - 1], names[i]])
-            cur, cur_start = Bt[n:], b0 + n
+            n = int(min(n, len(A), len(Bt) - b0))
+        Y.append(Bt)
+        lo.append(b0)
+        hi.append(len(Bt))
+        infos.append(info)
+        seams.append((method, n, auto_len))
+
+    # pass 2: points a primitive lacks, from the nearest primitive that has them (same frame now)
+    fill_rec = [[] for _ in Y]
+    if any((~h).any() for h in has):
+        if fill_points:
+            fill_rec = _fill_missing_points(Y, has, names, union, own)
         else:
-            add_piece(A, "primitive", names[i - 1],
-                      (starts[i - 1] + cur_start, starts[i - 1] + cur_start + len(A)), **cur_info)
-            if method != "none" and n > 0:
-                bridge = linear_bridge if method == "linear" else hermite_bridge
-                br = bridge(A, Bt, n)
-                if auto_len:
-                    # lengthen (up to 1 s) until the bridge is no faster than the motions themselves
-                    own = max(_peak_speed(A), _peak_speed(Bt))
-                    while _peak_speed(np.concatenate([A[-2:], br, Bt[:2]])) > own and n < rate:
-                        n = int(min(rate, round(n * 1.5)))
-                        br = bridge(A, Bt, n)
-                add_piece(br, "transition", f"transition:{method}", method=method, length=n,
-                          between=[names[i - 1], names[i]])
-            cur, cur_start = Bt, b0
-        cur_info = info
-    add_piece(cur, "primitive", names[-1],
-              (starts[-1] + cur_start, starts[-1] + cur_start + len(cur)), **cur_info)
+            fill_rec = [[{"label": own[u], "from": None, "model": "unfilled", "reason": "fill_points=False"}
+                         for u in np.flatnonzero(~h)] for h in has]
+
+    # pass 3: assemble primitives and transitions
+    pieces, seg, srcf, segments, fmask = [], [], [], [], []
+
+    def add_piece(points, kind, name, frames=None, filled=None, **info):
+        segments.append({"kind": kind, "name": name, **info})
+        pieces.append(points)
+        seg.append(np.full(len(points), len(segments) - 1))
+        srcf.append(np.arange(*frames) if frames is not None else np.full(len(points), -1))
+        f = np.zeros(len(union), bool) if filled is None else filled
+        fmask.append(np.broadcast_to(f, (len(points), len(union))))
+
+    def prim(i, a, b):
+        extra = {"filled_points": fill_rec[i]} if fill_rec[i] else {}
+        add_piece(Y[i][a:b], "primitive", names[i], (starts[i] + a, starts[i] + b), ~has[i], **infos[i],
+                  **extra)
+
+    a_from = lo[0]
+    for i in range(1, len(Y)):
+        method, n, auto_len = seams[i - 1]
+        A = Y[i - 1][a_from:hi[i - 1]]
+        Bt = Y[i][lo[i]:]
+        derived = ~has[i - 1] | ~has[i]
+        between = [names[i - 1], names[i]]
+        if method == "crossfade":
+            prim(i - 1, a_from, hi[i - 1] - n)
+            add_piece(crossfade(A[len(A) - n:], Bt[:n]), "transition", "transition:crossfade",
+                      filled=derived, method="crossfade", length=n, between=between)
+            a_from = lo[i] + n
+            continue
+        prim(i - 1, a_from, hi[i - 1])
+        if method != "none" and n > 0:
+            br, extra = _bridge(method, A, Bt, n)
+            if auto_len:
+                # lengthen (up to 1 s) until the bridge is no faster than the motions themselves
+                own_speed = max(_peak_speed(A), _peak_speed(Bt))
+                while _peak_speed(np.concatenate([A[-2:], br, Bt[:2]])) > own_speed and n < rate:
+                    n = int(min(rate, round(n * 1.5)))
+                    br, extra = _bridge(method, A, Bt, n)
+            add_piece(br, "transition", f"transition:{method}", filled=derived, method=method, length=n,
+                      between=between, **extra)
+        a_from = lo[i]
+    prim(len(Y) - 1, a_from, hi[-1])
     pts = np.concatenate(pieces)
     meta = {"composed_from": names}
-    out = Motion(pts, list(first.labels), rate, units, up_axis, meta)
+    filled_labels = sorted({r["label"] for rec in fill_rec for r in rec})
+    if filled_labels:
+        meta["filled_points"] = filled_labels
+    out = Motion(pts, own, rate, units, up_axis, meta)
     return ComposedMotion(out, np.concatenate(seg).astype(int), np.concatenate(srcf).astype(int),
-                          segments)
+                          segments, np.concatenate(fmask) & np.isfinite(pts[..., 0]))
+
+
+def _bridge(method, A, B, n):
+    """One bridge and what to record about it."""
+    if method == "auto":
+        br, chosen, scores = auto_bridge(A, B, n)
+        return br, {"chosen": chosen, "holdout_error": scores}
+    fn = {"linear": linear_bridge, "hermite": hermite_bridge, "quintic": quintic_bridge}[method]
+    return fn(A, B, n), {}

@@ -7,6 +7,9 @@ All functions work on point arrays already in one frame and unit (align first wi
 - :func:`linear_bridge`: the paper's linear interpolation, exactly as written: ``n`` new frames on the
   straight line from the last frame of the first motion to the first frame of the next;
 - :func:`hermite_bridge`: a cubic Hermite bridge whose end velocities match both motions (C1 seams);
+- :func:`quintic_bridge`: a quintic bridge that matches accelerations too (C2 seams);
+- :func:`auto_bridge`: the candidate that best rebuilds frames held out of the two motions;
+  the Hermite and quintic bridges move rigid body segments as rigid bodies (no bone stretching);
 - :func:`crossfade`: blend the two motions over an overlap window (smoothstep weights);
 - :func:`best_transition`: the pair of frames, within windows the user allows, whose poses are closest
   after an upright alignment (as motion graphs do).
@@ -17,14 +20,16 @@ Arrays are ``(n_frames, n_points, 3)`` in the motions' units; velocities are per
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import gaussian_filter1d
 
 from ..errors import FactorcapError
-from .align import batch_rigid, end_velocity, rigid_pairs
+from .align import batch_rigid
+from .bridges import point_bridge, rigid_clusters, rigid_segment_bridge
 
-__all__ = ["linear_bridge", "hermite_bridge", "crossfade", "best_transition", "TRANSITIONS"]
+__all__ = ["linear_bridge", "hermite_bridge", "quintic_bridge", "auto_bridge", "crossfade", "best_transition",
+           "TRANSITIONS", "BRIDGES"]
 
-TRANSITIONS = ("linear", "hermite", "crossfade", "none")
+TRANSITIONS = ("auto", "quintic", "hermite", "linear", "crossfade", "none")
+BRIDGES = ("auto", "quintic", "hermite", "linear")
 
 
 def _check(a, b, name):
@@ -57,68 +62,89 @@ def linear_bridge(first, second, n: int) -> np.ndarray:
     return a[-1] + f[:, None, None] * (b[0] - a[-1])
 
 
-def hermite_bridge(first, second, n: int, window: int = 2, keep_lengths: bool = True,
-                   max_cv: float = 0.02, n_iter: int = 30) -> np.ndarray:
-    """Cubic Hermite bridge matching positions and velocities at both ends.
+def hermite_bridge(first, second, n: int, window: int = 2, keep_lengths: bool = True) -> np.ndarray:
+    """Cubic Hermite bridge matching positions and velocities at both ends (C1 seams).
 
     The velocities are estimated by a local linear fit over ``window`` frames at the end of ``first``
-    and the start of ``second`` (:func:`factorcap.compose.align.end_velocity`); the curve spans
-    ``n + 1`` frame intervals.
-
-    With ``keep_lengths`` the distances of the rigid label pairs (coefficient of variation below
-    ``max_cv`` over both clips) are then restored, by ``n_iter`` Jacobi projections, to the linear
-    blend of their lengths at the two ends, so the bridge does not stretch bones.
+    and the start of ``second``; the curve spans ``n + 1`` frame intervals. With ``keep_lengths``
+    the rigid clusters of points (body segments) are bridged as rigid bodies
+    (:func:`factorcap.compose.bridges.rigid_segment_bridge`), so segment lengths stay between their
+    values at the two ends.
 
     Returns
     -------
     ndarray, shape (n, n_points, 3)
     """
-    a, b = _check(first, second, "hermite_bridge")
+    return _bridge(first, second, n, window, 1, False, keep_lengths, "hermite_bridge")
+
+
+def quintic_bridge(first, second, n: int, window: int = 4, order: int = 2,
+                   keep_lengths: bool = True) -> np.ndarray:
+    """Quintic Hermite bridge matching positions, velocities and accelerations at both ends (C2).
+
+    Derivatives from a local polynomial fit of ``order`` over ``window`` frames at each end; rigid
+    clusters bridged as rigid bodies when ``keep_lengths`` (see :func:`hermite_bridge`).
+
+    Returns
+    -------
+    ndarray, shape (n, n_points, 3)
+    """
+    return _bridge(first, second, n, window, order, True, keep_lengths, "quintic_bridge")
+
+
+def _bridge(first, second, n, window, order, quintic, keep_lengths, name, clusters=None):
+    a, b = _check(first, second, name)
     if n < 0:
         raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
-    h = n + 1.0
-    va = end_velocity(a, True, window) * h
-    vb = end_velocity(b, False, window) * h
-    s = (np.arange(1, n + 1) / h)[:, None, None]
-    h00 = 2 * s**3 - 3 * s**2 + 1
-    h10 = s**3 - 2 * s**2 + s
-    h01 = -2 * s**3 + 3 * s**2
-    h11 = s**3 - s**2
-    out = h00 * a[-1] + h10 * va + h01 * b[0] + h11 * vb
+    out = point_bridge(a, b, n, window, order, quintic)
     if keep_lengths and n > 0:
-        out = _keep_lengths(out, a, b, max_cv, n_iter)
+        out = rigid_segment_bridge(a, b, out, window, order, quintic, clusters=clusters)
     return out
 
 
-def _keep_lengths(X, a, b, max_cv, n_iter):
-    pairs, cv, _ = rigid_pairs(np.concatenate([a[-240:], b[:240]]), max_frames=120)
-    pairs = pairs[cv < max_cv]
-    if pairs.size == 0:
-        return X
-    i, j = pairs[:, 0], pairs[:, 1]
-    la = np.linalg.norm(a[-1, i] - a[-1, j], axis=1)
-    lb = np.linalg.norm(b[0, i] - b[0, j], axis=1)
-    ok = np.isfinite(la) & np.isfinite(lb)
-    i, j, la, lb = i[ok], j[ok], la[ok], lb[ok]
-    f = (np.arange(1, X.shape[0] + 1) / (X.shape[0] + 1))[:, None]
-    target = (1 - f) * la + f * lb  # (n, n_pairs)
-    X0 = X
-    X = X.copy()
-    inc = np.zeros((X.shape[1], len(i)))
-    inc[i, np.arange(len(i))] = 1.0
-    inc[j, np.arange(len(i))] = -1.0
-    count = np.bincount(np.concatenate([i, j]), minlength=X.shape[1]).astype(float)
-    count = np.maximum(count, 1.0)[None, :, None]
-    for _ in range(n_iter):
-        d = X[:, j] - X[:, i]
-        L = np.linalg.norm(d, axis=2)
-        corr = ((L - target) / np.where(L > 0, L, 1))[..., None] * d * 0.5
-        delta = np.matmul(np.nan_to_num(corr).transpose(0, 2, 1), inc.T).transpose(0, 2, 1)
-        X = X + delta / count
-    # fade the correction in and out (zero value and slope at both seams: no jerk spike)
-    w = np.sin(np.pi * f) ** 2
-    C = gaussian_filter1d(np.nan_to_num(X - X0), sigma=max(1.0, X.shape[0] / 8), axis=0, mode="nearest")
-    return X0 + w[:, :, None] * C
+# candidates of the automatic choice: (name, window, order, quintic)
+_AUTO = (("quintic", 4, 2, True), ("quintic-smooth", 8, 3, True), ("hermite", 2, 1, False))
+
+
+def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, str, dict]:
+    """The bridge whose kind predicts the data around the seam best (cross-validated).
+
+    Each candidate (quintic on 4-frame derivatives, quintic on 8-frame cubic fits, cubic Hermite) is
+    asked to rebuild ``n`` frames cut out of the end of ``first`` (keeping its last ``holdout``
+    frames as the far side) and out of the start of ``second``; the one with the smallest mean error
+    against those real frames builds the bridge. Without enough frames for the test the quintic is
+    used.
+
+    Returns
+    -------
+    bridge : ndarray, shape (n, n_points, 3)
+    method : str
+        Name of the chosen candidate.
+    scores : dict
+        Mean held-out error per candidate (motion units), empty when not tested.
+    """
+    a, b = _check(first, second, "auto_bridge")
+    if n < 0:
+        raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
+    clusters = rigid_clusters(np.concatenate([a[-120:], b[:120]])) if n > 0 else []
+    scores = {}
+    tests = []
+    c = holdout
+    if a.shape[0] >= n + c + 8:
+        tests.append((a[:-(n + c)], a[-(n + c):-c], a[-c:]))
+    if b.shape[0] >= n + c + 8:
+        tests.append((b[:c], b[c:c + n], b[c + n:]))
+    tests = [t for t in tests if np.isfinite(t[1]).any()]
+    if n > 0 and tests:
+        for name, w, o, q in _AUTO:
+            e = [np.nanmean(np.linalg.norm(_bridge(L, R, n, w, o, q, True, name, clusters) - T, axis=-1))
+                 for L, T, R in tests]
+            scores[name] = float(np.mean(e))
+        best = min(scores, key=scores.get)
+    else:
+        best = "quintic"
+    _, w, o, q = next(x for x in _AUTO if x[0] == best)
+    return _bridge(a, b, n, w, o, q, True, "auto_bridge", clusters), best, scores
 
 
 def crossfade(first_overlap, second_overlap) -> np.ndarray:

@@ -1,0 +1,227 @@
+"""Building blocks of the transition bridges: boundary derivatives, Hermite curves, rigid segments.
+
+A bridge replaces ``n`` frames between the end of one aligned motion and the start of the next.
+Per point it is a Hermite curve that matches position and velocity (cubic) or position, velocity and
+acceleration (quintic) at both seams; the derivatives come from a local polynomial fit over the
+``window`` frames at each end (:func:`end_derivatives`).
+
+Markers on one body segment keep their distances only if the segment moves as a rigid body, which
+point-wise curves do not guarantee (the chord of an arc is shorter than the arc). So the points are
+grouped into rigid clusters (:func:`rigid_clusters`: distances that hardly vary over the frames
+around the seam), and each cluster of three or more points is bridged as a rigid body
+(:func:`rigid_segment_bridge`): its rotation (as a rotation vector relative to the rotation at the end
+of the first motion) and its centroid follow the same Hermite curves, and its shape is blended from
+the shape at one end to the shape at the other. A cluster of two points keeps the length of its
+segment: the curve of the midpoint and of the difference vector is kept, the difference rescaled to the
+blended length. Distances inside a cluster are then between those at the two ends, by construction.
+
+Arrays are ``(n_frames, n_points, 3)`` in the motions' units; velocities are per frame, accelerations
+per frame squared.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.cluster.hierarchy import fcluster, linkage
+from scipy.spatial.transform import Rotation
+
+from .align import batch_rigid
+
+__all__ = ["end_derivatives", "hermite_curve", "rigid_clusters", "rigid_segment_bridge", "point_bridge"]
+
+
+def end_derivatives(points, at_end: bool, window: int = 4, order: int = 2):
+    """Velocity and acceleration at one end of a clip by a local polynomial fit.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n_frames, ...)
+        Any trailing shape (points, coordinates, rotation vectors); NaN-free over the window.
+    at_end : bool
+        Fit the last ``window`` frames (True) or the first (False).
+    window : int
+        Frames fitted (clipped to the clip's length).
+    order : int
+        Polynomial order (1: velocity only, acceleration 0).
+
+    Returns
+    -------
+    velocity, acceleration : ndarray, shape (...)
+        Per frame and per frame squared, at the boundary frame.
+    """
+    P = np.asarray(points, float)
+    k = int(min(window, P.shape[0]))
+    order = int(min(order, k - 1))
+    if order < 1:
+        z = np.zeros(P.shape[1:])
+        return z, z.copy()
+    seg = P[-k:] if at_end else P[:k]
+    t = np.arange(k, dtype=float) - ((k - 1) if at_end else 0)
+    V = np.vander(t, order + 1, increasing=True)
+    coef = np.linalg.lstsq(V, np.nan_to_num(seg.reshape(k, -1)), rcond=None)[0]
+    vel = coef[1].reshape(P.shape[1:])
+    acc = (2 * coef[2] if order >= 2 else np.zeros_like(coef[1])).reshape(P.shape[1:])
+    return vel, acc
+
+
+def hermite_curve(p0, v0, a0, p1, v1, a1, n: int, quintic: bool = True) -> np.ndarray:
+    """``n`` samples strictly inside a Hermite curve spanning ``n + 1`` frame intervals.
+
+    Parameters
+    ----------
+    p0, v0, a0, p1, v1, a1 : ndarray, shape (...)
+        Position, velocity (per frame) and acceleration (per frame squared) at the start (0) and at
+        the end (1); the accelerations are ignored by the cubic.
+    quintic : bool
+        Quintic (matches accelerations too) or cubic.
+
+    Returns
+    -------
+    ndarray, shape (n, ...)
+    """
+    p0 = np.asarray(p0, float)
+    h = n + 1.0
+    s = (np.arange(1, n + 1) / h).reshape(-1, *([1] * p0.ndim))
+    v0, v1 = np.asarray(v0) * h, np.asarray(v1) * h
+    if not quintic:
+        return ((2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * v0
+                + (-2 * s**3 + 3 * s**2) * p1 + (s**3 - s**2) * v1)
+    a0, a1 = np.asarray(a0) * h * h, np.asarray(a1) * h * h
+    s3, s4, s5 = s**3, s**4, s**5
+    return ((1 - 10 * s3 + 15 * s4 - 6 * s5) * p0 + (s - 6 * s3 + 8 * s4 - 3 * s5) * v0
+            + (0.5 * s**2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5) * a0
+            + (10 * s3 - 15 * s4 + 6 * s5) * p1 + (-4 * s3 + 7 * s4 - 3 * s5) * v1
+            + (0.5 * s3 - s4 + 0.5 * s5) * a1)
+
+
+def point_bridge(first, second, n: int, window: int = 4, order: int = 2, quintic: bool = True):
+    """Per-point Hermite bridge (no rigid segments), shape (n, n_points, 3)."""
+    va, aa = end_derivatives(first, True, window, order)
+    vb, ab = end_derivatives(second, False, window, order)
+    return hermite_curve(first[-1], va, aa, second[0], vb, ab, n, quintic)
+
+
+def rigid_clusters(context, tol: float | None = None, max_cv: float = 0.02,
+                   max_frames: int = 60) -> list[np.ndarray]:
+    """Groups of points whose mutual distances hardly vary over ``context`` (rigid body segments).
+
+    Complete linkage on the standard deviation of every pairwise distance: in a cluster, every pair's
+    distance varies by less than ``tol`` (standard deviation) and by less than ``max_cv`` of its
+    median.
+
+    Parameters
+    ----------
+    context : ndarray, shape (n_frames, n_points, 3)
+        Frames around the seam (both motions, aligned); columns with NaN are left out.
+    tol : float, optional
+        Largest standard deviation of a distance inside a cluster, in the motion's units; default
+        0.4 % of the body's size (about 7 mm on an adult).
+    max_frames : int
+        Frames used (evenly sub-sampled).
+
+    Returns
+    -------
+    list of ndarray of int
+        Clusters of two or more point indices (singletons are not returned).
+    """
+    P = np.asarray(context, float)
+    if P.shape[0] > max_frames:
+        P = P[np.linspace(0, P.shape[0] - 1, max_frames).astype(int)]
+    ok = np.flatnonzero(np.isfinite(P).all(axis=(0, 2)))
+    if ok.size < 2 or P.shape[0] < 3:
+        return []
+    Q = P[:, ok]
+    i, j = np.triu_indices(ok.size, 1)
+    d = np.linalg.norm(Q[:, i] - Q[:, j], axis=2)
+    sd, med = d.std(0), np.median(d, 0)
+    if tol is None:
+        tol = 0.004 * float(np.max(med))
+    # a distance that fails either test is pushed above the cut
+    score = np.where(sd <= max_cv * np.maximum(med, 1e-12), sd, 2 * tol + sd)
+    if ok.size == 2:
+        return [ok] if score[0] <= tol else []
+    lab = fcluster(linkage(score, "complete"), tol, "distance")
+    out = []
+    for c in np.unique(lab):
+        members = ok[lab == c]
+        if members.size >= 2:
+            out.append(members)
+    return out
+
+
+def _cluster_pose(frames, shape):
+    """Per-frame rigid pose ``x = R @ shape + t`` of one cluster, R (f, 3, 3), t (f, 3)."""
+    return batch_rigid(np.broadcast_to(shape, frames.shape), frames)
+
+
+def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, quintic: bool = True,
+                         context: int = 120, clusters=None) -> np.ndarray:
+    """Replace the columns of rigid clusters in ``base`` by rigid-body bridges.
+
+    Parameters
+    ----------
+    first, second : ndarray, shape (n_a, n_points, 3) and (n_b, n_points, 3)
+        The aligned motions before and after the bridge.
+    base : ndarray, shape (n, n_points, 3)
+        Per-point bridge (kept for points outside every cluster).
+    window, order, quintic
+        As for :func:`point_bridge`, applied to each cluster's rotation vector and centroid.
+    context : int
+        Frames of each motion used to find the clusters (:func:`rigid_clusters`).
+    clusters : list of ndarray of int, optional
+        Clusters to use instead of finding them.
+
+    Returns
+    -------
+    ndarray, shape (n, n_points, 3)
+    """
+    A = np.asarray(first, float)
+    B = np.asarray(second, float)
+    out = np.array(base, float)
+    n = out.shape[0]
+    if n == 0:
+        return out
+    if clusters is None:
+        clusters = rigid_clusters(np.concatenate([A[-context:], B[:context]]))
+    k = int(min(window, A.shape[0], B.shape[0]))
+    s = (np.arange(1, n + 1) / (n + 1.0))[:, None, None]
+    blend = s * s * (3 - 2 * s)
+    for cl in clusters:
+        Fa, Fb = A[-k:, cl], B[:k, cl]
+        if not (np.isfinite(Fa).all() and np.isfinite(Fb).all()):
+            continue
+        if cl.size == 2:
+            # a rod: the difference vector's curve, rescaled to the blended length
+            la, lb = np.linalg.norm(A[-1, cl[1]] - A[-1, cl[0]]), np.linalg.norm(B[0, cl[1]] - B[0, cl[0]])
+            mid = out[:, cl].mean(1)
+            dv = out[:, cl[1]] - out[:, cl[0]]
+            L = ((1 - blend[:, 0]) * la + blend[:, 0] * lb)
+            dv = dv / np.maximum(np.linalg.norm(dv, axis=1, keepdims=True), 1e-12) * L
+            out[:, cl[0]] = mid - dv / 2
+            out[:, cl[1]] = mid + dv / 2
+            continue
+        shape = A[-1, cl] - A[-1, cl].mean(0)
+        Ra, ta = _cluster_pose(Fa, shape)
+        Rb, tb = _cluster_pose(Fb, shape)
+        R0 = Ra[-1]
+        ra = Rotation.from_matrix(np.einsum("ji,fjk->fik", R0, Ra)).as_rotvec()
+        rb = Rotation.from_matrix(np.einsum("ji,fjk->fik", R0, Rb)).as_rotvec()
+        # keep B's rotation vectors on one branch (no 2 pi jump between its frames)
+        for f in range(1, len(rb)):
+            ang = np.linalg.norm(rb[f])
+            if ang > 1e-9 and np.linalg.norm(rb[f] - rb[f - 1]) > np.pi:
+                alt = rb[f] - 2 * np.pi * rb[f] / ang
+                if np.linalg.norm(alt - rb[f - 1]) < np.linalg.norm(rb[f] - rb[f - 1]):
+                    rb[f] = alt
+        dra, ara = end_derivatives(ra, True, k, order)
+        drb, arb = end_derivatives(rb, False, k, order)
+        dta, ata = end_derivatives(ta, True, k, order)
+        dtb, atb = end_derivatives(tb, False, k, order)
+        r = hermite_curve(ra[-1], dra, ara, rb[0], drb, arb, n, quintic)
+        t = hermite_curve(ta[-1], dta, ata, tb[0], dtb, atb, n, quintic)
+        R = R0 @ Rotation.from_rotvec(r).as_matrix()
+        La = np.einsum("ji,nj->ni", Ra[-1], A[-1, cl] - ta[-1])
+        Lb = np.einsum("ji,nj->ni", Rb[0], B[0, cl] - tb[0])
+        Ls = (1 - blend) * La + blend * Lb
+        out[:, cl] = np.einsum("fij,fnj->fni", R, Ls) + t[:, None]
+    return out
