@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from factorcap.capture.starts import essential_ransac, resect, two_view_start
-from factorcap.capture.triangulate import triangulate, temporal_repair
+from factorcap.capture.temporal import temporal_repair
+from factorcap.capture.triangulate import triangulate
 from factorcap.markersets import side_pairs
 from factorcap.synth import demo_motion, make_scene
 from factorcap.tracks import Tracks

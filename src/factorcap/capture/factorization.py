@@ -176,7 +176,6 @@ def _refine_upgrade(M_hat, Q0, model):
         return Q0, False
     Q = unpack(best)
     if model == "weak-perspective":
-        F = M_hat.shape[0] // 2
         M = M_hat @ Q
         Q = Q / np.sqrt(np.mean((M * M).sum(1)))
     if not np.isfinite(Q).all() or abs(np.linalg.det(Q)) < 1e-12 * np.abs(Q).max() ** 3:

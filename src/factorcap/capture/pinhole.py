@@ -31,7 +31,6 @@ import numpy as np
 
 from ..errors import FactorcapError
 from ..motion import up_rotation
-from ..transforms import umeyama
 from .bundle import bundle_adjust
 from .cameras import PinholeCamera
 from .cameras import affine_from_measurement_rows
@@ -41,7 +40,8 @@ from .orient import camera_up, world_frame
 from .recover import Recovery
 from .report import build_report
 from .starts import image_centre, nominal_focal, two_view_start
-from .triangulate import reprojection_errors, temporal_repair, triangulate_columns, undistort_pixels
+from .temporal import temporal_repair
+from .triangulate import reprojection_errors, triangulate_columns, undistort_pixels
 
 __all__ = ["self_calibrate", "pinhole_from_affine", "select_columns"]
 

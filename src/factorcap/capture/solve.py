@@ -65,7 +65,6 @@ def solve_cameras(W, S, weights):
     M : ndarray, shape (2F, 3)
     t : ndarray, shape (2F,)
     """
-    F = weights.shape[0]
     ok = np.isfinite(S).all(axis=0)
     Sh = np.vstack([S[:, ok], np.ones(ok.sum())])  # (4, Q')
     Wk = np.nan_to_num(W[:, ok])

@@ -25,7 +25,7 @@ from ..errors import FactorcapError
 from ..motion import Motion
 from ..tracks import Tracks
 
-__all__ = ["triangulate", "triangulate_columns", "temporal_repair", "undistort_pixels",
+__all__ = ["triangulate", "triangulate_columns", "undistort_pixels",
            "reprojection_errors", "outlier_thresholds", "camera_up_axis"]
 
 _CHUNK = 1 << 17
@@ -351,128 +351,6 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
     return X, err, rejected
 
 
-def _temporal_prediction(X):
-    """Median of each point's neighbours t-2, t-1, t+1, t+2 (T, P, 3); NaN where none is present.
-
-    Per coordinate, by sorting the (at most four) present values: no ``nanmedian`` (slow).
-    """
-    T = X.shape[0]
-    pad = np.full((T + 4,) + X.shape[1:], np.nan)
-    pad[2:-2] = X
-    nb = np.sort(np.stack([pad[0:T], pad[1:T + 1], pad[3:T + 3], pad[4:T + 4]]), axis=0)  # NaN last
-    n = np.isfinite(nb).sum(axis=0)
-    lo = np.take_along_axis(nb, np.maximum((n - 1) // 2, 0)[None], axis=0)[0]
-    hi = np.take_along_axis(nb, np.maximum(n // 2, 0)[None], axis=0)[0]
-    out = 0.5 * (lo + hi)
-    out[n == 0] = np.nan
-    return out
-
-
-def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=None, steps: int = 3):
-    """Re-solve the points that jump away from their neighbours in time from a better camera subset.
-
-    Per-column rejection cannot undo errors on which several cameras agree: a left/right swap made
-    by two of four cameras at once gives two consistent pairs, one of them wrong. Time can: the
-    swapped point leaves its track. A point farther from the median of its neighbours (frames
-    t-2..t+2) than ``jump`` times the median such distance is re-triangulated from every subset of
-    at least two of its cameras; the subsets whose cameras agree (every error below the camera's
-    threshold) and whose point is less than half as far from the neighbours as before are
-    candidates; the largest candidate (the nearest among equals) replaces the point. Two points that still jump, each onto the other's
-    track (most cameras exchanged them), are exchanged back. Other points stay as they are.
-
-    Parameters
-    ----------
-    cameras : list of PinholeCamera, length F
-    xy : ndarray, shape (F, T, P, 2)
-        Observed pixels, NaN = unobserved.
-    weights : ndarray, shape (F, T, P) or None
-        0 = unused; default 1 where observed. Give every observation, also those a per-column
-        rejection dropped (it may have dropped the right ones).
-    X : ndarray, shape (T, P, 3)
-        Triangulated points in the cameras' frame.
-    jump : float
-    threshold_px : float or array (F,), optional
-        Agreement threshold (px); default :func:`outlier_thresholds` of the current errors.
-
-    Returns
-    -------
-    X : ndarray, shape (T, P, 3)
-        Repaired copy.
-    dropped : ndarray of bool, shape (F, T, P)
-        Where a repaired point's observation was not used (False elsewhere).
-    fixed : ndarray of bool, shape (T, P)
-        The repaired points.
-    """
-    F, T, P, _ = xy.shape
-    X = np.array(X, dtype=np.float64)
-    used_not = np.zeros((F, T, P), dtype=bool)
-    none = np.zeros((T, P), dtype=bool)
-    if T < 5 or F < 3:
-        return X, used_not, none
-    w = np.isfinite(xy).all(axis=-1).astype(float) if weights is None else \
-        np.where(np.isfinite(xy).all(axis=-1), np.nan_to_num(weights), 0.0)
-    pred = _temporal_prediction(X)
-    d = np.linalg.norm(X - pred, axis=-1)
-    fin = np.isfinite(d)
-    if fin.sum() < 10:
-        return X, used_not, none
-    scale = np.median(d[fin])
-    flagged = np.argwhere(fin & (d > jump * max(scale, 1e-12)))
-    if flagged.size == 0:
-        return X, used_not, none
-    t, p = flagged[:, 0], flagged[:, 1]
-    cols = xy[:, t, p]  # (F, N, 2)
-    und = np.stack([undistort_pixels(cols[f], cameras[f]) for f in range(F)])
-    Pm = _stack(cameras)
-    wc = w[:, t, p]
-    if threshold_px is None:
-        flat = xy.reshape(F, -1, 2)
-        pick = np.random.default_rng(0).choice(flat.shape[1], min(flat.shape[1], 50_000), replace=False)
-        Xs = X.reshape(-1, 3)[pick]
-        und_s = np.stack([undistort_pixels(flat[f, pick], cameras[f]) for f in range(F)])
-        thr = outlier_thresholds(reprojection_errors(Pm, und_s, Xs), w.reshape(F, -1)[:, pick])
-    else:
-        thr = np.broadcast_to(np.asarray(threshold_px, dtype=np.float64), (F,))
-    active = wc > 0
-    best = d[t, p] / 2.0
-    choice = np.full((len(t), 3), np.nan)
-    keep = np.zeros((F, len(t)), dtype=bool)
-    for k in range(F, 1, -1):  # the largest agreeing subset; among those the nearest
-        settled = np.isfinite(choice).all(axis=1)
-        for subset in combinations(range(F), k):
-            m = np.zeros(F, dtype=bool)
-            m[list(subset)] = True
-            cand = np.flatnonzero(active[m].all(axis=0) & ~settled)
-            if cand.size == 0:
-                continue
-            Xc = _solve(Pm, und[:, cand], np.where(m[:, None], wc[:, cand], 0.0), steps)
-            ec = reprojection_errors(Pm, und[:, cand], Xc)
-            agree = np.all(np.where(m[:, None], ec / thr[:, None], 0.0) < 1.0, axis=0)
-            dist = np.linalg.norm(Xc - pred[t[cand], p[cand]], axis=1)
-            better = agree & (dist < best[cand])
-            idx = cand[better]
-            best[idx], choice[idx] = dist[better], Xc[better]
-            keep[:, idx] = m[:, None]
-    fixed = np.isfinite(choice).all(axis=1)
-    X[t[fixed], p[fixed]] = choice[fixed]
-    used_not[:, t[fixed], p[fixed]] = active[:, fixed] & ~keep[:, fixed]
-    none[t[fixed], p[fixed]] = True
-    # exchanged points: most cameras swapped two points (no subset can help), then each point sits
-    # on the other's track; exchange them back
-    limit = jump * max(scale, 1e-12)
-    left = ~fixed & (np.linalg.norm(X[t, p] - pred[t, p], axis=1) > limit)
-    for tt, pp in zip(t[left], p[left]):
-        gap = np.linalg.norm(X[tt, pp] - pred[tt], axis=1)
-        gap[pp] = np.inf
-        q = int(np.nanargmin(gap)) if np.isfinite(gap).any() else -1
-        if q < 0 or not gap[q] < limit or none[tt, q] or none[tt, pp]:
-            continue
-        if np.linalg.norm(X[tt, q] - pred[tt, pp]) < limit:
-            X[tt, [pp, q]] = X[tt, [q, pp]]
-            none[tt, [pp, q]] = True
-    return X, used_not, none
-
-
 def camera_up_axis(cameras) -> str:
     """The signed world axis nearest to the cameras' mean image up (``-R[1]``), e.g. ``"+Z"``."""
     up = -np.mean([c.R[1] for c in cameras], axis=0)
@@ -533,6 +411,8 @@ def triangulate(tracks: Tracks, cameras, *, robust: bool = True, confidence_thre
                                       steps=steps, rejection=rejection)
     if robust and temporal:
         wg = np.ones((F, T * P)) if w is None else w
+        from .temporal import temporal_repair
+
         Xg, dropped, fixed = temporal_repair(cameras, xy.reshape(F, T, P, 2), wg.reshape(F, T, P),
                                              X.reshape(T, P, 3), threshold_px=threshold_px,
                                              steps=max(steps, 1))
