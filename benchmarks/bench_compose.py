@@ -8,18 +8,32 @@ and the simple baseline measured in the same run.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
+# one BLAS thread: on a shared machine OpenBLAS threads spin against each other (a 1,320 x 123 SVD
+# took 0.3 s instead of 3 ms under load); set OPENBLAS_NUM_THREADS yourself to override
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
 from scipy.spatial.transform import Rotation
 
 from factorcap import SimilarityTransform
 from factorcap.compose import align_boundary, connect, fill_gaps, hermite_bridge, linear_bridge, map_labels
+from factorcap.compose.transitions import auto_bridge, quintic_bridge
+from factorcap.transforms import umeyama
 from factorcap.compose.align import rigid_pairs
 from factorcap.compose.labels import BVH_TO_OPENCAP
 from factorcap.io import read_motion
+
+SUMMARY = []  # (figure, measured, target) rows of the closing table
+
+
+def summary(name, value, target):
+    SUMMARY.append((name, value, target))
+
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 FILES = ["cmu_hdm05/cmu_85_02_jumptwist.c3d", "cmu_hdm05/cmu_135_02_karate_empi.c3d",
@@ -74,6 +88,11 @@ def bench_alignment(ms, trials):
         a = np.nanmean(tot[gap], 0)
         print(f"  mean over files, gap {gap:2d}: {a[0]:.2f} mm {a[1]:.2f} deg scale {a[2]:.3f} % "
               f"(target {target}); boundary Umeyama {a[4]:.1f} mm {a[5]:.2f} deg")
+        mirrors = sum(int(round(r[3] * trials)) for r in tot[gap])
+        summary(f"alignment, poses {gap / 120:.1f} s apart: mm / deg / scale %",
+                f"{a[0]:.2f} / {a[1]:.2f} / {a[2]:.3f} (boundary Umeyama {a[4]:.1f} / {a[5]:.2f})", target)
+        summary(f"alignment, poses {gap / 120:.1f} s apart: mirrors detected", f"{mirrors}/{trials * len(tot[gap])}",
+                "all")
 
 
 def bench_gaps(ms, trials):
@@ -103,6 +122,9 @@ def bench_gaps(ms, trials):
         a = np.mean(res[L], 0)
         print(f"  mean, {L / 120:.1f} s: " + ", ".join(f"{k} {v:.1f}" for k, v in zip(methods, a))
               + f"  (target auto <= {target} mm)")
+        worst = max(r[0] for r in res[L])
+        summary(f"gap fill {L / 120:.1f} s, 5 markers: auto mm (worst file)", f"{a[0]:.1f} ({worst:.1f})",
+                f"<= {target} (spline {a[3]:.0f}, rigid {a[1]:.0f}, pca {a[2]:.0f})")
 
 
 def _seam_ratios(A, br, B, truth, pairs, med):
@@ -121,8 +143,10 @@ def _seam_ratios(A, br, B, truth, pairs, med):
 
 def bench_transitions(ms, trials):
     print("\n== transitions: frames removed from a real recording and rebuilt ==")
-    print(f"{'file':28s} {'n':>3s} {'hermite mm':>10s} {'acc x':>6s} {'jerk x':>6s} {'len x':>6s} "
-          f"{'linear mm':>10s} {'acc x':>6s} {'jerk x':>6s}")
+    kinds = {"auto": lambda A, B, n: auto_bridge(A, B, n)[0], "quintic": quintic_bridge,
+             "hermite": hermite_bridge, "linear": linear_bridge}
+    print(f"{'file':28s} {'n':>3s} " + " ".join(f"{k + ' mm':>10s} {'acc x':>5s} {'jerk x':>6s} {'len x':>5s}"
+                                             for k in kinds))
     res = {n: [] for n in (15, 30, 60)}
     for name, m in ms.items():
         P = m.points
@@ -134,19 +158,59 @@ def bench_transitions(ms, trials):
                 k = int(rng.integers(200, m.n_frames - 300))
                 A, B, truth = P[k - 120:k], P[k + n:k + n + 120], P[k:k + n]
                 row = []
-                for br in (hermite_bridge(A, B, n), linear_bridge(A, B, n)):
+                for fn in kinds.values():
+                    br = fn(A, B, n)
                     row += [np.nanmean(np.linalg.norm(br - truth, axis=-1))]
                     row += _seam_ratios(A, br, B, truth, pairs, med)
                 rows.append(row)
             r = np.mean(rows, 0)
             res[n].append(r)
-            print(f"{name:28s} {n:3d} {r[0]:10.1f} {r[1]:6.2f} {r[2]:6.2f} {r[3]:6.2f} {r[4]:10.1f} "
-                  f"{r[5]:6.2f} {r[6]:6.2f}")
+            print(f"{name:28s} {n:3d} " + " ".join(f"{r[4 * i]:10.1f} {r[4 * i + 1]:5.2f} {r[4 * i + 2]:6.2f} "
+                                                   f"{r[4 * i + 3]:5.2f}" for i in range(len(kinds))))
     for n, target in ((15, 2), (30, 10), (60, 40)):
         a = np.mean(res[n], 0)
-        print(f"  mean, {n} frames: hermite {a[0]:.1f} mm (target <= {target}), accel x{a[1]:.2f} jerk "
-              f"x{a[2]:.2f} (target <= 1.3), bone-length change x{a[3]:.2f} of surrounding (target <= 1); "
-              f"paper linear {a[4]:.1f} mm")
+        print(f"  mean, {n} frames: " + "; ".join(f"{k} {a[4 * i]:.1f} mm acc x{a[4 * i + 1]:.2f} jerk "
+                                                  f"x{a[4 * i + 2]:.2f} len x{a[4 * i + 3]:.2f}"
+                                                  for i, k in enumerate(kinds)))
+        summary(f"transition {n} frames: auto / quintic / hermite mm",
+                f"{a[0]:.1f} / {a[4]:.1f} / {a[8]:.1f} (paper linear {a[12]:.1f})", f"<= {target}")
+        summary(f"transition {n} frames: auto accel / jerk at seam x own",
+                f"{a[1]:.2f} / {a[2]:.2f}", "<= 1.3")
+        summary(f"transition {n} frames: auto / hermite rigid-pair length change x surrounding",
+                f"{a[3]:.2f} / {a[11]:.2f} (linear {a[15]:.2f})", "<= 1")
+
+
+def bench_missing_points(ms, trials):
+    """Paper section 4: a marker the second primitive lacks, filled from the first, against the truth."""
+    print("\n== points one primitive lacks: one marker removed from the second primitive, composed ==")
+    print("(error of the filled marker after putting the composed primitive back on the truth by the "
+          "other markers)")
+    print(f"{'file':28s} {'mean mm':>8s} {'median':>7s} {'worst':>7s}")
+    allerr = []
+    for name, m in ms.items():
+        rng = np.random.default_rng(7)
+        errs = []
+        for _ in range(trials):
+            k = int(rng.integers(300, m.n_frames - 300))
+            a, truth = m.frames(k - 300, k), m.frames(k + 12, k + 300)
+            col = int(rng.integers(m.n_points))
+            keep = [x for i, x in enumerate(m.labels) if i != col]
+            T = _sim(rng, False)
+            b = truth.select(keep)
+            b = b.with_points(T(b.points), units="unknown")
+            c = connect([a, b], "hermite", 12)
+            got = c.motion.points[c.segment == 2]
+            others = [i for i in range(m.n_points) if i != col]
+            s_, R, t = umeyama(got[:, others].reshape(-1, 3), truth.points[:, others].reshape(-1, 3))
+            back = s_ * got[:, col] @ R.T + t
+            errs.append(np.nanmean(np.linalg.norm(back - truth.points[:, col], axis=1)))
+        errs = np.array(errs)
+        allerr.append(errs)
+        print(f"{name:28s} {errs.mean():8.1f} {np.median(errs):7.1f} {errs.max():7.1f}")
+    e = np.concatenate(allerr)
+    print(f"  all files: mean {e.mean():.1f} mm, median {np.median(e):.1f} mm (before: the point was dropped)")
+    summary("missing point filled from the other primitive: mean / median mm",
+            f"{e.mean():.1f} / {np.median(e):.1f}", "filled and reported (was: dropped)")
 
 
 def bench_timing():
@@ -154,10 +218,17 @@ def bench_timing():
     m = load("cmu_hdm05/hdm05_bd_05-01_01.c3d")
     parts = [m.frames(i * 590, i * 590 + 990 if i * 590 + 990 <= m.n_frames else m.n_frames)
              for i in range(6)] + [m.frames(i * 500, i * 500 + 1000) for i in range(4)]
-    t = time.perf_counter()
-    c = connect(parts, "hermite", 12)
-    dt = time.perf_counter() - t
-    print(f"compose {len(parts)} primitives into {c.motion.n_frames} frames: {dt:.3f} s (target < 0.5 s)")
+    best = {}
+    for kind in ("hermite", "auto"):
+        for _ in range(3):
+            t, c0 = time.perf_counter(), time.process_time()
+            c = connect(parts, kind, 12)
+            w, cpu = time.perf_counter() - t, time.process_time() - c0
+            best[kind] = min(best.get(kind, (9e9, 9e9)), (w, cpu))
+        print(f"compose {len(parts)} primitives into {c.motion.n_frames} frames ({kind}): best of 3 "
+              f"{best[kind][0]:.3f} s wall, {best[kind][1]:.3f} s CPU (target < 0.5 s)")
+    summary("compose 10 primitives, 10,000 frames: hermite / auto s wall",
+            f"{best['hermite'][0]:.3f} / {best['auto'][0]:.3f}", "< 0.5")
     rng = np.random.default_rng(1)
     full = read_motion(DATA / "cmu_hdm05/hdm05_bd_05-01_01.c3d")
     P = full.points.copy()
@@ -171,6 +242,7 @@ def bench_timing():
     dt = time.perf_counter() - t
     print(f"fill {len(rep.gaps)} gaps ({rep.n_filled} samples) on the {full.n_frames}-frame HDM05 file: "
           f"{dt:.3f} s (target < 2 s)")
+    summary("fill 40 gaps on the 5,920-frame HDM05 file: s", f"{dt:.3f}", "< 2")
 
 
 def bench_paper_experiment():
@@ -207,6 +279,9 @@ def bench_paper_experiment():
           f"mirrored fixed: {[s['name'] for s in c.segments if s.get('mirrored')]}")
     print(f"largest per-frame step at the seam {at:.4g} vs the motions' own largest {own:.4g} "
           f"(ratio {at / own:.2f}; target <= 1)")
+    summary("paper experiment: seam step / own largest step", f"{at / own:.2f}", "<= 1")
+    summary("paper experiment: lowest-foot spread, % body height",
+            f"{(np.nanmax(low) - np.nanmin(low)) / height * 100:.1f}", "< 3")
     print(f"lowest foot point height: stand-up {np.nanmedian(low[c.segment == 0]):.4g}, arm raise "
           f"{np.nanmedian(low[c.segment == 2]):.4g}, spread over the whole motion "
           f"{(np.nanmax(low) - np.nanmin(low)) / height * 100:.1f} % of body height")
@@ -217,13 +292,21 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--quick", action="store_true", help="fewer trials")
     a = ap.parse_args(argv)
-    trials = 4 if a.quick else 12
+    trials = 4 if a.quick else 10
+    t0 = time.perf_counter()
     ms = {Path(f).stem: load(f) for f in FILES}
     bench_timing()
     bench_alignment(ms, trials * 2)
     bench_gaps(ms, trials)
     bench_transitions(ms, trials)
+    bench_missing_points(ms, trials)
     bench_paper_experiment()
+    print(f"\n== summary ({'quick' if a.quick else 'full'} run, {time.perf_counter() - t0:.0f} s) ==")
+    w = max(len(r[0]) for r in SUMMARY)
+    v = max(len(r[1]) for r in SUMMARY)
+    print(f"{'figure':{w}s}  {'measured':{v}s}  target")
+    for name, value, target in SUMMARY:
+        print(f"{name:{w}s}  {value:{v}s}  {target}")
     return 0
 
 

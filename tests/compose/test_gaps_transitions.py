@@ -116,3 +116,35 @@ def test_best_transition_finds_the_matching_frame(hdm):
     B = P[380:800]  # B[0] is A[380]: the best pair is (i, j) with A[i] == B[j]
     i, j, cost = best_transition(A, B, 40, 40, up=[0, 0, 1])
     assert i - j == 380 and cost < 1e-6
+
+
+@pytest.mark.parametrize("fn", ["hermite", "quintic", "auto"])
+def test_bridges_keep_segment_lengths(hdm, fn):
+    """Rigid segments bridged as rigid bodies: the most rigid pairs vary no more in the bridge than
+    in the frames around it (60 frames removed, the hardest case)."""
+    from factorcap.compose.align import rigid_pairs
+    from factorcap.compose.transitions import auto_bridge, quintic_bridge
+
+    P = hdm.points
+    pairs, _, med = rigid_pairs(P, n_best=10)
+    ratios, errs, lin = [], [], []
+    for k in range(400, 2000, 400):
+        A, B, truth = P[k - 120:k], P[k + 60:k + 180], P[k:k + 60]
+        br = {"hermite": hermite_bridge, "quintic": quintic_bridge,
+              "auto": lambda a, b, n: auto_bridge(a, b, n)[0]}[fn](A, B, 60)
+        L = lambda X: np.abs(np.linalg.norm(X[:, pairs[:, 0]] - X[:, pairs[:, 1]], axis=-1) - med).max(0)
+        ratios.append(L(br).mean() / L(np.concatenate([A, B])).mean())
+        errs.append(np.mean(np.linalg.norm(br - truth, axis=-1)))
+        lin.append(np.mean(np.linalg.norm(linear_bridge(A, B, 60) - truth, axis=-1)))
+    assert np.mean(ratios) <= 1.0
+    assert np.mean(errs) < np.mean(lin)
+
+
+def test_auto_bridge_reports_its_choice(hdm):
+    from factorcap.compose.transitions import auto_bridge
+
+    P = hdm.points
+    br, chosen, scores = auto_bridge(P[:200], P[230:400], 30)
+    assert br.shape == (30, P.shape[1], 3) and chosen in scores and scores[chosen] == min(scores.values())
+    br, chosen, scores = auto_bridge(P[:10], P[40:50], 30)  # too short to test: quintic, no scores
+    assert chosen == "quintic" and scores == {}

@@ -234,8 +234,12 @@ def _pca(P, missing, g, rank, context, n_iter=60):
     r = int(min(rank, min(Y.shape) - 1))
     for _ in range(n_iter):
         mu = Y.mean(0)
-        U, s, Vt = np.linalg.svd(Y - mu, full_matrices=False)
-        Z = (U[:, :r] * s[:r]) @ Vt[:r] + mu
+        Yc = Y - mu
+        # rank-r projection from the eigenvectors of the small (3Q x 3Q) scatter matrix: the same
+        # subspace as the SVD of the (F x 3Q) matrix, at a fraction of its cost
+        _, V = np.linalg.eigh(Yc.T @ Yc)
+        Vr = V[:, -r:]
+        Z = (Yc @ Vr) @ Vr.T + mu
         delta = np.abs(Y[Mf] - Z[Mf]).max() if Mf.any() else 0.0
         Y[Mf] = Z[Mf]
         if delta < 1e-6 * (np.abs(mu).max() + 1):
