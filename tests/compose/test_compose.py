@@ -100,7 +100,7 @@ def test_cli_connect_compose_and_outputs(cmu, tmp_path, capsys):
     assert main(["connect", str(a), str(b), "-o", str(out), "--length", "12"]) == 0
     lines = out.read_text().splitlines()
     assert lines[1].startswith("frame,time,segment,source_frame")
-    assert lines[2 + 300].split(",")[2] == "transition:hermite"
+    assert lines[2 + 300].split(",")[2] == "transition:auto"
     side = json.loads(provenance_path(out).read_text())
     assert side["n_frames"] == len(lines) - 2 and side["units"] == "mm"
     lib = tmp_path / "lib"

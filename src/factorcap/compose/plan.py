@@ -5,7 +5,7 @@ Example::
     [[primitive]]
     name = "stand_up"          # a primitive of the library ...
     frames = "30:110"          # optional cut, Python slice semantics (stop exclusive)
-    transition = "hermite"     # into the next primitive: hermite | linear | crossfade | none
+    transition = "auto"        # into the next primitive: auto | quintic | hermite | linear | crossfade | none
     length = 12                # frames, or "auto" (transition frames chosen automatically)
 
     [[primitive]]
@@ -41,7 +41,7 @@ class PlanItem:
     source: str
     is_file: bool
     ranges: tuple
-    transition: str = "hermite"
+    transition: str = "auto"
     length: int | str | None = None
     placement: Placement = Placement()
     repeat: int = 1
@@ -90,7 +90,7 @@ def read_plan(path) -> list[PlanItem]:
         for (a0, b0), (a1, b1) in zip(srt, srt[1:]):
             if a1 < b0:
                 raise InputError(f"{where}: frame ranges {a0}:{b0} and {a1}:{b1} overlap", path)
-        tr = p.get("transition", "hermite")
+        tr = p.get("transition", "auto")
         if tr not in TRANSITIONS:
             raise InputError(f"{where}: transition must be one of {', '.join(TRANSITIONS)}, got {tr!r}",
                              path)
