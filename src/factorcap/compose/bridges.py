@@ -21,13 +21,16 @@ per frame squared.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.spatial.transform import Rotation
 
 from .align import batch_rigid
 
-__all__ = ["end_derivatives", "hermite_curve", "rigid_clusters", "rigid_segment_bridge", "point_bridge"]
+__all__ = ["end_derivatives", "hermite_curve", "rigid_clusters", "rigid_segment_bridge", "point_bridge",
+           "pose_curve", "unwrap_rotvec"]
 
 
 def end_derivatives(points, at_end: bool, window: int = 4, order: int = 2):
@@ -56,12 +59,22 @@ def end_derivatives(points, at_end: bool, window: int = 4, order: int = 2):
         z = np.zeros(P.shape[1:])
         return z, z.copy()
     seg = P[-k:] if at_end else P[:k]
+    D = _derivative_filter(k, order, bool(at_end))
+    vel, acc = D @ np.nan_to_num(seg.reshape(k, -1))
+    return vel.reshape(P.shape[1:]), acc.reshape(P.shape[1:])
+
+
+@lru_cache(maxsize=64)
+def _derivative_filter(k: int, order: int, at_end: bool) -> np.ndarray:
+    """Rows (2, k) that map ``k`` samples to the velocity and acceleration of their polynomial fit."""
     t = np.arange(k, dtype=float) - ((k - 1) if at_end else 0)
-    V = np.vander(t, order + 1, increasing=True)
-    coef = np.linalg.lstsq(V, np.nan_to_num(seg.reshape(k, -1)), rcond=None)[0]
-    vel = coef[1].reshape(P.shape[1:])
-    acc = (2 * coef[2] if order >= 2 else np.zeros_like(coef[1])).reshape(P.shape[1:])
-    return vel, acc
+    pinv = np.linalg.pinv(np.vander(t, order + 1, increasing=True))
+    out = np.zeros((2, k))
+    out[0] = pinv[1]
+    if order >= 2:
+        out[1] = 2 * pinv[2]
+    out.flags.writeable = False
+    return out
 
 
 def hermite_curve(p0, v0, a0, p1, v1, a1, n: int, quintic: bool = True) -> np.ndarray:
@@ -149,9 +162,57 @@ def rigid_clusters(context, tol: float | None = None, max_cv: float = 0.02,
     return out
 
 
-def _cluster_pose(frames, shape):
-    """Per-frame rigid pose ``x = R @ shape + t`` of one cluster, R (f, 3, 3), t (f, 3)."""
-    return batch_rigid(np.broadcast_to(shape, frames.shape), frames)
+def unwrap_rotvec(r) -> np.ndarray:
+    """Rotation vectors (f, ..., 3) kept on one branch: no 2 pi jump between consecutive frames."""
+    r = np.array(r, float)
+    for f in range(1, len(r)):
+        ang = np.linalg.norm(r[f], axis=-1, keepdims=True)
+        alt = r[f] - 2 * np.pi * r[f] / np.maximum(ang, 1e-12)
+        jump = np.linalg.norm(r[f] - r[f - 1], axis=-1, keepdims=True)
+        better = (ang > 1e-9) & (jump > np.pi) & (np.linalg.norm(alt - r[f - 1], axis=-1, keepdims=True) < jump)
+        r[f] = np.where(better, alt, r[f])
+    return r
+
+
+def pose_curve(Ra, ta, Rb, tb, n: int, window: int = 4, order: int = 2, quintic: bool = True):
+    """Velocity-matched curves of rigid poses across ``n`` new frames (one or many bodies at once).
+
+    Parameters
+    ----------
+    Ra, ta : ndarray, shape (k_a, ..., 3, 3) and (k_a, ..., 3)
+        Poses ``x = R c + t`` over the last frames of the first motion (last row at the seam); the
+        middle axes (if any) index bodies.
+    Rb, tb : ndarray, shape (k_b, ..., 3, 3) and (k_b, ..., 3)
+        Poses over the first frames of the second motion.
+    n : int
+        Frames strictly between the two seams.
+    window, order, quintic
+        Derivatives from a local polynomial fit of ``order`` over ``window`` frames
+        (:func:`end_derivatives`); quintic (C2) or cubic (C1) curve.
+
+    Returns
+    -------
+    R : ndarray, shape (n, ..., 3, 3)
+    t : ndarray, shape (n, ..., 3)
+        The rotation is ``Ra[-1] exp(r(s))`` with ``r`` the Hermite curve of the rotation vectors
+        relative to ``Ra[-1]`` (a velocity-matched, SQUAD-like rotation curve).
+    """
+    Ra, Rb = np.asarray(Ra, float), np.asarray(Rb, float)
+    R0 = Ra[-1]
+
+    def rotvec(R):
+        rel = np.einsum("...ji,f...jk->f...ik", R0, R)
+        return Rotation.from_matrix(rel.reshape(-1, 3, 3)).as_rotvec().reshape(rel.shape[:-1])
+
+    ra, rb = rotvec(Ra), unwrap_rotvec(rotvec(Rb))
+    dra, ara = end_derivatives(ra, True, window, order)
+    drb, arb = end_derivatives(rb, False, window, order)
+    dta, ata = end_derivatives(ta, True, window, order)
+    dtb, atb = end_derivatives(tb, False, window, order)
+    r = hermite_curve(ra[-1], dra, ara, rb[0], drb, arb, n, quintic)
+    t = hermite_curve(ta[-1], dta, ata, tb[0], dtb, atb, n, quintic)
+    dR = Rotation.from_rotvec(r.reshape(-1, 3)).as_matrix().reshape(r.shape + (3,))
+    return np.einsum("...ij,f...jk->f...ik", R0, dR), t
 
 
 def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, quintic: bool = True,
@@ -186,6 +247,7 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
     k = int(min(window, A.shape[0], B.shape[0]))
     s = (np.arange(1, n + 1) / (n + 1.0))[:, None, None]
     blend = s * s * (3 - 2 * s)
+    bodies = []
     for cl in clusters:
         Fa, Fb = A[-k:, cl], B[:k, cl]
         if not (np.isfinite(Fa).all() and np.isfinite(Fb).all()):
@@ -199,29 +261,28 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
             dv = dv / np.maximum(np.linalg.norm(dv, axis=1, keepdims=True), 1e-12) * L
             out[:, cl[0]] = mid - dv / 2
             out[:, cl[1]] = mid + dv / 2
-            continue
-        shape = A[-1, cl] - A[-1, cl].mean(0)
-        Ra, ta = _cluster_pose(Fa, shape)
-        Rb, tb = _cluster_pose(Fb, shape)
-        R0 = Ra[-1]
-        ra = Rotation.from_matrix(np.einsum("ji,fjk->fik", R0, Ra)).as_rotvec()
-        rb = Rotation.from_matrix(np.einsum("ji,fjk->fik", R0, Rb)).as_rotvec()
-        # keep B's rotation vectors on one branch (no 2 pi jump between its frames)
-        for f in range(1, len(rb)):
-            ang = np.linalg.norm(rb[f])
-            if ang > 1e-9 and np.linalg.norm(rb[f] - rb[f - 1]) > np.pi:
-                alt = rb[f] - 2 * np.pi * rb[f] / ang
-                if np.linalg.norm(alt - rb[f - 1]) < np.linalg.norm(rb[f] - rb[f - 1]):
-                    rb[f] = alt
-        dra, ara = end_derivatives(ra, True, k, order)
-        drb, arb = end_derivatives(rb, False, k, order)
-        dta, ata = end_derivatives(ta, True, k, order)
-        dtb, atb = end_derivatives(tb, False, k, order)
-        r = hermite_curve(ra[-1], dra, ara, rb[0], drb, arb, n, quintic)
-        t = hermite_curve(ta[-1], dta, ata, tb[0], dtb, atb, n, quintic)
-        R = R0 @ Rotation.from_rotvec(r).as_matrix()
-        La = np.einsum("ji,nj->ni", Ra[-1], A[-1, cl] - ta[-1])
-        Lb = np.einsum("ji,nj->ni", Rb[0], B[0, cl] - tb[0])
-        Ls = (1 - blend) * La + blend * Lb
-        out[:, cl] = np.einsum("fij,fnj->fni", R, Ls) + t[:, None]
+        else:
+            bodies.append(np.asarray(cl))
+    if not bodies:
+        return out
+    # every body at once: clusters padded to one size with zero-weight copies of their first point
+    m = max(len(cl) for cl in bodies)
+    idx = np.array([np.concatenate([cl, np.full(m - len(cl), cl[0])]) for cl in bodies])  # (c, m)
+    w = (np.arange(m)[None, :] < np.array([len(cl) for cl in bodies])[:, None]).astype(float)
+    shape = A[-1, idx] - (A[-1, idx] * w[..., None]).sum(1, keepdims=True) / w.sum(1)[:, None, None]
+
+    def poses(F):  # F (k, c, m, 3) -> R (k, c, 3, 3), t (k, c, 3)
+        src = np.broadcast_to(shape, F.shape).reshape(-1, m, 3)
+        R, t = batch_rigid(src, F.reshape(-1, m, 3), np.broadcast_to(w, F.shape[:3]).reshape(-1, m))
+        return R.reshape(F.shape[:2] + (3, 3)), t.reshape(F.shape[:2] + (3,))
+
+    Ra, ta = poses(A[-k:][:, idx])
+    Rb, tb = poses(B[:k][:, idx])
+    R, t = pose_curve(Ra, ta, Rb, tb, n, k, order, quintic)  # (n, c, 3, 3), (n, c, 3)
+    La = np.einsum("cji,cnj->cni", Ra[-1], A[-1, idx] - ta[-1][:, None])
+    Lb = np.einsum("cji,cnj->cni", Rb[0], B[0, idx] - tb[0][:, None])
+    Ls = (1 - blend[..., None]) * La + blend[..., None] * Lb  # (n, c, m, 3)
+    X = np.einsum("fcij,fcnj->fcni", R, Ls) + t[:, :, None]
+    for c, cl in enumerate(bodies):
+        out[:, cl] = X[:, c, :len(cl)]
     return out
