@@ -62,8 +62,9 @@ def test_two_view_start_is_similar_to_the_truth():
     diag = float(np.hypot(1920, 1080))
     cams, X = two_view_start(sc.tracks, xy, w, (0, 2), float(f_true[0] / diag),
                              np.array([[0.1 * diag, 10 * diag]] * F))
-    # one focal length for both cameras of the pair (camera 2's is 10 % longer): a start, not the fit
-    assert _deg(cams[2].R @ cams[0].R.T, sc.rig[2].R @ sc.rig[0].R.T) < 3.0
+    # one focal length for both cameras of the pair (camera 2's is 10 % longer): a start, not the
+    # fit (the exact essential matrix of the wrong focal length is 3.5 deg off)
+    assert _deg(cams[2].R @ cams[0].R.T, sc.rig[2].R @ sc.rig[0].R.T) < 4.0
     for c, true in zip(cams, sc.rig):
         assert _deg(c.R @ cams[0].R.T, true.R @ sc.rig[0].R.T) < 6.0
     assert np.isfinite(X).all(axis=1).mean() > 0.95

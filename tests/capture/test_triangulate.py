@@ -152,3 +152,24 @@ def test_unknown_rejection_raises():
     sc = _scene()
     with pytest.raises(FactorcapError, match="rejection must be 'leave-one-out'"):
         triangulate(sc.tracks, sc.rig, rejection="ransac")
+
+
+
+def test_no_robust_point_behind_a_camera_that_saw_it(rng):
+    # a point behind camera 0 on the ray of a real detection projects onto that detection; a wrong
+    # detection in camera 1 placed where that point projects makes the pair agree exactly, behind
+    # camera 0: no answer (NaN), where the other columns stay exact
+    sc = _scene()
+    F = len(sc.rig)
+    truth = sc.truth.points.reshape(-1, 3)[::11]
+    truth = truth[np.isfinite(truth).all(axis=1)]
+    c0, c1 = sc.rig[0], sc.rig[1]
+    behind = c0.center - 0.5 * (truth - c0.center)
+    xy = np.full((F, len(truth), 2), np.nan)
+    xy[0] = c0.project(truth)
+    xy[1] = c1.project(truth)
+    wrong = np.arange(len(truth)) % 2 == 0
+    xy[1, wrong] = c1.project(behind[wrong])
+    X, _, _ = triangulate_columns(sc.rig, xy)
+    assert np.isnan(X[wrong]).all()
+    assert np.allclose(X[~wrong], truth[~wrong], atol=1e-6)

@@ -79,7 +79,7 @@ def pinhole_from_affine(camera, centroid, focal, principal_point) -> PinholeCame
     return PinholeCamera(K, R, t, None, camera.name, camera.size)
 
 
-def select_columns(observed, points, budget: int = 2000, seed: int = 0) -> np.ndarray:
+def select_columns(observed, points, budget: int = 2000, seed: int = 0, residual=None) -> np.ndarray:
     """A well-spread subset of columns for the bundle adjustment.
 
     Columns seen by the most cameras are preferred; among them one column per cell of a coarse 3-D
@@ -93,6 +93,11 @@ def select_columns(observed, points, budget: int = 2000, seed: int = 0) -> np.nd
     points : ndarray, shape (Q, 3)
         Initial 3-D points (NaN = unsolved, never selected).
     budget : int
+    residual : ndarray, shape (Q,), optional
+        Reprojection error of each column (px) under the starting cameras: columns above three
+        times the median are used only when too few are left (a column holding a gross error
+        that the start absorbed would otherwise own a grid cell of its own and enrich the subset
+        in outliers).
 
     Returns
     -------
@@ -106,6 +111,10 @@ def select_columns(observed, points, budget: int = 2000, seed: int = 0) -> np.nd
     rng = np.random.default_rng(seed)
     need = min(3, observed.shape[0])
     good = cand[n_cam[cand] >= need]
+    if residual is not None:
+        r = np.asarray(residual, dtype=np.float64)
+        fine = good[np.nan_to_num(r[good], nan=np.inf) <= 3.0 * np.nanmedian(r[cand])]
+        good = fine if fine.size >= budget else good
     pool = good if good.size >= budget else cand
     if pool.size > 100 * budget:  # the spread needs only a sample (keeps the cost flat in Q)
         pool = np.sort(rng.choice(pool, 100 * budget, replace=False))
@@ -149,6 +158,17 @@ def _spread(X):
     return float(np.sqrt(np.mean(np.sum((X - X.mean(axis=0)) ** 2, axis=1)))) if len(X) else np.nan
 
 
+def _affine_residual(affine, xy, w, X):
+    """Largest reprojection error (px) of each column (Q,) under the affine cameras (NaN: none)."""
+    with np.errstate(invalid="ignore"):
+        e = np.stack([np.linalg.norm(c.project(X) - xy[f], axis=1) for f, c in enumerate(affine)])
+    e = np.where(w > 0, e, np.nan)
+    out = np.full(e.shape[1], np.nan)
+    ok = np.isfinite(e).any(axis=0)
+    out[ok] = np.nanmax(e[:, ok], axis=0)
+    return out
+
+
 def _robust_sigma(cams, xy, w, X):
     r = np.concatenate([(np.stack([c.project(X) for c in cams]) - xy)[w > 0].ravel()])
     r = r[np.isfinite(r)]
@@ -171,7 +191,7 @@ def _pairs(w):
 
 
 def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, progress,
-                      robust_affine=False):
+                      robust_affine=False, residual=None):
     """Screen many starts on a small subset, refine the best, then the full subset BA. A dict.
 
     Starts: the metric affine cameras (both mirrors when undecided) at several focal lengths, and
@@ -185,7 +205,7 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
     focal_range = np.array([[FOCAL_LIMITS[0] * nominal_focal(tracks, f),
                              FOCAL_LIMITS[1] * nominal_focal(tracks, f)] for f in range(F)])
     options = {**options, "focal_range": focal_range}
-    small = select_columns(w > 0, X, budget=300, seed=1)
+    small = select_columns(w > 0, X, budget=300, seed=1, residual=residual)
     starts = []
     for mirror in mirrors:
         sgn = -1.0 if mirror else 1.0
@@ -295,7 +315,8 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     xy = np.stack([mm.W[:F], mm.W[F:]], axis=-1)
     w = mm.weights
     X_rec = recovery.motion.points[mm.frame, mm.point]
-    sub = select_columns(w > 0, X_rec, budget=budget)
+    res = _affine_residual(recovery.cameras, xy, w, X_rec) if robust else None
+    sub = select_columns(w > 0, X_rec, budget=budget, residual=res)
     if sub.size < 10:
         raise FactorcapError(f"only {sub.size} points were recovered by the factorization; at least 10 "
                              "are needed to calibrate pinhole cameras")
@@ -305,7 +326,8 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                    distortion=distortion)
     fit = _calibrate_subset(recovery.cameras, tr, xy[:, sub], w[:, sub], X_rec[sub], options=options,
                             robust=robust, mirrors=mirrors, progress=progress,
-                            robust_affine=robust and not recovery.report.get("robust", False))
+                            robust_affine=robust and not recovery.report.get("robust", False),
+                            residual=None if res is None else res[sub])
     cams = fit["cameras"]
     X, err, rej = triangulate_columns(cams, xy, w, robust=robust)
     pts = np.full((mm.n_frames, mm.n_points, 3), np.nan)

@@ -5,7 +5,7 @@ lot, e.g. a 10 m walk, or gross detection errors that the affine fit absorbed), 
 started from two views instead:
 
 1. **Relative pose of a camera pair** from the essential matrix (normalised 8-point algorithm
-   inside RANSAC, then Cauchy-weighted refinement on the inliers), with the focal length a
+   inside RANSAC, then Cauchy-weighted refinement over ``E = [t]_x R``), with the focal length a
    multiple of the image diagonal; the pose is the decomposition with most points in front.
 2. **Resection** of every other camera from the points the pair triangulated: a linear (DLT)
    camera in pixels relative to the principal point with the same focal multiple (measured: the
@@ -20,6 +20,8 @@ similarity, so these starts carry no mirror ambiguity.
 from __future__ import annotations
 
 import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
 
 from .cameras import PinholeCamera
 from .triangulate import triangulate_columns
@@ -69,8 +71,9 @@ def _sampson(E, a, b):
     return r * r / (Ea[..., 0] ** 2 + Ea[..., 1] ** 2 + Etb[..., 0] ** 2 + Etb[..., 1] ** 2 + 1e-30)
 
 
-def essential_ransac(a, b, threshold: float, hypotheses: int = 128, seed: int = 0):
-    """Essential matrix of normalised correspondences a, b (n, 2): RANSAC 8-point, then IRLS.
+def essential_ransac(a, b, threshold: float, hypotheses: int = 128, seed: int = 0,
+                     refine: int = 6):
+    """Essential matrix of normalised correspondences a, b (n, 2): RANSAC 8-point, then refinement.
 
     Parameters
     ----------
@@ -81,6 +84,9 @@ def essential_ransac(a, b, threshold: float, hypotheses: int = 128, seed: int = 
         Inlier distance (normalised units; e.g. 3 px / focal).
     hypotheses : int
         Minimal samples drawn (evaluated at once).
+    refine : int
+        The best hypotheses (MSAC score) refined over ``E = [t]_x R`` by robust (Cauchy)
+        least squares of the Sampson distance; the best refined one is kept.
 
     Returns
     -------
@@ -97,16 +103,37 @@ def essential_ransac(a, b, threshold: float, hypotheses: int = 128, seed: int = 
     d = _sampson(E, a, b)
     t2 = threshold * threshold
     score = np.sum(np.minimum(d, t2), axis=1)  # MSAC
-    inl = d[int(np.argmin(score))] < t2
-    if inl.sum() < 8:
-        inl = np.ones(n, bool)
-    w = inl.astype(float)
-    Aall = _rows(a, b)
-    for _ in range(5):
-        E = _to_essential(np.linalg.svd(Aall * w[:, None], full_matrices=False)[2][-1].reshape(3, 3))
-        d = _sampson(E[None], a, b)[0]
-        w = np.where(d < 9 * t2, 1.0 / (1.0 + d / t2), 0.0)
+    # refine over the essential manifold (R, t): the linear 8-point solution of a small, distant
+    # body is far from an essential matrix, and projecting it onto one costs many pixels (the
+    # best few hypotheses, as one may fall into a local minimum)
+    refined = [_refine_essential(E[h], a, b, 10.0 * threshold) for h in np.argsort(score)[:refine]]
+    E = min(refined, key=lambda e: float(np.sum(np.minimum(_sampson(e[None], a, b)[0], t2))))
+    for scale in (3.0, 1.0):
+        E = _refine_essential(E, a, b, scale * threshold)
+    d = _sampson(E[None], a, b)[0]
     return E, d < t2
+
+
+def _refine_essential(E, a, b, scale):
+    """Essential matrix ``[t]_x R`` nearest ``E`` minimising the Cauchy-weighted Sampson distance."""
+    U, _, Vt = np.linalg.svd(E)
+    U = U * np.sign(np.linalg.det(U))
+    Vt = Vt * np.sign(np.linalg.det(Vt))
+    R0 = U @ np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]]) @ Vt
+    t0 = U[:, 2]
+
+    def build(p):
+        R = Rotation.from_rotvec(p[:3]).as_matrix() @ R0
+        t = t0 + p[3:]
+        t = t / np.linalg.norm(t)
+        tx = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+        return tx @ R
+
+    def resid(p):
+        return np.sqrt(_sampson(build(p)[None], a, b)[0] + 1e-30)
+
+    sol = least_squares(resid, np.zeros(6), loss="cauchy", f_scale=scale, max_nfev=50, x_scale=1.0)
+    return build(sol.x)
 
 
 def _pose_from_essential(E, a, b):

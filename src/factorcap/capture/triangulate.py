@@ -190,6 +190,16 @@ def outlier_thresholds(r, w, k: float = 4.0, floor_px: float = 4.0) -> np.ndarra
     return thr
 
 
+def _ratio(err, thr, active):
+    """Errors (F, N) over the cameras' thresholds (F,) where active, 0 elsewhere.
+
+    An active camera with no finite error sees the point behind it (or the point is unsolved):
+    infinitely inconsistent, not agreeing.
+    """
+    with np.errstate(invalid="ignore"):
+        return np.where(active, np.where(np.isfinite(err), err / thr[:, None], np.inf), 0.0)
+
+
 def _best_drop(P, xy, w, active, thr, steps):
     """For each column, the camera whose removal leaves the most consistent triangulation.
 
@@ -210,7 +220,7 @@ def _best_drop(P, xy, w, active, thr, steps):
         act[c] = False
         Xc = _solve(P, xy[:, cand], np.where(act, w[:, cand], 0.0), steps)
         ec = reprojection_errors(P, xy[:, cand], Xc)
-        score = np.max(np.where(act & np.isfinite(ec), ec / thr[:, None], 0.0), axis=0)
+        score = np.max(_ratio(ec, thr, act), axis=0)
         score[~np.isfinite(Xc).all(axis=1)] = np.inf
         better = score < best[cand]
         idx = cand[better]
@@ -334,7 +344,7 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
             X[cols], err[:, cols] = Xc, ec
             return X, err, rejected
         for _ in range(F - 2):
-            ratio = np.where(active & np.isfinite(err), err / thr[:, None], 0.0)
+            ratio = _ratio(err, thr, active)
             bad = ratio.max(axis=0) > 1.0
             cols = np.flatnonzero(bad & (active.sum(axis=0) > 2))
             if cols.size == 0:
@@ -345,7 +355,7 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
             X[cols] = Xc
             err[:, cols] = ec
         # a column still inconsistent with only two cameras left cannot be trusted: missing
-        ratio = np.where(active & np.isfinite(err), err / thr[:, None], 0.0)
+        ratio = _ratio(err, thr, active)
         lost = (ratio.max(axis=0) > 1.0) & (active.sum(axis=0) <= 2)
         X[lost] = np.nan
     return X, err, rejected
