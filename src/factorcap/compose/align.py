@@ -27,7 +27,7 @@ from ..markersets import handedness_score
 from ..motion import Motion
 from ..transforms import SimilarityTransform, umeyama
 
-__all__ = ["robust_similarity", "rigid_pair_scale", "rigid_pairs", "align_boundary", "Alignment",
+__all__ = ["robust_similarity", "rigid_pair_scale", "scale_from_pairs", "rigid_pairs", "align_boundary", "Alignment",
            "batch_rigid", "rotation_between", "huber_weights", "end_velocity"]
 
 
@@ -197,11 +197,28 @@ def rigid_pair_scale(fixed, moving, n_pairs: int = 20) -> float:
     B = np.asarray(moving, float)
     if A.shape[1:] != B.shape[1:]:
         raise FactorcapError(f"rigid_pair_scale needs the same points in both clips, got {A.shape} and {B.shape}")
-    pa, cva, meda = rigid_pairs(A, max_frames=120)
-    pb, cvb, medb = rigid_pairs(B, max_frames=120)
-    ka = {tuple(p): (c, m) for p, c, m in zip(pa.tolist(), cva, meda)}
-    both = [(max(ka[tuple(p)][0], c), ka[tuple(p)][1] / m) for p, c, m in zip(pb.tolist(), cvb, medb)
-            if tuple(p) in ka and m > 0]
+    return scale_from_pairs(rigid_pairs(A, max_frames=120), rigid_pairs(B, max_frames=120), n_pairs)
+
+
+def scale_from_pairs(fixed_pairs, moving_pairs, n_pairs: int = 20) -> float:
+    """:func:`rigid_pair_scale` from the :func:`rigid_pairs` results of two clips (computed once per clip).
+
+    Parameters
+    ----------
+    fixed_pairs, moving_pairs : tuple of (pairs (k, 2), cv (k,), median (k,))
+        As returned by :func:`rigid_pairs`; pairs are matched by their index pair, so both must
+        index the same columns.
+
+    Returns
+    -------
+    float
+        Median length ratio fixed / moving over the ``n_pairs`` pairs most rigid in both.
+    """
+    pa, cva, meda = fixed_pairs
+    pb, cvb, medb = moving_pairs
+    ka = {tuple(p): (c, m) for p, c, m in zip(np.asarray(pa).tolist(), cva, meda)}
+    both = [(max(ka[tuple(p)][0], c), ka[tuple(p)][1] / m)
+            for p, c, m in zip(np.asarray(pb).tolist(), cvb, medb) if tuple(p) in ka and m > 0]
     if not both:
         raise DegenerateError("no label pair is visible long enough in both clips to fix the scale")
     both.sort()
@@ -292,7 +309,8 @@ def _is_mirrored(fixed, moving, labels, src, dst) -> bool:
 
 def align_boundary(fixed: Motion, moving: Motion, *, offset: float = 1.0, window: int = 3,
                    labels=None, up_only: bool = False, scale="auto", robust: bool = True,
-                   detect_mirror: bool = True, extrapolate: bool = True) -> Alignment:
+                   detect_mirror: bool = True, extrapolate: bool = True, rigid_scale: float | None = None,
+                   mirrored: bool | None = None) -> Alignment:
     """Similarity that puts the start of ``moving`` where the end of ``fixed`` is (paper section 4).
 
     Parameters
@@ -322,6 +340,12 @@ def align_boundary(fixed: Motion, moving: Motion, *, offset: float = 1.0, window
         (:func:`factorcap.markersets.handedness_score`) in each motion when the labels give
         left/right and front/back cues, else by a reflection fitting much better (residual < 0.5 x)
         than any rotation. A mirror is undone by a reflection in ``transform``.
+    rigid_scale : float, optional
+        The rigid-pair scale when already known (:func:`scale_from_pairs` on statistics computed
+        once per clip), used where ``scale`` asks for the rigid pairs.
+    mirrored : bool, optional
+        The mirror decision when already known (e.g. from handedness computed once per clip);
+        replaces the detection.
 
     Returns
     -------
@@ -337,14 +361,18 @@ def align_boundary(fixed: Motion, moving: Motion, *, offset: float = 1.0, window
     A = fixed.select(use).points
     B = moving.select(use).points
     src, dst = _boundary_points(A, B, offset, window, extrapolate)
-    mirror_guess = detect_mirror and not up_only and _is_mirrored(fixed, moving, use, src, dst)
+    if mirrored is not None:
+        mirror_guess = bool(mirrored) and detect_mirror and not up_only
+    else:
+        mirror_guess = detect_mirror and not up_only and _is_mirrored(fixed, moving, use, src, dst)
     if scale == "auto":
         Tb = robust_similarity(src, dst, allow_reflection=mirror_guess, robust=robust)
         spread = float(np.sqrt(np.nanmean(np.sum((dst - np.nanmean(dst, 0)) ** 2, 1))))
         rms_b = float(np.sqrt(np.nanmean(Tb.residuals(src, dst) ** 2)))
         scale = "boundary" if rms_b < 1e-3 * spread else "rigid"
     if scale == "rigid":
-        s_fixed, scale_source = rigid_pair_scale(A, B), "rigid-pairs"
+        s_fixed = rigid_pair_scale(A, B) if rigid_scale is None else float(rigid_scale)
+        scale_source = "rigid-pairs"
     elif scale == "boundary":
         s_fixed, scale_source = None, "boundary"
     elif scale is None:

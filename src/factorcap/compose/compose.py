@@ -16,8 +16,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import DegenerateError, FactorcapError
+from ..markersets import handedness_score
 from ..motion import Motion
-from .align import align_boundary
+from .align import align_boundary, rigid_pairs, scale_from_pairs
 from .labels import map_labels
 from .paper import paper_from_params
 from .points import transfer_point
@@ -158,6 +159,37 @@ def _near_seam(X, at_end, n=600):
     return X[-n:] if at_end else X[:n]
 
 
+def _clip_stats(X, has, union, n_frames: int = 60):
+    """Rigid pairs (:func:`factorcap.compose.align.rigid_pairs`, union columns) and handedness of a clip."""
+    cols = np.flatnonzero(has)
+    p, cv, med = rigid_pairs(X[:, cols], max_frames=120)
+    pairs = (cols[p], cv, med)
+    sub = X[np.linspace(0, len(X) - 1, min(len(X), n_frames)).astype(int)][:, cols]
+    return pairs, handedness_score([union[k] for k in cols], sub)
+
+
+def _seam_stats(fixed, moving, shared, fixed_info):
+    """Rigid-pair scale and mirror decision at one seam from the two clips' statistics.
+
+    ``fixed`` is the previous primitive's (own frame): its lengths are scaled and its handedness
+    flipped as its own alignment did. Returns ``(scale or None, mirrored or None)``; None leaves the
+    decision to :func:`factorcap.compose.align.align_boundary`.
+    """
+    def keep(st, s=1.0):
+        p, cv, med = st
+        ok = shared[p[:, 0]] & shared[p[:, 1]] if len(p) else np.zeros(0, bool)
+        return p[ok], cv[ok], med[ok] * s
+
+    try:
+        scale = scale_from_pairs(keep(fixed[0], fixed_info["scale"]), keep(moving[0]))
+    except DegenerateError:
+        scale = None
+    ha, hb = fixed[1], moving[1]
+    if ha is None or hb is None or min(abs(ha), abs(hb)) <= 0.2:
+        return scale, None
+    return scale, bool((-ha if fixed_info["mirrored"] else ha) * hb < 0)
+
+
 def _fill_missing_points(prims, has, names, union, own):
     """Fill, in each aligned primitive, the points it lacks from the nearest primitive that has them.
 
@@ -274,6 +306,8 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
         has.append(h)
     up = first.up_vector
     starts = [m.metadata.get("source_start", 0) for m in motions]
+    # rigid pairs and handedness once per primitive (whole clip), in its own frame and scale
+    stats = [_clip_stats(x, h, union) for x, h in zip(X, has)] if align else []
 
     # pass 1: align every primitive onto the previous one (real points only), cut the overlaps
     Y = [_place(X[0], up, placements[0])]
@@ -300,7 +334,9 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
         if align:
             prev_m = Motion(_near_seam(A, True), union, rate, units, up_axis)
             moving = Motion(_near_seam(B[b0:], False), union, rate, mapped[i].units, up_axis)
-            al = align_boundary(prev_m, moving, offset=offset, up_only=up_only, labels=shared)
+            s_rigid, mirror = _seam_stats(stats[i - 1], stats[i], has[i - 1] & has[i], infos[-1])
+            al = align_boundary(prev_m, moving, offset=offset, up_only=up_only, labels=shared,
+                                rigid_scale=s_rigid, mirrored=mirror)
             Bt = al.transform(B)
             info = {"transform_paper": paper_from_params(al.transform.params).tolist(),
                     "mirrored": al.mirrored, "scale": al.transform.scale,

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import FactorcapError
 from .align import batch_rigid
-from .bridges import point_bridge, rigid_clusters, rigid_segment_bridge
+from .bridges import keep_pair_lengths, point_bridge, rigid_clusters, rigid_segment_bridge
 
 __all__ = ["linear_bridge", "hermite_bridge", "quintic_bridge", "auto_bridge", "crossfade", "best_transition",
            "TRANSITIONS", "BRIDGES"]
@@ -69,7 +69,8 @@ def hermite_bridge(first, second, n: int, window: int = 2, keep_lengths: bool = 
     and the start of ``second``; the curve spans ``n + 1`` frame intervals. With ``keep_lengths``
     the rigid clusters of points (body segments) are bridged as rigid bodies
     (:func:`factorcap.compose.bridges.rigid_segment_bridge`), so segment lengths stay between their
-    values at the two ends.
+    values at the two ends, and the other most rigid pairs are held within the lengths they have
+    around the seam (:func:`factorcap.compose.bridges.keep_pair_lengths`).
 
     Returns
     -------
@@ -92,13 +93,17 @@ def quintic_bridge(first, second, n: int, window: int = 4, order: int = 2,
     return _bridge(first, second, n, window, order, True, keep_lengths, "quintic_bridge")
 
 
-def _bridge(first, second, n, window, order, quintic, keep_lengths, name, clusters=None):
+def _bridge(first, second, n, window, order, quintic, keep_lengths, name, clusters=None, pairs=True):
     a, b = _check(first, second, name)
     if n < 0:
         raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
     out = point_bridge(a, b, n, window, order, quintic)
     if keep_lengths and n > 0:
+        if clusters is None:
+            clusters = rigid_clusters(np.concatenate([a[-120:], b[:120]]))
         out = rigid_segment_bridge(a, b, out, window, order, quintic, clusters=clusters)
+        if pairs:
+            out = keep_pair_lengths(a, b, out, clusters=clusters)
     return out
 
 
@@ -137,8 +142,9 @@ def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, st
     tests = [t for t in tests if np.isfinite(t[1]).any()]
     if n > 0 and tests:
         for name, w, o, q in _AUTO:
-            e = [np.nanmean(np.linalg.norm(_bridge(L, R, n, w, o, q, True, name, clusters) - T, axis=-1))
-                 for L, T, R in tests]
+            # the rigid-pair length correction hardly moves the error: left out of the test
+            e = [np.nanmean(np.linalg.norm(_bridge(L, R, n, w, o, q, True, name, clusters, False) - T,
+                                           axis=-1)) for L, T, R in tests]
             scores[name] = float(np.mean(e))
         best = min(scores, key=scores.get)
     else:
