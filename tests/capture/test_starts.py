@@ -102,6 +102,31 @@ def test_temporal_repair_exchanges_points_most_cameras_swapped():
     assert fixed[50, left] and fixed[50, right] and fixed.sum() == 2 and not dropped.any()
 
 
+
+def test_temporal_repair_exchanges_with_the_partner_not_the_nearest_track():
+    # a wrist swapped with the other wrist lands next to the other hand's markers: the partner is
+    # the point whose track each sits on, both ways, not the track nearest to one of them
+    sc = _scene(noise=0.0)
+    labels = list(sc.tracks.point_labels)
+    pairs = side_pairs(labels)
+    X = sc.truth.points.copy()
+    t = 60
+    left, right = max(pairs, key=lambda lr: np.linalg.norm(X[t, lr[0]] - X[t, lr[1]]))
+    near = np.linalg.norm(X[t] - X[t, right], axis=1)
+    near[[left, right]] = np.inf
+    q = int(np.argmin(near))
+    X[t, left] = X[t, right] + 0.6 * (X[t, q] - X[t, right])  # nearer q's track than right's
+    X[t, right] = sc.truth.points[t, left]
+    xy = sc.tracks.xy.copy()  # every camera saw the exchange: no camera subset can undo it
+    for f, c in enumerate(sc.rig):
+        xy[f, t] = c.project(X[t])
+    Xr, _, fixed = temporal_repair(sc.rig, xy, None, X)
+    assert fixed[t, left] and fixed[t, right]
+    assert np.linalg.norm(Xr[t, right] - sc.truth.points[t, right]) < \
+        0.7 * np.linalg.norm(sc.truth.points[t, q] - sc.truth.points[t, right]) + 1e-9
+    assert np.allclose(Xr[t, left], sc.truth.points[t, left])
+
+
 def test_temporal_repair_leaves_clean_motion_alone():
     sc = _scene(noise=1.0)
     motion, _ = triangulate(sc.tracks, sc.rig, temporal=False)

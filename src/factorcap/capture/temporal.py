@@ -44,8 +44,9 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
     t-2..t+2) than ``jump`` times the median such distance is re-triangulated from every subset of
     at least two of its cameras; the subsets whose cameras agree (every error below the camera's
     threshold) and whose point is less than half as far from the neighbours as before are
-    candidates; the largest candidate (the nearest among equals) replaces the point. Two points that still jump, each onto the other's
-    track (most cameras exchanged them), are exchanged back. Other points stay as they are.
+    candidates; the largest candidate (the nearest among equals) replaces the point. Two points
+    that still jump, each nearer the other's track than half its distance from its own (most
+    cameras exchanged them), are exchanged back. Other points stay as they are.
 
     Parameters
     ----------
@@ -129,12 +130,17 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
     limit = jump * max(scale, 1e-12)
     left = ~fixed & (np.linalg.norm(X[t, p] - pred[t, p], axis=1) > limit)
     for tt, pp in zip(t[left], p[left]):
-        gap = np.linalg.norm(X[tt, pp] - pred[tt], axis=1)
+        # the partner: the point whose track this one sits on and which sits on this one's track
+        gap = np.maximum(np.linalg.norm(X[tt, pp] - pred[tt], axis=1),
+                         np.linalg.norm(X[tt] - pred[tt, pp], axis=1))
         gap[pp] = np.inf
-        q = int(np.nanargmin(gap)) if np.isfinite(gap).any() else -1
-        if q < 0 or not gap[q] < limit or none[tt, q] or none[tt, pp]:
+        gap[none[tt]] = np.inf
+        q = int(np.argmin(np.nan_to_num(gap, nan=np.inf)))
+        # each nearer the other's track than half its distance from its own (fast limbs move
+        # several cm a frame, so no fixed limit)
+        own = min(np.linalg.norm(X[tt, pp] - pred[tt, pp]), np.linalg.norm(X[tt, q] - pred[tt, q]))
+        if none[tt, pp] or not gap[q] < max(limit, 0.5 * own):
             continue
-        if np.linalg.norm(X[tt, q] - pred[tt, pp]) < limit:
-            X[tt, [pp, q]] = X[tt, [q, pp]]
-            none[tt, [pp, q]] = True
+        X[tt, [pp, q]] = X[tt, [q, pp]]
+        none[tt, [pp, q]] = True
     return X, used_not, none
