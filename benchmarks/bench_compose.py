@@ -8,8 +8,11 @@ and the simple baseline measured in the same run.
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -26,6 +29,12 @@ from factorcap.compose.transitions import auto_bridge, quintic_bridge
 from factorcap.transforms import umeyama
 from factorcap.compose.align import rigid_pairs
 from factorcap.compose.labels import BVH_TO_OPENCAP
+from factorcap.compose.bridges import rigid_clusters
+
+try:  # the body-centred bridge (absent when the benchmark runs against an older tree, --baseline-src)
+    from factorcap.compose.bodyframe import body_bridge
+except ImportError:
+    body_bridge = None
 from factorcap.io import read_motion
 
 SUMMARY = []  # (figure, measured, target) rows of the closing table
@@ -100,6 +109,7 @@ def bench_gaps(ms, trials):
     methods = ("auto", "rigid", "pca", "spline")
     print(f"{'file':28s} {'gap s':>6s} " + " ".join(f"{x:>8s}" for x in methods))
     res = {L: [] for L in (60, 120, 240)}
+    spread = {L: [] for L in (60, 120, 240)}
     for name, m in ms.items():
         for L in (60, 120, 240):
             rng = np.random.default_rng(L)
@@ -115,6 +125,7 @@ def bench_gaps(ms, trials):
                     row.append(np.nanmean(np.linalg.norm(out.points[s:s + L, pts] - m.points[s:s + L, pts],
                                                          axis=-1)))
                 e.append(row)
+            spread[L].append(np.array(e)[:, 0])
             e = np.mean(e, 0)
             res[L].append(e)
             print(f"{name:28s} {L / 120:6.1f} " + " ".join(f"{x:8.1f}" for x in e))
@@ -122,8 +133,11 @@ def bench_gaps(ms, trials):
         a = np.mean(res[L], 0)
         print(f"  mean, {L / 120:.1f} s: " + ", ".join(f"{k} {v:.1f}" for k, v in zip(methods, a))
               + f"  (target auto <= {target} mm)")
+        sem = np.sqrt(sum(t.var(ddof=1) / len(t) for t in spread[L])) / len(spread[L])
+        print(f"    auto spread over trials: sd {np.concatenate(spread[L]).std(ddof=1):.1f} mm, standard error "
+              f"of the mean {sem:.2f} mm")
         worst = max(r[0] for r in res[L])
-        summary(f"gap fill {L / 120:.1f} s, 5 markers: auto mm (worst file)", f"{a[0]:.1f} ({worst:.1f})",
+        summary(f"gap fill {L / 120:.1f} s, 5 markers: auto mm (worst file)", f"{a[0]:.2f} +- {sem:.2f} ({worst:.1f})",
                 f"<= {target} (spline {a[3]:.0f}, rigid {a[1]:.0f}, pca {a[2]:.0f})")
 
 
@@ -141,21 +155,31 @@ def _seam_ratios(A, br, B, truth, pairs, med):
     return r
 
 
+def _windows(m, n, trials, seed):
+    """Fixed trial windows: ``trials`` cut positions spread over the file, jittered by a seeded draw."""
+    lo, hi = 200, m.n_frames - 300
+    edges = np.linspace(lo, hi, trials + 1)
+    rng = np.random.default_rng(seed)
+    return [int(a + rng.uniform(0, 1) * (b - a)) for a, b in zip(edges[:-1], edges[1:])]
+
+
 def bench_transitions(ms, trials):
     print("\n== transitions: frames removed from a real recording and rebuilt ==")
+    print(f"({trials} fixed trial windows per file and length, spread over each file, seeded)")
     kinds = {"auto": lambda A, B, n: auto_bridge(A, B, n)[0], "quintic": quintic_bridge,
              "hermite": hermite_bridge, "linear": linear_bridge}
+    if body_bridge is not None:
+        kinds["body"] = lambda A, B, n: body_bridge(A, B, n, clusters=rigid_clusters(np.concatenate([A, B])))
     print(f"{'file':28s} {'n':>3s} " + " ".join(f"{k + ' mm':>10s} {'acc x':>5s} {'jerk x':>6s} {'len x':>5s}"
                                              for k in kinds))
     res = {n: [] for n in (15, 30, 60)}
-    for name, m in ms.items():
+    per_trial = {n: [] for n in (15, 30, 60)}
+    for fi, (name, m) in enumerate(ms.items()):
         P = m.points
         pairs, _, med = rigid_pairs(P, n_best=10)
         for n in (15, 30, 60):
-            rng = np.random.default_rng(n)
             rows = []
-            for _ in range(trials):
-                k = int(rng.integers(200, m.n_frames - 300))
+            for k in _windows(m, n, trials, 1000 * fi + n):
                 A, B, truth = P[k - 120:k], P[k + n:k + n + 120], P[k:k + n]
                 row = []
                 for fn in kinds.values():
@@ -163,17 +187,27 @@ def bench_transitions(ms, trials):
                     row += [np.nanmean(np.linalg.norm(br - truth, axis=-1))]
                     row += _seam_ratios(A, br, B, truth, pairs, med)
                 rows.append(row)
-            r = np.mean(rows, 0)
+            rows = np.array(rows)
+            per_trial[n].append(rows)
+            r = rows.mean(0)
             res[n].append(r)
             print(f"{name:28s} {n:3d} " + " ".join(f"{r[4 * i]:10.1f} {r[4 * i + 1]:5.2f} {r[4 * i + 2]:6.2f} "
                                                    f"{r[4 * i + 3]:5.2f}" for i in range(len(kinds))))
+    print("spread of the auto bridge over the trials (mm): mean, sd, standard error of the mean, "
+          "10th-90th percentile; per file the mean and sd")
     for n, target in ((15, 2), (30, 10), (60, 40)):
         a = np.mean(res[n], 0)
+        e = np.concatenate([t[:, 0] for t in per_trial[n]])
+        # the figure is the mean over files of per-file means: its standard error from the per-file sd
+        sem = np.sqrt(sum(t[:, 0].var(ddof=1) / len(t) for t in per_trial[n])) / len(per_trial[n])
+        files = ", ".join(f"{t[:, 0].mean():.1f}+-{t[:, 0].std(ddof=1):.1f}" for t in per_trial[n])
+        print(f"  {n:2d} frames: {a[0]:.1f} mm, sd {e.std(ddof=1):.1f}, sem {sem:.1f}, "
+              f"p10-p90 {np.percentile(e, 10):.1f}-{np.percentile(e, 90):.1f}; files {files}")
         print(f"  mean, {n} frames: " + "; ".join(f"{k} {a[4 * i]:.1f} mm acc x{a[4 * i + 1]:.2f} jerk "
                                                   f"x{a[4 * i + 2]:.2f} len x{a[4 * i + 3]:.2f}"
                                                   for i, k in enumerate(kinds)))
         summary(f"transition {n} frames: auto / quintic / hermite mm",
-                f"{a[0]:.1f} / {a[4]:.1f} / {a[8]:.1f} (paper linear {a[12]:.1f})", f"<= {target}")
+                f"{a[0]:.1f} +- {sem:.1f} / {a[4]:.1f} / {a[8]:.1f} (paper linear {a[12]:.1f})", f"<= {target}")
         summary(f"transition {n} frames: auto accel / jerk at seam x own",
                 f"{a[1]:.2f} / {a[2]:.2f}", "<= 1.3")
         summary(f"transition {n} frames: auto / hermite rigid-pair length change x surrounding",
@@ -290,23 +324,38 @@ def bench_paper_experiment():
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--quick", action="store_true", help="fewer trials")
+    ap.add_argument("--quick", action="store_true", help="fewer trials (transitions keep 12 per file)")
+    ap.add_argument("--json", help="also write the summary rows to this JSON file")
+    ap.add_argument("--baseline-src", help="a source tree (its src/ folder is put first on the path) "
+                    "measured by this same script in a subprocess first; its figures are printed "
+                    "beside this tree's (before / after in one run)")
     a = ap.parse_args(argv)
+    before = None
+    if a.baseline_src:
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "before.json"
+            env = {**os.environ, "PYTHONPATH": str(Path(a.baseline_src).resolve() / "src")}
+            cmd = [sys.executable, __file__, "--json", str(out)] + (["--quick"] if a.quick else [])
+            print(f"== baseline: {a.baseline_src} (output suppressed) ==", flush=True)
+            subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+            before = {r[0]: r[1] for r in json.loads(out.read_text())}
     trials = 4 if a.quick else 10
     t0 = time.perf_counter()
     ms = {Path(f).stem: load(f) for f in FILES}
     bench_timing()
     bench_alignment(ms, trials * 2)
     bench_gaps(ms, trials)
-    bench_transitions(ms, trials)
+    bench_transitions(ms, max(trials, 12))
     bench_missing_points(ms, trials)
     bench_paper_experiment()
     print(f"\n== summary ({'quick' if a.quick else 'full'} run, {time.perf_counter() - t0:.0f} s) ==")
-    w = max(len(r[0]) for r in SUMMARY)
-    v = max(len(r[1]) for r in SUMMARY)
-    print(f"{'figure':{w}s}  {'measured':{v}s}  target")
-    for name, value, target in SUMMARY:
-        print(f"{name:{w}s}  {value:{v}s}  {target}")
+    rows = [(n, before.get(n, "-"), v, t) for n, v, t in SUMMARY] if before is not None else SUMMARY
+    heads = ("figure", "before", "after", "target") if before is not None else ("figure", "measured", "target")
+    widths = [max(len(h), *(len(r[k]) for r in rows)) for k, h in enumerate(heads[:-1])]
+    for r in [heads] + list(rows):
+        print("  ".join(f"{x:{w}s}" for x, w in zip(r[:-1], widths)) + "  " + r[-1])
+    if a.json:
+        Path(a.json).write_text(json.dumps(SUMMARY))
     return 0
 
 

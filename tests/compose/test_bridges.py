@@ -1,0 +1,133 @@
+"""Bridge building blocks against known motions: body-centred bridge, rigid-pair length correction,
+batched rigid-body poses, and the once-per-primitive statistics of connect."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+from conftest import data_path
+from factorcap import SimilarityTransform
+from factorcap.compose import connect
+from factorcap.compose.align import rigid_pair_scale, rigid_pairs, scale_from_pairs
+from factorcap.compose.bodyframe import body_bridge
+from factorcap.compose.bridges import keep_pair_lengths, point_bridge, pose_curve
+from factorcap.compose.transitions import hermite_bridge
+from factorcap.io import read_motion
+
+
+def _spinning_body(n_frames=200, rate=120.0, turns_per_s=0.8, seed=0):
+    """A rigid body of 8 points turning about +Y at a constant rate while drifting: shape (f, 8, 3)."""
+    rng = np.random.default_rng(seed)
+    shape = rng.normal(0, 0.3, (8, 3))
+    t = np.arange(n_frames) / rate
+    R = Rotation.from_rotvec(np.outer(2 * np.pi * turns_per_s * t, [0, 1, 0])).as_matrix()
+    drift = np.outer(t, [0.5, 0.0, 0.2])
+    return np.einsum("fij,nj->fni", R, shape) + drift[:, None]
+
+
+def test_body_bridge_rebuilds_a_turning_body_where_pointwise_cuts_the_chord():
+    P = _spinning_body()
+    n, k = 40, 80
+    A, truth, B = P[:k], P[k:k + n], P[k + n:]
+    body = body_bridge(A, B, n, root=np.arange(8))
+    err_body = np.linalg.norm(body - truth, axis=-1).mean()
+    err_point = np.linalg.norm(point_bridge(A, B, n) - truth, axis=-1).mean()
+    assert err_body < 2e-3  # metres, on a 0.3 m body turning 115 degrees over the bridge
+    assert err_body < 0.2 * err_point
+    # rigid by construction: every distance as in the truth
+    d = np.linalg.norm(body[:, :, None] - body[:, None], axis=-1)
+    d0 = np.linalg.norm(truth[:, :, None] - truth[:, None], axis=-1)
+    assert np.abs(d - d0).max() < 1e-6
+
+
+def test_body_bridge_without_a_root_falls_back_to_the_point_bridge():
+    P = _spinning_body()
+    A, B = P[:80].copy(), P[120:].copy()
+    A[:, :, :] = np.nan  # nothing to define a root frame
+    out = body_bridge(A, B, 40, root=np.arange(8))
+    assert out.shape == (40, 8, 3)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 30))
+def test_pose_curve_batched_equals_one_body_at_a_time(seed, n):
+    rng = np.random.default_rng(seed)
+    k = 4
+    Ra = Rotation.random(k * 3, random_state=seed).as_matrix().reshape(k, 3, 3, 3)
+    Rb = Rotation.random(k * 3, random_state=seed + 1).as_matrix().reshape(k, 3, 3, 3)
+    ta, tb = rng.normal(size=(k, 3, 3)), rng.normal(size=(k, 3, 3))
+    R, t = pose_curve(Ra, ta, Rb, tb, n)
+    assert R.shape == (n, 3, 3, 3) and t.shape == (n, 3, 3)
+    for c in range(3):
+        Rc, tc = pose_curve(Ra[:, c], ta[:, c], Rb[:, c], tb[:, c], n)
+        np.testing.assert_allclose(R[:, c], Rc, atol=1e-12)
+        np.testing.assert_allclose(t[:, c], tc, atol=1e-12)
+
+
+def test_keep_pair_lengths_restores_a_rod_and_leaves_the_seams():
+    """A rod of length 0.4 swinging through 90 degrees: the straight bridge cuts it short by 29 %;
+    the correction holds it within its measured lengths; an unrelated point is not moved."""
+    f = np.arange(300)
+    q = np.where(f < 100, 0.0, np.where(f < 200, (f - 100) / 100 * np.pi / 2, np.pi / 2))
+    P = np.zeros((300, 3, 3))
+    P[:, 1] = 0.4 * np.stack([np.cos(q), np.sin(q), 0 * q], 1)
+    P[:, 2] = np.stack([1.0 + 0.001 * f, 0 * f, 0 * f], 1)  # a free point far away
+    A, B = P[:100], P[200:]
+    lin = A[-1] + (np.arange(1, 101) / 101)[:, None, None] * (B[0] - A[-1])
+    L0 = np.linalg.norm(lin[:, 1] - lin[:, 0], axis=-1)
+    assert L0.min() < 0.3
+    out = keep_pair_lengths(A, B, lin)
+    L = np.linalg.norm(out[:, 1] - out[:, 0], axis=-1)
+    assert np.abs(L - 0.4).max() < 1e-3
+    # the far point pairs vary (their distance is not rigid) so it keeps the bridge's curve
+    np.testing.assert_allclose(out[:, 2], lin[:, 2], atol=1e-9)
+
+
+def test_keep_pair_lengths_keeps_cluster_points():
+    P = _spinning_body()
+    A, B = P[:80], P[120:]
+    base = point_bridge(A, B, 40)
+    out = keep_pair_lengths(A, B, base, clusters=[np.arange(8)])
+    np.testing.assert_array_equal(out, base)  # every pair inside the one cluster: nothing moves
+
+
+@pytest.fixture(scope="module")
+def hdm():
+    m = read_motion(data_path("cmu_hdm05/hdm05_bd_05-01_01.c3d"))
+    return m.select([x for x in m.labels if not x.startswith("*")]).frames(0, 1500)
+
+
+def test_hermite_bridge_lengths_within_the_surrounding_range(hdm):
+    P = hdm.points
+    pairs, _, _ = rigid_pairs(P, n_best=10)
+    for k in (300, 700, 1100):
+        A, B = P[k - 120:k], P[k + 60:k + 180]
+        br = hermite_bridge(A, B, 60)
+        ctx = np.concatenate([A, B])
+        L = np.linalg.norm(br[:, pairs[:, 0]] - br[:, pairs[:, 1]], axis=-1)
+        Lc = np.linalg.norm(ctx[:, pairs[:, 0]] - ctx[:, pairs[:, 1]], axis=-1)
+        span = Lc.max(0) - Lc.min(0)
+        assert np.all(L <= Lc.max(0) + 0.05 * span + 1e-6) and np.all(L >= Lc.min(0) - 0.05 * span - 1e-6)
+
+
+def test_scale_from_pairs_is_rigid_pair_scale(hdm):
+    A, B = hdm.points[:600], 0.01 * hdm.points[700:1300]
+    s = scale_from_pairs(rigid_pairs(A, max_frames=120), rigid_pairs(B, max_frames=120))
+    assert s == pytest.approx(rigid_pair_scale(A, B))
+    assert s == pytest.approx(100.0, rel=2e-3)
+
+
+@pytest.mark.parametrize("mirror", [False, True])
+def test_connect_scale_and_mirror_from_the_per_primitive_statistics(hdm, mirror):
+    """Known similarity (scale 0.01, optionally mirrored) applied to the second primitive."""
+    a, truth = hdm.frames(0, 600), hdm.frames(612, 1200)
+    R = Rotation.from_euler("y", 40, degrees=True).as_matrix() @ (np.diag([-1, 1, 1]) if mirror else np.eye(3))
+    T = SimilarityTransform.from_parts(0.01, R, [1.0, 0.0, 2.0])
+    b = truth.with_points(T(truth.points), units="unknown")
+    c = connect([a, b], "hermite", 12)
+    seg = c.segments[2]
+    assert seg["mirrored"] == mirror
+    assert seg["scale"] == pytest.approx(100.0, rel=3e-3)
+    assert seg["scale_source"] == "rigid-pairs"
