@@ -127,6 +127,29 @@ def test_temporal_repair_exchanges_with_the_partner_not_the_nearest_track():
     assert np.allclose(Xr[t, left], sc.truth.points[t, left])
 
 
+
+def test_temporal_repair_drops_a_point_nothing_explains():
+    # seen by two cameras, the second wrong along the epipolar line: no residual shows it, no
+    # camera subset or exchange repairs it; it leaves its track by 40 cm, so it is made missing
+    sc = _scene(noise=0.0)
+    xy = sc.tracks.xy.copy()
+    t, p = 60, 5
+    c0, c1 = sc.rig[0], sc.rig[1]
+    X = sc.truth.points[t, p]
+    off = X + 0.4 * (X - c0.center) / np.linalg.norm(X - c0.center)  # same pixel in camera 0
+    xy[2:, t, p] = np.nan
+    xy[1, t, p] = c1.project(off)
+    tr = Tracks(xy, sc.tracks.camera_names, sc.tracks.point_labels, sc.tracks.rate,
+                sc.tracks.image_sizes)
+    plain, _ = triangulate(tr, sc.rig, temporal=False)
+    assert np.linalg.norm(plain.points[t, p] - off) < 1e-6  # the pair agrees exactly
+    fixed, report = triangulate(tr, sc.rig)
+    assert np.isnan(fixed.points[t, p]).all()
+    assert np.allclose(np.delete(fixed.points.reshape(-1, 3), t * tr.n_points + p, axis=0),
+                       np.delete(sc.truth.points.reshape(-1, 3), t * tr.n_points + p, axis=0))
+    assert report["observations"]["rejected_outliers"] == 2
+
+
 def test_temporal_repair_leaves_clean_motion_alone():
     sc = _scene(noise=1.0)
     motion, _ = triangulate(sc.tracks, sc.rig, temporal=False)

@@ -9,6 +9,7 @@ track; where most cameras swapped two points, the points are exchanged back.
 
 from __future__ import annotations
 
+import warnings
 from itertools import combinations
 
 import numpy as np
@@ -35,7 +36,8 @@ def _temporal_prediction(X):
     return out
 
 
-def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=None, steps: int = 3):
+def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=None, steps: int = 3,
+                    drop: float | None = 3.0):
     """Re-solve the points that jump away from their neighbours in time from a better camera subset.
 
     Per-column rejection cannot undo errors on which several cameras agree: a left/right swap made
@@ -46,7 +48,8 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
     threshold) and whose point is less than half as far from the neighbours as before are
     candidates; the largest candidate (the nearest among equals) replaces the point. Two points
     that still jump, each nearer the other's track than half its distance from its own (most
-    cameras exchanged them), are exchanged back. Other points stay as they are.
+    cameras exchanged them), are exchanged back. A point still farther than ``drop`` times that
+    limit from its neighbours is made missing (nothing explains it). Other points stay as they are.
 
     Parameters
     ----------
@@ -59,6 +62,10 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
     X : ndarray, shape (T, P, 3)
         Triangulated points in the cameras' frame.
     jump : float
+    drop : float or None
+        Points left farther than ``drop * jump`` median distances (and a tenth of the body's RMS
+        size) from their neighbours become NaN (all their observations count as dropped); None
+        keeps them.
     threshold_px : float or array (F,), optional
         Agreement threshold (px); default :func:`outlier_thresholds` of the current errors.
 
@@ -69,7 +76,7 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
     dropped : ndarray of bool, shape (F, T, P)
         Where a repaired point's observation was not used (False elsewhere).
     fixed : ndarray of bool, shape (T, P)
-        The repaired points.
+        The repaired points (also those made missing).
     """
     F, T, P, _ = xy.shape
     X = np.array(X, dtype=np.float64)
@@ -143,4 +150,17 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
             continue
         X[tt, [pp, q]] = X[tt, [q, pp]]
         none[tt, [pp, q]] = True
+    if drop is not None:
+        # still far off the track with nothing to repair it (e.g. seen by two cameras, one wrong
+        # along the epipolar line, so no residual shows it): no answer rather than a wrong one
+        # (and farther than a tenth of the body's size: a still body has a tiny median step)
+        with warnings.catch_warnings():  # frames with no point
+            warnings.simplefilter("ignore", RuntimeWarning)
+            centred = X - np.nanmean(X, axis=1, keepdims=True)
+            size = np.nanmedian(np.sqrt(np.nanmean(np.sum(centred ** 2, axis=-1), axis=1)))
+        far = ~none[t, p] & (np.linalg.norm(X[t, p] - pred[t, p], axis=1)
+                             > max(drop * limit, 0.1 * np.nan_to_num(size)))
+        X[t[far], p[far]] = np.nan
+        used_not[:, t[far], p[far]] = active[:, far]
+        none[t[far], p[far]] = True
     return X, used_not, none
