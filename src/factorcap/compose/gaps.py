@@ -171,7 +171,7 @@ def _nearest(P, g, k, max_frames=2000):
     return cand[order[np.isfinite(med[order])][:k]]
 
 
-def _local(P, g, nb, n_train=1500, ridge=1e-3):
+def _local(P, g, nb, n_train=600, ridge=1e-3):
     """Local linear model: the point in the neighbours' best-fit rigid frame, regressed on their shape.
 
     Training frames are every frame (sub-sampled to ``n_train``) where the point and its neighbours are
