@@ -117,8 +117,8 @@ def test_temporal_repair_exchanges_with_the_partner_not_the_nearest_track():
     q = int(np.argmin(near))
     X[t, left] = X[t, right] + 0.6 * (X[t, q] - X[t, right])  # nearer q's track than right's
     X[t, right] = sc.truth.points[t, left]
-    xy = sc.tracks.xy.copy()  # every camera saw the exchange: no camera subset can undo it
-    for f, c in enumerate(sc.rig):
+    xy = sc.tracks.xy.copy()  # three of four cameras saw the exchange: no subset can undo it
+    for f, c in enumerate(sc.rig[:3]):
         xy[f, t] = c.project(X[t])
     Xr, _, fixed = temporal_repair(sc.rig, xy, None, X)
     assert fixed[t, left] and fixed[t, right]
@@ -148,6 +148,18 @@ def test_temporal_repair_drops_a_point_nothing_explains():
     assert np.allclose(np.delete(fixed.points.reshape(-1, 3), t * tr.n_points + p, axis=0),
                        np.delete(sc.truth.points.reshape(-1, 3), t * tr.n_points + p, axis=0))
     assert report["observations"]["rejected_outliers"] == 2
+
+
+
+def test_temporal_repair_keeps_a_jump_every_camera_agrees_on():
+    # a point really 30 cm off its track (a fast limb), seen by four cameras that all agree:
+    # neither re-solved from a camera pair nor made missing
+    sc = _scene(noise=0.0)
+    X = sc.truth.points.copy()
+    X[60, 5] += [0.3, 0.0, 0.0]
+    xy = np.stack([c.project(X) for c in sc.rig])
+    Xr, dropped, fixed = temporal_repair(sc.rig, xy, None, X)
+    assert np.allclose(Xr, X, equal_nan=True) and not fixed.any() and not dropped.any()
 
 
 def test_temporal_repair_leaves_clean_motion_alone():

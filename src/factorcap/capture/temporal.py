@@ -44,7 +44,8 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
     by two of four cameras at once gives two consistent pairs, one of them wrong. Time can: the
     swapped point leaves its track. A point farther from the median of its neighbours (frames
     t-2..t+2) than ``jump`` times the median such distance is re-triangulated from every subset of
-    at least two of its cameras; the subsets whose cameras agree (every error below the camera's
+    at least two of its cameras (unless three or more cameras see it and all agree with it: a fast
+    limb); the subsets whose cameras agree (every error below the camera's
     threshold) and whose point is less than half as far from the neighbours as before are
     candidates; the largest candidate (the nearest among equals) replaces the point. Two points
     that still jump, each nearer the other's track than half its distance from its own (most
@@ -109,7 +110,15 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
     else:
         thr = np.broadcast_to(np.asarray(threshold_px, dtype=np.float64), (F,))
     active = wc > 0
-    best = d[t, p] / 2.0
+    # every camera agrees with the point as it is: a fast limb, not a wrong detection (a subset
+    # search would only find a pair that agrees by chance nearer the prediction); two cameras
+    # always nearly agree, so that holds from three
+    e_now = reprojection_errors(Pm, und, X[t, p])
+    trusted = (active.sum(axis=0) >= 3) & np.all(~active | (np.nan_to_num(e_now, nan=np.inf)
+                                                             < thr[:, None]), axis=0)
+    best = np.where(trusted, -np.inf, d[t, p] / 2.0)
+    trust = np.zeros((T, P), dtype=bool)
+    trust[t, p] = trusted
     choice = np.full((len(t), 3), np.nan)
     keep = np.zeros((F, len(t)), dtype=bool)
     for k in range(F, 1, -1):  # the largest agreeing subset; among those the nearest
@@ -144,9 +153,11 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
         gap[none[tt]] = np.inf
         q = int(np.argmin(np.nan_to_num(gap, nan=np.inf)))
         # each nearer the other's track than half its distance from its own (fast limbs move
-        # several cm a frame, so no fixed limit)
+        # several cm a frame); where all cameras agree with both as they are (hands together in
+        # a fast move, not a swap), also within the jump limit
         own = min(np.linalg.norm(X[tt, pp] - pred[tt, pp]), np.linalg.norm(X[tt, q] - pred[tt, q]))
-        if none[tt, pp] or not gap[q] < max(limit, 0.5 * own):
+        loose = not (trust[tt, pp] and trust[tt, q])
+        if none[tt, pp] or not gap[q] < (0.5 * own if loose else min(limit, 0.5 * own)):
             continue
         X[tt, [pp, q]] = X[tt, [q, pp]]
         none[tt, [pp, q]] = True
@@ -158,7 +169,7 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
             warnings.simplefilter("ignore", RuntimeWarning)
             centred = X - np.nanmean(X, axis=1, keepdims=True)
             size = np.nanmedian(np.sqrt(np.nanmean(np.sum(centred ** 2, axis=-1), axis=1)))
-        far = ~none[t, p] & (np.linalg.norm(X[t, p] - pred[t, p], axis=1)
+        far = ~none[t, p] & ~trusted & (np.linalg.norm(X[t, p] - pred[t, p], axis=1)
                              > max(drop * limit, 0.1 * np.nan_to_num(size)))
         X[t[far], p[far]] = np.nan
         used_not[:, t[far], p[far]] = active[:, far]
