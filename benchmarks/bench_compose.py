@@ -1,8 +1,11 @@
 """Compose benchmark: alignment, gap filling, transitions, timing, and the paper's experiment.
 
-Run from the project root: ``python benchmarks/bench_compose.py [--quick]``. Every figure is measured
-against ground truth held out of real recordings in ../shared/data, and printed beside its target
-and the simple baseline measured in the same run.
+Run from the project root: ``python benchmarks/bench_compose.py [--quick] [--baseline-src DIR]``.
+Every figure is measured against ground truth held out of real recordings in ../shared/data, and
+printed beside its target and the simple baseline measured in the same run; with ``--baseline-src``
+(e.g. an older tree from ``git archive COMMIT src | tar -x -C DIR``) the same script first measures
+that tree in a subprocess and the summary shows both trees' figures side by side. Trial windows are
+fixed (seeded), so two runs measure the same cuts.
 """
 
 from __future__ import annotations
