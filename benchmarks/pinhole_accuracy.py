@@ -16,6 +16,11 @@ and the ratio self / true, for these cases (one column each):
 - ``8c``: 8 cameras at 3-6 m; ``4c 2.5m``: 4 cameras at 2.5 m (pushed back to 1.5 m beyond the
   subject's reach, as :func:`factorcap.synth.make_scene` does for every rig).
 
+Then the real 4-camera recording (``multicam.py``) against its reference TRC: self-calibrated
+without and with the image size (OpenPose JSON carries none; the principal point then falls back
+to the median detection), and the shipped calibration through the same triangulation (the floor
+that the cameras alone cannot beat).
+
 The targets of issue 5 are ratio <= 1.2 (clean) and <= 1.3 (outliers), and no mirrored result (a
 mirror shows as ``M``). Run: ``python benchmarks/pinhole_accuracy.py [--max-frames 600] [--cases ..]``.
 """
@@ -108,6 +113,7 @@ def main():
     ap.add_argument("--cases", nargs="*", default=list(CASES))
     ap.add_argument("--motions", nargs="*", default=None, help="substrings of motion file names")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--no-multicam", action="store_true", help="skip the real 4-camera recording")
     args = ap.parse_args()
     files = [f for f in MOTION_FILES if not args.motions or any(s in f for s in args.motions)]
     print(f"{'motion':30s} {'T':>5s} {'P':>3s} | " + " | ".join(f"{c:>17s}" for c in args.cases))
@@ -132,6 +138,29 @@ def main():
     print(f"{'median ratio':40s} | " + " | ".join(f"{np.median(ratios[c]):17.2f}" for c in args.cases))
     print(f"self-calibration time per run: median {np.median(seconds):.2f} s, max {max(seconds):.2f} s")
     print("true = DLT with the TRUE cameras on the clean observations; M = mirrored; * = two-view start")
+    if not args.no_multicam:
+        multicam_rows()
+
+
+def multicam_rows():
+    """The real 4-camera recording against its reference (targets: RMSE <= 30 mm, median <= 20 mm)."""
+    from multicam import CALIBRATION, error_against_reference, load_multicam
+
+    from factorcap.io.calibration import read_calibration
+
+    tracks, ref = load_multicam()
+    sized = Tracks(tracks.xy, tracks.camera_names, tracks.point_labels, tracks.rate,
+                   np.array([[1088.0, 1920.0]] * tracks.n_cameras), tracks.confidence, tracks.metadata)
+    rows = []
+    for label, tr in [("no image size (OpenPose JSON)", tracks), ("image size 1088x1920 given", sized)]:
+        cal = self_calibrate(tr, recover(tr))
+        rows.append((f"self-calibrated, {label}", error_against_reference(cal.motion, ref),
+                     cal.report["pinhole"]["focal_px"]))
+    true, _ = triangulate(tracks, read_calibration(CALIBRATION))
+    rows.append(("shipped calibration, same triangulation", error_against_reference(true, ref), None))
+    for label, e, focal in rows:
+        extra = "" if focal is None else "  focal " + " ".join(f"{f:.0f}" for f in focal) + " px"
+        print(f"multicam, {label}: RMSE {1000 * e.rmse:.1f} mm, median {1000 * e.median:.1f} mm{extra}")
 
 
 if __name__ == "__main__":
