@@ -131,3 +131,19 @@ def test_connect_scale_and_mirror_from_the_per_primitive_statistics(hdm, mirror)
     assert seg["mirrored"] == mirror
     assert seg["scale"] == pytest.approx(100.0, rel=3e-3)
     assert seg["scale_source"] == "rigid-pairs"
+
+
+def test_averaged_settings_keep_bodies_rigid_and_track_a_turning_body():
+    """The mean of several curve settings (chordal mean of the rotations) is still a rigid motion."""
+    from factorcap.compose.bridges import rigid_segment_bridge
+
+    P = _spinning_body(turns_per_s=0.3)
+    A, truth, B = P[:80], P[80:110], P[110:]
+    settings = [(4, 2, True), (8, 3, True), (2, 1, False)]
+    base = np.mean([point_bridge(A, B, 30, w, o, q) for w, o, q in settings], axis=0)
+    out = rigid_segment_bridge(A, B, base, clusters=[np.arange(8)], settings=settings)
+    d = np.linalg.norm(out[:, :, None] - out[:, None], axis=-1)
+    d0 = np.linalg.norm(truth[:, :, None] - truth[:, None], axis=-1)
+    assert np.abs(d - d0).max() < 1e-9
+    assert np.linalg.norm(out - truth, axis=-1).mean() < 1e-3
+    assert np.abs(np.linalg.norm(base[:, :, None] - base[:, None], axis=-1) - d0).max() > 1e-3

@@ -216,7 +216,7 @@ def pose_curve(Ra, ta, Rb, tb, n: int, window: int = 4, order: int = 2, quintic:
 
 
 def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, quintic: bool = True,
-                         context: int = 120, clusters=None) -> np.ndarray:
+                         context: int = 120, clusters=None, settings=None) -> np.ndarray:
     """Replace the columns of rigid clusters in ``base`` by rigid-body bridges.
 
     Parameters
@@ -231,11 +231,17 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
         Frames of each motion used to find the clusters (:func:`rigid_clusters`).
     clusters : list of ndarray of int, optional
         Clusters to use instead of finding them.
+    settings : list of (window, order, quintic), optional
+        Several curve settings whose pose curves are averaged (rotations by the chordal mean,
+        projected back onto proper rotations), so each body stays rigid; replaces ``window``,
+        ``order``, ``quintic``.
 
     Returns
     -------
     ndarray, shape (n, n_points, 3)
     """
+    settings = [(window, order, quintic)] if settings is None else list(settings)
+    window = max(x[0] for x in settings)
     A = np.asarray(first, float)
     B = np.asarray(second, float)
     out = np.array(base, float)
@@ -278,7 +284,14 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
 
     Ra, ta = poses(A[-k:][:, idx])
     Rb, tb = poses(B[:k][:, idx])
-    R, t = pose_curve(Ra, ta, Rb, tb, n, k, order, quintic)  # (n, c, 3, 3), (n, c, 3)
+    curves = [pose_curve(Ra[-kk:], ta[-kk:], Rb[:kk], tb[:kk], n, kk, o, q)
+              for kk, o, q in ((int(min(w_, k)), o_, q_) for w_, o_, q_ in settings)]
+    R, t = curves[0]  # (n, c, 3, 3), (n, c, 3)
+    if len(curves) > 1:
+        U, _, Vt = np.linalg.svd(np.mean([c[0] for c in curves], axis=0))
+        D = np.ones(U.shape[:-1])
+        D[..., 2] = np.sign(np.linalg.det(U @ Vt))
+        R, t = (U * D[..., None, :]) @ Vt, np.mean([c[1] for c in curves], axis=0)
     La = np.einsum("cji,cnj->cni", Ra[-1], A[-1, idx] - ta[-1][:, None])
     Lb = np.einsum("cji,cnj->cni", Rb[0], B[0, idx] - tb[0][:, None])
     Ls = (1 - blend[..., None]) * La + blend[..., None] * Lb  # (n, c, m, 3)

@@ -93,32 +93,36 @@ def quintic_bridge(first, second, n: int, window: int = 4, order: int = 2,
     return _bridge(first, second, n, window, order, True, keep_lengths, "quintic_bridge")
 
 
-def _bridge(first, second, n, window, order, quintic, keep_lengths, name, clusters=None, pairs=True):
+def _bridge(first, second, n, window, order, quintic, keep_lengths, name, clusters=None, pairs=True,
+            settings=None):
+    """One bridge; ``settings`` (list of (window, order, quintic)) averages several curves."""
     a, b = _check(first, second, name)
     if n < 0:
         raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
-    out = point_bridge(a, b, n, window, order, quintic)
+    settings = [(window, order, quintic)] if settings is None else list(settings)
+    out = np.mean([point_bridge(a, b, n, w, o, q) for w, o, q in settings], axis=0)
     if keep_lengths and n > 0:
         if clusters is None:
             clusters = rigid_clusters(np.concatenate([a[-120:], b[:120]]))
-        out = rigid_segment_bridge(a, b, out, window, order, quintic, clusters=clusters)
+        out = rigid_segment_bridge(a, b, out, clusters=clusters, settings=settings)
         if pairs:
             out = keep_pair_lengths(a, b, out, clusters=clusters)
     return out
 
 
-# candidates of the automatic choice: (name, window, order, quintic)
+# candidates of the automatic choice: (name, window, order, quintic); "mean" averages all three
 _AUTO = (("quintic", 4, 2, True), ("quintic-smooth", 8, 3, True), ("hermite", 2, 1, False))
 
 
 def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, str, dict]:
     """The bridge whose kind predicts the data around the seam best (cross-validated).
 
-    Each candidate (quintic on 4-frame derivatives, quintic on 8-frame cubic fits, cubic Hermite) is
-    asked to rebuild ``n`` frames cut out of the end of ``first`` (keeping its last ``holdout``
+    Each candidate (quintic on 4-frame derivatives, quintic on 8-frame cubic fits, cubic Hermite,
+    and "mean": the mean of the three curves, rigid bodies by the chordal mean of their rotations)
+    is asked to rebuild ``n`` frames cut out of the end of ``first`` (keeping its last ``holdout``
     frames as the far side) and out of the start of ``second``; the one with the smallest mean error
-    against those real frames builds the bridge. Without enough frames for the test the quintic is
-    used.
+    against those real frames builds the bridge (the mean's score is that of the mean of the three
+    test bridges). Without enough frames for the test the quintic is used.
 
     Returns
     -------
@@ -141,16 +145,22 @@ def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, st
         tests.append((b[:c], b[c:c + n], b[c + n:]))
     tests = [t for t in tests if np.isfinite(t[1]).any()]
     if n > 0 and tests:
-        for name, w, o, q in _AUTO:
-            # the rigid-pair length correction hardly moves the error: left out of the test
-            e = [np.nanmean(np.linalg.norm(_bridge(L, R, n, w, o, q, True, name, clusters, False) - T,
-                                           axis=-1)) for L, T, R in tests]
+        # the rigid-pair length correction hardly moves the error: left out of the test
+        built = {name: [_bridge(L, R, n, w, o, q, True, name, clusters, False) for L, _, R in tests]
+                 for name, w, o, q in _AUTO}
+        built["mean"] = [np.mean([built[x[0]][k] for x in _AUTO], axis=0) for k in range(len(tests))]
+        for name, bridges in built.items():
+            e = [np.nanmean(np.linalg.norm(br - T, axis=-1)) for br, (_, T, _) in zip(bridges, tests)]
             scores[name] = float(np.mean(e))
         best = min(scores, key=scores.get)
     else:
         best = "quintic"
-    _, w, o, q = next(x for x in _AUTO if x[0] == best)
-    return _bridge(a, b, n, w, o, q, True, "auto_bridge", clusters), best, scores
+    if best == "mean":
+        out = _bridge(a, b, n, 0, 0, False, True, "auto_bridge", clusters, settings=[x[1:] for x in _AUTO])
+    else:
+        _, w, o, q = next(x for x in _AUTO if x[0] == best)
+        out = _bridge(a, b, n, w, o, q, True, "auto_bridge", clusters)
+    return out, best, scores
 
 
 def crossfade(first_overlap, second_overlap) -> np.ndarray:
