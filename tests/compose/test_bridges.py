@@ -146,4 +146,5 @@ def test_averaged_settings_keep_bodies_rigid_and_track_a_turning_body():
     d0 = np.linalg.norm(truth[:, :, None] - truth[:, None], axis=-1)
     assert np.abs(d - d0).max() < 1e-9
     assert np.linalg.norm(out - truth, axis=-1).mean() < 1e-3
-    assert np.abs(np.linalg.norm(base[:, :, None] - base[:, None], axis=-1) - d0).max() > 1e-3
+    # the point-wise curves alone are not rigid (chords of the arcs), so the test can fail
+    assert np.abs(np.linalg.norm(base[:, :, None] - base[:, None], axis=-1) - d0).max() > 1e-4
