@@ -161,7 +161,7 @@ def _spread(X):
 def _affine_residual(affine, xy, w, X):
     """Largest reprojection error (px) of each column (Q,) under the affine cameras (NaN: none)."""
     with np.errstate(invalid="ignore"):
-        e = np.stack([np.linalg.norm(c.project(X) - xy[f], axis=1) for f, c in enumerate(affine)])
+        e = np.stack([np.linalg.norm(X @ c.A.T + c.b - xy[f], axis=1) for f, c in enumerate(affine)])
     e = np.where(w > 0, e, np.nan)
     out = np.full(e.shape[1], np.nan)
     ok = np.isfinite(e).any(axis=0)

@@ -72,7 +72,7 @@ def _sampson(E, a, b):
 
 
 def essential_ransac(a, b, threshold: float, hypotheses: int = 128, seed: int = 0,
-                     refine: int = 6):
+                     refine: int = 3):
     """Essential matrix of normalised correspondences a, b (n, 2): RANSAC 8-point, then refinement.
 
     Parameters
@@ -132,7 +132,7 @@ def _refine_essential(E, a, b, scale):
     def resid(p):
         return np.sqrt(_sampson(build(p)[None], a, b)[0] + 1e-30)
 
-    sol = least_squares(resid, np.zeros(6), loss="cauchy", f_scale=scale, max_nfev=50, x_scale=1.0)
+    sol = least_squares(resid, np.zeros(6), loss="cauchy", f_scale=scale, max_nfev=30, x_scale=1.0)
     return build(sol.x)
 
 
