@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from factorcap.capture.starts import essential_ransac, resect, two_view_start
 from factorcap.capture.temporal import temporal_repair
@@ -39,6 +40,25 @@ def test_essential_ransac_relative_pose_with_outliers(rng):
     t_true = c1.t - R_true @ c0.t
     assert _deg(R, R_true) < 0.5
     assert t @ t_true / np.linalg.norm(t_true) > 0.999
+
+
+
+@pytest.mark.parametrize("distance", [(3, 6), (8, 10)])
+def test_essential_ransac_with_pixel_noise(rng, distance):
+    # 1 px of noise on a body a few metres away: the linear 8-point solution is far from an
+    # essential matrix (measured: projected onto one it kept 0 of 412 inliers, 143 deg off)
+    sc = make_scene(demo_motion().frames(0, 120), 4, "perspective", noise_px=0.0, seed=3,
+                    distance=distance)
+    c0, c1 = sc.rig[0], sc.rig[2]
+    X = sc.truth.points.reshape(-1, 3)[::7]
+    a = (c0.project(X) - c0.K[:2, 2] + rng.normal(0, 1.0, (len(X), 2))) / c0.K[0, 0]
+    b = (c1.project(X) - c1.K[:2, 2] + rng.normal(0, 1.0, (len(X), 2))) / c1.K[0, 0]
+    E, inl = essential_ransac(a, b, threshold=3.0 / c0.K[0, 0])
+    assert inl.mean() > 0.95
+    from factorcap.capture.starts import _pose_from_essential
+
+    R, _ = _pose_from_essential(E, a[inl], b[inl])
+    assert _deg(R, c1.R @ c0.R.T) < 1.5
 
 
 def test_resect_is_exact_without_noise():
