@@ -143,6 +143,20 @@ def test_select_columns_spread_and_budget(rng):
     assert sel.size == 300 and np.all(np.diff(sel) > 0) and sel.min() >= 10
 
 
+
+def test_select_columns_avoid_columns_the_start_fits_badly(rng):
+    # a gross error the affine start absorbed leaves its column far off: it would own a grid cell
+    obs = np.ones((3, 5000), bool)
+    pts = rng.normal(size=(5000, 3))
+    residual = np.abs(rng.normal(1.0, 0.2, 5000))
+    residual[::10] = 50.0
+    pts[::10] *= 3.0
+    sel = select_columns(obs, pts, budget=300, residual=residual)
+    assert sel.size == 300 and not np.any(sel % 10 == 0)
+    few = select_columns(obs, pts, budget=4800, residual=residual)  # too few left: all used
+    assert few.size == 4800 and np.any(few % 10 == 0)
+
+
 def test_mismatched_tracks_raise():
     sc = make_scene(demo_motion(), 4, "perspective", noise_px=1.0, seed=8)
     rec = recover(sc.tracks)
