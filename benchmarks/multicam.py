@@ -12,10 +12,12 @@ REFERENCE = TRIAL / "pose-3d/S00_P00_T01_BalancingTrial_0-100.trc"
 
 
 def load_multicam():
-    """(tracks, reference): raw OpenPose detections of the 4 cameras at 60 Hz, and the reference TRC."""
+    """(tracks, reference): raw OpenPose detections of the 4 cameras at 60 Hz (portrait 1088 x 1920
+    images, as the calibration says), and the reference TRC."""
     from factorcap.io import read_motion, read_tracks
 
-    tracks = read_tracks(sorted((TRIAL / "pose").glob("cam0*_json")), rate=60)
+    tracks = read_tracks(sorted((TRIAL / "pose").glob("cam0*_json")), rate=60,
+                         image_sizes=(1088, 1920))
     return tracks, read_motion(REFERENCE)
 
 

@@ -191,3 +191,17 @@ def test_report_html_written_with_the_recovery(tmp_path):
                  "--report-html", str(html)]) == 0
     page = html.read_text()
     assert "cam1" in page and "<svg" in page
+
+
+def test_image_size_option_applies_to_every_camera(tmp_path):
+    scene = make_scene(demo_motion(), 3, "weak-perspective", seed=4)
+    tr = scene.tracks
+    from factorcap import Tracks
+
+    bare = Tracks(tr.xy, tr.camera_names, tr.point_labels, rate=tr.rate)
+    tracks = write_tracks(bare, tmp_path / "t.csv")
+    report = tmp_path / "r.json"
+    assert main(["recover", str(tracks), "-o", str(tmp_path / "r.trc"), "--quiet",
+                 "--image-size", "1920", "1080", "--report", str(report)]) == 0
+    cams = read_affine_cameras(tmp_path / "r.cameras.toml")
+    assert all(tuple(c.size) == (1920.0, 1080.0) for c in cams)

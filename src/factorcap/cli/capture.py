@@ -127,12 +127,15 @@ def _to_up(rec, up_axis):
 @click.option("--one-euro", nargs=2, type=float, default=None, metavar="MIN_CUTOFF_HZ BETA",
               help="One-euro filter the 3-D result (recorded in the metadata).")
 @click.option("--rate", type=float, default=None, help="Frame rate in Hz (for inputs that have none).")
+@click.option("--image-size", nargs=2, type=int, default=None, metavar="WIDTH HEIGHT",
+              help="Image size of every camera in px (OpenPose and DeepLabCut files have none; the "
+                   "pinhole model puts the principal point at the image centre).")
 @click.option("--report", "report_path", type=click.Path(path_type=Path), help="Write the report as JSON.")
 @click.option("--report-html", type=click.Path(path_type=Path), help="Write a visual HTML report.")
 @click.option("--quiet", is_flag=True, help="Do not print the report.")
 def recover_cmd(tracks, output, model, calibration, rejection, threshold_px, pose2sim, known_length,
                 height, units, up_axis, flip, confidence_threshold, robust, lowpass, one_euro, rate,
-                report_path, report_html, quiet):
+                image_size, report_path, report_html, quiet):
     """Recover a 3-D motion from 2-D tracks of 3 or more uncalibrated cameras.
 
     TRACKS is one native tracks CSV (frame,camera,point,x,y[,confidence]), or one OpenPose JSON
@@ -146,6 +149,10 @@ def recover_cmd(tracks, output, model, calibration, rejection, threshold_px, pos
         raise FactorcapError(f"--confidence-threshold must be in [0, 1], got {confidence_threshold}")
     options = {"rate": rate} if rate else {}
     tr = read_tracks(list(tracks), **options)
+    if image_size:
+        from dataclasses import replace
+
+        tr = replace(tr, image_sizes=[tuple(image_size)] * tr.n_cameras)
     up = up_axis or FORMAT_UP[output.suffix.lower()]
     triangulation = dict(POSE2SIM) if pose2sim else {}
     if rejection:
