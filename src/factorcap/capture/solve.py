@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["solve_points", "solve_cameras", "residuals", "leave_one_out_errors", "robust_weights"]
+__all__ = ["solve_points", "solve_cameras", "residuals", "leave_one_out_errors", "outlier_thresholds",
+           "robust_weights"]
 
 
 def solve_points(W, t, M, weights, min_cameras: int = 2, cond_max: float = 1e8):
@@ -125,6 +126,20 @@ def leave_one_out_errors(W, t, M, weights):
     return out, rest
 
 
+def outlier_thresholds(r, w, k: float = 4.0, floor_px: float = 4.0) -> np.ndarray:
+    """Per-camera rejection threshold (F,): ``max(median + k * 1.4826 MAD, floor_px)`` of its errors."""
+    F = r.shape[0]
+    thr = np.full(F, np.inf)
+    for f in range(F):
+        rf = r[f][np.isfinite(r[f]) & (w[f] > 0)]
+        if rf.size >= 10:
+            med = np.median(rf)
+            thr[f] = max(med + k * 1.4826 * np.median(np.abs(rf - med)), floor_px)
+        elif rf.size:
+            thr[f] = max(floor_px, 3 * np.median(rf))
+    return thr
+
+
 def robust_weights(r, rest, base, k: float = 6.0, floor_px: float = 20.0):
     """Reject, in each column, the one observation that is inconsistent with the other cameras.
 
@@ -152,12 +167,7 @@ def robust_weights(r, rest, base, k: float = 6.0, floor_px: float = 20.0):
         The observations rejected by this call.
     """
     F, Q = base.shape
-    thr = np.full(F, np.inf)
-    for f in range(F):
-        rf = r[f][np.isfinite(r[f]) & (base[f] > 0)]
-        if rf.size >= 10:
-            med = np.median(rf)
-            thr[f] = max(med + k * 1.4826 * np.median(np.abs(rf - med)), floor_px)
+    thr = outlier_thresholds(r, base, k, floor_px)
     ratio = np.where(np.isfinite(r) & (base > 0), r / thr[:, None], 0.0)
     odd = np.where(np.isfinite(rest) & (base > 0), rest, np.inf)
     worst = np.argmin(odd, axis=0)

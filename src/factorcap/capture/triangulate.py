@@ -24,6 +24,7 @@ import numpy as np
 from ..errors import FactorcapError
 from ..motion import Motion
 from ..tracks import Tracks
+from .solve import outlier_thresholds
 
 __all__ = ["triangulate", "triangulate_columns", "undistort_pixels",
            "reprojection_errors", "outlier_thresholds", "camera_up_axis"]
@@ -174,20 +175,6 @@ def _solve(P, xy, w, steps, min_cameras=2):
     X = _gauss_newton(P, np.nan_to_num(xy), w, X, steps)
     X[~ok | (n_cam < min_cameras) | ~np.isfinite(X).all(axis=1)] = np.nan
     return X
-
-
-def outlier_thresholds(r, w, k: float = 4.0, floor_px: float = 4.0) -> np.ndarray:
-    """Per-camera rejection threshold (F,): ``max(median + k * 1.4826 MAD, floor_px)`` of its errors."""
-    F = r.shape[0]
-    thr = np.full(F, np.inf)
-    for f in range(F):
-        rf = r[f][np.isfinite(r[f]) & (w[f] > 0)]
-        if rf.size >= 10:
-            med = np.median(rf)
-            thr[f] = max(med + k * 1.4826 * np.median(np.abs(rf - med)), floor_px)
-        elif rf.size:
-            thr[f] = max(floor_px, 3 * np.median(rf))
-    return thr
 
 
 def _ratio(err, thr, active):
