@@ -17,6 +17,8 @@ from ..errors import FactorcapError
 __all__ = ["main", "cli"]
 
 _COMMAND_MODULES = ("capture", "formats", "compose", "view")
+# optional dependencies -> the extra that installs them
+_OPTIONAL = {"matplotlib": "view", "imageio": "view", "imageio_ffmpeg": "view", "aniposelib": "bench"}
 
 
 class _Group(click.Group):
@@ -28,6 +30,12 @@ class _Group(click.Group):
         except (FileNotFoundError, IsADirectoryError, PermissionError, NotADirectoryError) as e:
             name = e.filename or ""
             raise _UserError(f"{name}: {e.strerror}" if name else str(e)) from None
+        except ModuleNotFoundError as e:
+            root = (e.name or "").split(".")[0]
+            if root not in _OPTIONAL:
+                raise
+            raise _UserError(f"this command needs the optional package {root!r}: "
+                             f"pip install 'factorcap[{_OPTIONAL[root]}]'") from None
         except KeyboardInterrupt:
             raise _UserError("interrupted; no output was written") from None
 

@@ -46,4 +46,5 @@ def demo_cmd(output_dir, n_cameras, seed):
     for kind in ("compound", "compound_csv", "provenance", "viewer"):
         click.echo(f"   {kind:12s} {comp['files'][kind]}")
     click.echo(f"   look at it: open {comp['files']['viewer']} in a browser, or "
-               f"factorcap render {comp['files']['compound']} -o compound.mp4")
+               f"factorcap render {comp['files']['compound']} -o compound.mp4 (needs "
+               "pip install 'factorcap[view]')")
