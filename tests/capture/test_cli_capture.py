@@ -165,7 +165,9 @@ def test_recover_with_a_shipped_calibration(tmp_path, capsys):
     out = tmp_path / "cal.trc"
     folders = [str(p) for p in sorted((TRIAL / "pose").glob("cam0*_json"))]
     assert main(["recover", *folders, "--rate", "60", "--calibration", str(CALIBRATION),
-                 "--confidence-threshold", "0.3", "-o", str(out), "--quiet"]) == 0
+                 "--confidence-threshold", "0.3", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "input subject: per camera" in printed  # how the main subject was picked is said
     rec = read_motion(out)
     ref = read_motion(REFERENCE)
     common = [lab for lab in ref.labels if lab in rec.labels]

@@ -163,6 +163,8 @@ def recover_cmd(tracks, output, model, calibration, rejection, threshold_px, pos
         raise FactorcapError("--pose2sim, --rejection and --threshold-px apply to --calibration only")
     rec = run_recovery(tr, model, robust, confidence_threshold, flip, known_length, height,
                        units, up, calibration, triangulation)
+    rec.report["input"] = {k: str(v) for k, v in tr.metadata.items()
+                           if k in ("format", "model", "subject", "rate_assumed", "frames_per_camera")}
     motion = rec.motion
     if lowpass is not None or one_euro is not None:
         from ..capture.filters import butterworth
@@ -182,6 +184,8 @@ def recover_cmd(tracks, output, model, calibration, rejection, threshold_px, pos
 
         write_report_html(rec.report, report_html)
     if not quiet:
+        for key, value in rec.report["input"].items():
+            click.echo(f"input {key.replace('_', ' ')}: {value}")
         click.echo(format_report(rec.report))
     click.echo(f"wrote {output} ({motion.n_frames} frames, {motion.n_points} points, units "
                f"{motion.units}, up {motion.up_axis}) and {cam_file}")
