@@ -110,27 +110,39 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
     }
 
 
+def _num(value, fmt: str) -> str:
+    return "n/a" if value is None else format(value, fmt)
+
+
 def format_report(report: dict) -> str:
-    """A short human-readable summary of the report, one fact per line."""
-    lines = [f"model {report['model']}, {report['n_cameras']} cameras, {report['n_frames']} frames, "
-             f"{report['n_points']} points, units {report['units']}, up {report['up_axis']}"]
-    sv = report["singular_values"]
-    lines.append("singular values: " + ", ".join(f"{v:.4g}" for v in sv[:6] if v is not None))
-    lines.append(f"reprojection RMS {report['reprojection_rms_px']:.2f} px")
-    for c in report["cameras"]:
+    """A short human-readable summary of the report, one fact per line (missing keys are skipped:
+    the calibrated path reports less)."""
+    g = report.get
+    lines = [f"model {g('model', '?')}, {g('n_cameras', '?')} cameras, {g('n_frames', '?')} frames, "
+             f"{g('n_points', '?')} points, units {g('units', '?')}, up {g('up_axis', '?')}"]
+    if g("singular_values"):
+        lines.append("singular values: " + ", ".join(f"{v:.4g}" for v in g("singular_values")[:6]
+                                                     if v is not None))
+    if "reprojection_rms_px" in report:
+        lines.append(f"reprojection RMS {_num(g('reprojection_rms_px'), '.2f')} px")
+    for c in g("cameras", []):
         focal = f", focal {c['focal_px']:.0f} px" if c.get("focal_px") else ""
         before = (f" (affine {c['reprojection_rms_px_before']:.2f} px)"
                   if c.get("reprojection_rms_px_before") is not None else "")
-        rank3 = f"rank-3 residual {c['rank3_rms_px']:.2f} px, " if c.get("rank3_rms_px") is not None else ""
-        reproj = c.get("reprojection_rms_px")
-        lines.append(f"  {c['name']}: {rank3}reprojection "
-                     + (f"{reproj:.2f} px" if reproj is not None else "n/a") + f"{before}{focal}, "
+        rank3 = (f"rank-3 residual {c['rank3_rms_px']:.2f} px, "
+                 if c.get("rank3_rms_px") is not None else "")
+        lines.append(f"  {c.get('name', '?')}: {rank3}reprojection "
+                     f"{_num(c.get('reprojection_rms_px'), '.2f')} px{before}{focal}, "
                      f"{c.get('n_observations', 0)} observations, {c.get('n_rejected', 0)} rejected")
-    o = report["observations"]
-    lines.append(f"observations: {o['used']} used of {o['total']}, {o['rejected_outliers']} rejected as "
-                 f"inconsistent, {o['single_camera_dropped']} seen by one camera only (dropped)")
-    h = report["handedness"]
-    lines.append(f"handedness: {h['method']}" + (" (mirror corrected)" if h["mirror_corrected"] else "")
-                 + (" (flipped by request)" if h["flipped"] else ""))
-    lines += [f"warning: {w}" for w in report["warnings"]]
+    o = g("observations")
+    if o:
+        lines.append(f"observations: {o.get('used', '?')} used of {o.get('total', '?')}, "
+                     f"{o.get('rejected_outliers', 0)} rejected as inconsistent, "
+                     f"{o.get('single_camera_dropped', 0)} seen by one camera only (dropped)")
+    h = g("handedness")
+    if h:
+        lines.append(f"handedness: {h.get('method', '?')}"
+                     + (" (mirror corrected)" if h.get("mirror_corrected") else "")
+                     + (" (flipped by request)" if h.get("flipped") else ""))
+    lines += [f"warning: {w}" for w in g("warnings", [])]
     return "\n".join(lines)
