@@ -176,7 +176,7 @@ def test_bad_segments_file(tmp_path, text, match):
 
 
 def test_segments_file_errors(tmp_path):
-    with pytest.raises(InputError, match="cannot read segments file"):
+    with pytest.raises(InputError, match="none.toml: no such file"):
         load_segments_file(tmp_path / "none.toml")
     with pytest.raises(InputError, match="needs a list of at least 2 labels"):
         body_model(["a", "b"], segments={"x": ["a"]})

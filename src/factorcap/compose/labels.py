@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import csv
 import re
-import json
-import tomllib
 from pathlib import Path
 
 from ..errors import FactorcapError, InputError
+from ..io._common import check_input, read_settings, read_text
 from ..markersets import strip_prefix
 from ..motion import Motion
 
@@ -67,28 +66,22 @@ def read_label_mapping(path) -> dict[str, str]:
     """Read a user mapping ``old -> new`` from TOML (``[labels]`` table or top level), JSON (object)
     or CSV (two columns ``from,to``, optional header ``from,to``)."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise InputError(f"cannot read label mapping: {e.strerror}", path) from None
-    try:
-        if path.suffix.lower() == ".toml":
-            data = tomllib.loads(text)
+    suffix = path.suffix.lower()
+    if suffix in (".toml", ".json"):
+        data = read_settings(path, "label mapping")
+        if suffix == ".toml" and isinstance(data, dict):
             data = data.get("labels", data)
-        elif path.suffix.lower() == ".json":
-            data = json.loads(text)
-        elif path.suffix.lower() in (".csv", ".txt"):
-            rows = [r for r in csv.reader(text.splitlines()) if r and not r[0].startswith("#")]
-            if rows and [c.strip().lower() for c in rows[0][:2]] == ["from", "to"]:
-                rows = rows[1:]
-            bad = [r for r in rows if len(r) != 2]
-            if bad:
-                raise InputError(f"each line must be 'from,to'; got {','.join(bad[0])!r}", path)
-            data = {a.strip(): b.strip() for a, b in rows}
-        else:
-            raise InputError("label mapping must be .toml, .json or .csv", path)
-    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
-        raise InputError(f"label mapping is not valid: {e}", path) from None
+    elif suffix in (".csv", ".txt"):
+        rows = [r for r in csv.reader(read_text(check_input(path)).splitlines())
+                if r and not r[0].startswith("#")]
+        if rows and [c.strip().lower() for c in rows[0][:2]] == ["from", "to"]:
+            rows = rows[1:]
+        bad = [r for r in rows if len(r) != 2]
+        if bad:
+            raise InputError(f"each line must be 'from,to'; got {','.join(bad[0])!r}", path)
+        data = {a.strip(): b.strip() for a, b in rows}
+    else:
+        raise InputError("label mapping must be .toml, .json or .csv", path)
     if not isinstance(data, dict) or not all(isinstance(v, str) for v in data.values()):
         raise InputError("label mapping must map each old label to a new label (strings)", path)
     return {str(k): v for k, v in data.items()}

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["check_input", "read_text", "parse_float", "unique_labels"]
+__all__ = ["check_input", "read_text", "read_settings", "parse_float", "unique_labels"]
 
 
 def check_input(path, *, directory: bool = False) -> Path:
@@ -49,6 +49,23 @@ def read_text(path) -> str:
     if not text.strip():
         raise InputError("file is empty (only white space)", p)
     return text
+
+
+def read_settings(path, what: str):
+    """Parsed contents of a small user file in TOML or JSON (by extension; TOML otherwise).
+
+    ``what`` names the file in error messages ("label mapping", "segments file").
+    """
+    import json
+    import tomllib
+
+    path = check_input(path)
+    text = read_text(path)
+    try:
+        return json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
+        kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
+        raise InputError(f"{what} is not valid {kind}: {e}", path) from None
 
 
 def parse_float(text: str, path, where: str) -> float:

@@ -23,7 +23,6 @@ polygons that use it.
 
 from __future__ import annotations
 
-import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -459,20 +458,10 @@ def load_segments_file(path) -> dict:
     dict
         Suitable for ``body_model(..., segments=...)``.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise InputError(f"cannot read segments file: {e.strerror}", path) from None
-    try:
-        if path.suffix.lower() == ".json":
-            data = json.loads(text)
-        else:
-            import tomllib
+    from ..io._common import read_settings
 
-            data = tomllib.loads(text)
-    except (ValueError, TypeError) as e:
-        raise InputError(f"not valid {path.suffix.lstrip('.').upper() or 'TOML'}: {e}", path) from None
+    path = Path(path)
+    data = read_settings(path, "segments file")
     segs = data.get("segments") if isinstance(data, dict) else None
     if not isinstance(segs, dict) or not segs:
         raise InputError('needs a table "segments" mapping names to lists of labels', path)
