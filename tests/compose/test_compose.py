@@ -126,3 +126,20 @@ def test_write_composed_c3d(cmu, tmp_path):
     back = read_motion(path)
     assert back.n_frames == c.motion.n_frames and back.labels == c.motion.labels
     assert json.loads(side.read_text())["segments"][1]["method"] == "linear"
+
+
+def test_composed_csv_reads_back_exactly_with_its_record(tmp_path):
+    """The composed CSV keeps every coordinate exactly and the per-frame record as columns."""
+    from factorcap.compose import connect
+    from factorcap.compose.output import write_composed
+    from factorcap.io import read_motion
+    from factorcap.synth import demo_motion
+
+    m = demo_motion()
+    c = connect([m.frames(0, 120), m.frames(120, 240)], "hermite", 6, names=["a", "b"])
+    path, _ = write_composed(c, tmp_path / "c.csv")
+    back = read_motion(path)
+    np.testing.assert_array_equal(back.points, c.motion.points)
+    assert back.rate == c.motion.rate and back.labels == c.motion.labels
+    assert back.metadata["columns"]["segment"] == c.frame_labels
+    assert back.metadata["columns"]["source_frame"] == [str(int(v)) for v in c.source_frame]

@@ -8,13 +8,12 @@ side file ``<stem>.provenance.json`` holds the whole record. All writes are atom
 
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 
-import numpy as np
 
 from ..io import write_motion
+from ..io.motion_csv import write_motion_csv
 from ..io._atomic import atomic_text
 from .compose import ComposedMotion
 
@@ -27,10 +26,6 @@ def provenance_path(path) -> Path:
     return path.with_name(path.stem + ".provenance.json")
 
 
-def _fmt(v: float) -> str:
-    return "" if not np.isfinite(v) else f"{v:.6g}"
-
-
 def write_composed(composed: ComposedMotion, path) -> tuple[Path, Path]:
     """Write ``composed`` to ``path`` (.c3d, .trc or .csv) and its provenance JSON side file.
 
@@ -41,16 +36,8 @@ def write_composed(composed: ComposedMotion, path) -> tuple[Path, Path]:
     path = Path(path)
     m = composed.motion
     if path.suffix.lower() == ".csv":
-        names = composed.frame_labels
-        with atomic_text(path, newline="") as fh:
-            fh.write(f"# factorcap motion: units={m.units} rate={m.rate:g} up_axis={m.up_axis}\n")
-            w = csv.writer(fh)
-            w.writerow(["frame", "time", "segment", "source_frame"]
-                       + [f"{lab}_{c}" for lab in m.labels for c in "xyz"])
-            flat = m.points.reshape(m.n_frames, -1)
-            for f in range(m.n_frames):
-                w.writerow([f, f"{f / m.rate:.6g}", names[f], int(composed.source_frame[f])]
-                           + [_fmt(v) for v in flat[f]])
+        write_motion_csv(m, path, columns={"segment": composed.frame_labels,
+                                           "source_frame": [int(v) for v in composed.source_frame]})
     else:
         write_motion(m, path)
     side = provenance_path(path)

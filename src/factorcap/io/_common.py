@@ -11,7 +11,8 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["check_input", "read_text", "read_settings", "parse_float", "unique_labels"]
+__all__ = ["check_input", "read_text", "read_settings", "parse_float", "format_float",
+           "unique_labels"]
 
 
 def check_input(path, *, directory: bool = False) -> Path:
@@ -91,6 +92,11 @@ def parse_float(text: str, path, where: str) -> float:
         raise InputError(f"infinite value {s!r} at {where}; use an empty field or NaN for missing",
                          path)
     return v
+
+
+def format_float(v: float) -> str:
+    """A coordinate for a text file: exact (``repr``), empty for NaN (missing)."""
+    return "" if v != v else repr(float(v))
 
 
 def unique_labels(labels) -> tuple[list[str], bool]:

@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import FactorcapError, InputError
 from ..motion import Motion
 from ._atomic import atomic_text
-from ._common import parse_float, read_text
+from ._common import format_float, parse_float, read_text
 
 __all__ = ["read_motion_csv", "write_motion_csv", "parse_comment"]
 
@@ -121,12 +121,17 @@ def read_motion_csv(path) -> Motion:
         raise InputError(str(e), path) from None
 
 
-def _fmt(v: float) -> str:
-    return "" if v != v else repr(float(v))
-
-
-def write_motion_csv(motion: Motion, path) -> Path:
+def write_motion_csv(motion: Motion, path, columns: dict | None = None) -> Path:
     """Write ``motion`` as a wide CSV (atomic); missing samples are empty fields.
+
+    Parameters
+    ----------
+    motion : Motion
+    path : path-like
+    columns : dict, optional
+        Extra per-frame columns written after ``time`` (name -> sequence of n_frames values), e.g.
+        the ``segment`` and ``source_frame`` record of a composed motion; the reader keeps them in
+        ``metadata["columns"]``.
 
     Returns
     -------
@@ -135,11 +140,17 @@ def write_motion_csv(motion: Motion, path) -> Path:
     path = Path(path)
     n = motion.n_frames
     flat = motion.points.reshape(n, 3 * motion.n_points)
+    columns = dict(columns or {})
+    for name, values in columns.items():
+        if len(values) != n or name.endswith(("_x", "_y", "_z")):
+            raise FactorcapError(f"extra column {name!r} must have {n} values and not end in _x/_y/_z")
     with atomic_text(path, newline="") as fh:
         fh.write(f"# factorcap motion: units={motion.units} rate={motion.rate!r} "
                  f"up_axis={motion.up_axis}\n")
         writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(["frame", "time"] + [f"{lab}_{c}" for lab in motion.labels for c in "xyz"])
+        writer.writerow(["frame", "time", *columns]
+                        + [f"{lab}_{c}" for lab in motion.labels for c in "xyz"])
         for f in range(n):
-            writer.writerow([str(f), repr(f / motion.rate)] + [_fmt(v) for v in flat[f]])
+            writer.writerow([str(f), repr(f / motion.rate)] + [str(v[f]) for v in columns.values()]
+                            + [format_float(v) for v in flat[f]])
     return path

@@ -33,7 +33,7 @@ import numpy as np
 from ..errors import InputError
 from ..motion import Motion
 from ._atomic import atomic_text
-from ._common import parse_float, read_text, unique_labels
+from ._common import format_float, parse_float, read_text, unique_labels
 
 __all__ = ["read_trc", "write_trc"]
 
@@ -120,10 +120,6 @@ def read_trc(path) -> Motion:
         raise InputError(str(e), path) from None
 
 
-def _fmt(v: float) -> str:
-    return "" if v != v else repr(float(v))
-
-
 def write_trc(motion: Motion, path) -> Path:
     """Write ``motion`` as an OpenSim TRC file (atomic); missing samples become empty fields.
 
@@ -156,5 +152,5 @@ def write_trc(motion: Motion, path) -> Path:
                  + "\n")
         fh.write("\t\t" + "\t".join(f"X{i}\tY{i}\tZ{i}" for i in range(1, m + 1)) + "\n\n")
         for f in range(n):
-            fh.write(f"{f + 1}\t{f / motion.rate!r}\t" + "\t".join(map(_fmt, flat[f])) + "\n")
+            fh.write(f"{f + 1}\t{f / motion.rate!r}\t" + "\t".join(map(format_float, flat[f])) + "\n")
     return path
