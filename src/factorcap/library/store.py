@@ -16,6 +16,7 @@ an error naming it.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -165,30 +166,36 @@ class Library:
             raise FactorcapError(f"primitive name {name!r} must be 1-100 letters, digits, '_', '.' "
                                  "or '-', starting with a letter or digit")
         rel = f"primitives/{name}.c3d"
+        with self._transaction() as con:
+            row = con.execute("SELECT name FROM primitives WHERE name = ?", (name,)).fetchone()
+            if row and not replace:
+                raise FactorcapError(f"a primitive named {name!r} is already in the library "
+                                     f"{self.root}; choose another --name or remove it first")
+            path = self.root / rel
+            write_motion(motion, path)
+            e = Entry(name, sorted({str(t) for t in tags}), list(motion.labels), motion.n_frames,
+                      motion.rate, motion.units, motion.up_axis, source, rel, _sha256(path),
+                      time.time())
+            with atomic_text(path.with_suffix(".json")) as fh:
+                json.dump(asdict(e), fh, indent=1)
+            con.execute("INSERT OR REPLACE INTO primitives VALUES (?,?,?,?,?,?,?,?,?,?,?)",
+                        self._row(e))
+        return e
+
+    @contextlib.contextmanager
+    def _transaction(self):
+        """An exclusive write transaction: committed if the block succeeds, rolled back if not."""
         con = self._connect()
         try:
             con.execute("BEGIN IMMEDIATE")
             try:
-                row = con.execute("SELECT name FROM primitives WHERE name = ?", (name,)).fetchone()
-                if row and not replace:
-                    raise FactorcapError(f"a primitive named {name!r} is already in the library "
-                                         f"{self.root}; choose another --name or remove it first")
-                path = self.root / rel
-                write_motion(motion, path)
-                e = Entry(name, sorted({str(t) for t in tags}), list(motion.labels), motion.n_frames,
-                          motion.rate, motion.units, motion.up_axis, source, rel, _sha256(path),
-                          time.time())
-                with atomic_text(path.with_suffix(".json")) as fh:
-                    json.dump(asdict(e), fh, indent=1)
-                con.execute("INSERT OR REPLACE INTO primitives VALUES (?,?,?,?,?,?,?,?,?,?,?)",
-                            self._row(e))
+                yield con
                 con.execute("COMMIT")
             except BaseException:
                 con.execute("ROLLBACK")
                 raise
         finally:
             con.close()
-        return e
 
     def _status(self, e: Entry, verify: bool) -> Entry:
         path = self.root / e.file
@@ -234,20 +241,11 @@ class Library:
 
     def remove(self, name: str) -> None:
         """Remove ``name`` from the index and delete its files (a missing file is not an error)."""
-        con = self._connect()
-        try:
-            con.execute("BEGIN IMMEDIATE")
-            try:
-                row = con.execute("SELECT file FROM primitives WHERE name = ?", (name,)).fetchone()
-                if row is None:
-                    raise FactorcapError(f"no primitive named {name!r} in the library {self.root}")
-                con.execute("DELETE FROM primitives WHERE name = ?", (name,))
-                con.execute("COMMIT")
-            except BaseException:
-                con.execute("ROLLBACK")
-                raise
-        finally:
-            con.close()
+        with self._transaction() as con:
+            row = con.execute("SELECT file FROM primitives WHERE name = ?", (name,)).fetchone()
+            if row is None:
+                raise FactorcapError(f"no primitive named {name!r} in the library {self.root}")
+            con.execute("DELETE FROM primitives WHERE name = ?", (name,))
         for p in (self.root / row[0], (self.root / row[0]).with_suffix(".json")):
             if p.exists():
                 p.unlink()
