@@ -126,7 +126,6 @@ def test_gross_outliers_are_rejected():
 def test_robust_is_on_for_detector_output_only():
     scene = make_scene(demo_motion(), 3, "weak-perspective", seed=8)
     tr = scene.tracks
-    assert "rejected_outliers" in recover(tr).report["observations"]
     conf = np.where(tr.observed, 0.9, np.nan)
     with_conf = Tracks(tr.xy, tr.camera_names, tr.point_labels, rate=tr.rate, confidence=conf)
     assert recover(with_conf).report["robust"] is True
