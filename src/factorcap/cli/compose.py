@@ -137,7 +137,7 @@ def library_list(tag, lib):
     """List the primitives (a file deleted behind the index is shown as MISSING)."""
     L = _library(lib, create=False)
     if L.recovered:
-        click.echo(f"note: the index was corrupt and has been rebuilt from the files", err=True)
+        click.echo("note: the index was corrupt and has been rebuilt from the files", err=True)
     for e in L.list(tag):
         flag = "" if e.status == "ok" else f"  {e.status.upper()}"
         click.echo(f"{e.name}\t{e.n_frames} frames\t{e.rate:g} Hz\t{e.units}\t{','.join(e.tags)}{flag}")
