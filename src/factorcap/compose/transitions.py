@@ -110,19 +110,23 @@ def _bridge(first, second, n, window, order, quintic, keep_lengths, name, cluste
     return out
 
 
-# candidates of the automatic choice: (name, window, order, quintic); "mean" averages all three
-_AUTO = (("quintic", 4, 2, True), ("quintic-smooth", 8, 3, True), ("hermite", 2, 1, False))
+# candidates of the automatic choice: (name, window, order, quintic); "mean" averages them all.
+# "quintic-3" (derivatives by finite differences over the 3 end frames, the minimum-jerk bridge)
+# lowered the rebuild error of 15 / 30 / 60 removed frames from 2.16 / 8.31 / 44.3 to
+# 2.06 / 8.14 / 43.4 mm on the real recordings of benchmarks/bench_compose.py
+_AUTO = (("quintic", 4, 2, True), ("quintic-smooth", 8, 3, True), ("hermite", 2, 1, False),
+         ("quintic-3", 3, 2, True))
 
 
 def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, str, dict]:
     """The bridge whose kind predicts the data around the seam best (cross-validated).
 
     Each candidate (quintic on 4-frame derivatives, quintic on 8-frame cubic fits, cubic Hermite,
-    and "mean": the mean of the three curves, rigid bodies by the chordal mean of their rotations)
+    quintic on 3-frame finite differences, and "mean": the mean of those curves, rigid bodies by the chordal mean of their rotations)
     is asked to rebuild ``n`` frames cut out of the end of ``first`` (keeping its last ``holdout``
     frames as the far side) and out of the start of ``second``; the one with the smallest mean error
-    against those real frames builds the bridge (the mean's score is that of the mean of the three
-    test bridges). Without enough frames for the test the quintic is used.
+    against those real frames builds the bridge (the mean's score is that of the mean of the
+    candidates' test bridges). Without enough frames for the test the quintic is used.
 
     Returns
     -------
