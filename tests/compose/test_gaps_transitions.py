@@ -145,6 +145,29 @@ def test_auto_bridge_reports_its_choice(hdm):
 
     P = hdm.points
     br, chosen, scores = auto_bridge(P[:200], P[230:400], 30)
-    assert br.shape == (30, P.shape[1], 3) and chosen in scores and scores[chosen] == min(scores.values())
+    assert br.shape == (30, P.shape[1], 3) and chosen == "blend"
+    w = scores.pop("weights")
+    assert set(w) | {"blend"} == set(scores) and np.isclose(sum(w.values()), 1.0)
+    # the blend, scored on the test window its weights were not fitted on, beats the paper's line
+    A, B = P[:200], P[230:400]
+    lin = np.mean([np.mean(np.linalg.norm(linear_bridge(L, R, 30) - T, axis=-1))
+                   for L, T, R in ((A[:-38], A[-38:-8], A[-8:]), (B[:8], B[8:38], B[38:]))])
+    assert scores["blend"] < lin
     br, chosen, scores = auto_bridge(P[:10], P[40:50], 30)  # too short to test: quintic, no scores
     assert chosen == "quintic" and scores == {}
+
+
+def test_blend_weights_recover_a_known_mixture():
+    """A target made as 0.3 a + 0.7 b of two candidates (a third unrelated) gets those weights."""
+    from factorcap.compose.transitions import blend_weights
+
+    rng = np.random.default_rng(3)
+    a, b, c = rng.normal(size=(3, 40, 5, 3))
+    w = blend_weights(np.stack([a, b, c]), 0.3 * a + 0.7 * b, shrink=1e-9)
+    np.testing.assert_allclose(w, [0.3, 0.7, 0.0], atol=1e-6)
+    # NaN samples are left out; one candidate gets all the weight
+    t = a.copy()
+    t[0] = np.nan
+    np.testing.assert_allclose(blend_weights(np.stack([a]), t), [1.0])
+    # heavy shrinkage pulls towards equal weights
+    np.testing.assert_allclose(blend_weights(np.stack([a, b, c]), a, shrink=1e9), [1 / 3] * 3, atol=1e-6)

@@ -216,7 +216,7 @@ def pose_curve(Ra, ta, Rb, tb, n: int, window: int = 4, order: int = 2, quintic:
 
 
 def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, quintic: bool = True,
-                         context: int = 120, clusters=None, settings=None) -> np.ndarray:
+                         context: int = 120, clusters=None, settings=None, weights=None) -> np.ndarray:
     """Replace the columns of rigid clusters in ``base`` by rigid-body bridges.
 
     Parameters
@@ -235,6 +235,8 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
         Several curve settings whose pose curves are averaged (rotations by the chordal mean,
         projected back onto proper rotations), so each body stays rigid; replaces ``window``,
         ``order``, ``quintic``.
+    weights : array-like, shape (len(settings),), optional
+        Weights of that average (summing to 1; default equal).
 
     Returns
     -------
@@ -288,10 +290,11 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
               for kk, o, q in ((int(min(w_, k)), o_, q_) for w_, o_, q_ in settings)]
     R, t = curves[0]  # (n, c, 3, 3), (n, c, 3)
     if len(curves) > 1:
-        U, _, Vt = np.linalg.svd(np.mean([c[0] for c in curves], axis=0))
+        wt = np.full(len(curves), 1.0 / len(curves)) if weights is None else np.asarray(weights, float)
+        U, _, Vt = np.linalg.svd(np.tensordot(wt, np.array([c[0] for c in curves]), 1))
         D = np.ones(U.shape[:-1])
         D[..., 2] = np.sign(np.linalg.det(U @ Vt))
-        R, t = (U * D[..., None, :]) @ Vt, np.mean([c[1] for c in curves], axis=0)
+        R, t = (U * D[..., None, :]) @ Vt, np.tensordot(wt, np.array([c[1] for c in curves]), 1)
     La = np.einsum("cji,cnj->cni", Ra[-1], A[-1, idx] - ta[-1][:, None])
     Lb = np.einsum("cji,cnj->cni", Rb[0], B[0, idx] - tb[0][:, None])
     Ls = (1 - blend[..., None]) * La + blend[..., None] * Lb  # (n, c, m, 3)

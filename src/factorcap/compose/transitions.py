@@ -8,7 +8,7 @@ All functions work on point arrays already in one frame and unit (align first wi
   straight line from the last frame of the first motion to the first frame of the next;
 - :func:`hermite_bridge`: a cubic Hermite bridge whose end velocities match both motions (C1 seams);
 - :func:`quintic_bridge`: a quintic bridge that matches accelerations too (C2 seams);
-- :func:`auto_bridge`: the candidate that best rebuilds frames held out of the two motions;
+- :func:`auto_bridge`: the blend of candidates that best rebuilds frames held out of the two motions;
   the Hermite and quintic bridges move rigid body segments as rigid bodies (no bone stretching);
 - :func:`crossfade`: blend the two motions over an overlap window (smoothstep weights);
 - :func:`best_transition`: the pair of frames, within windows the user allows, whose poses are closest
@@ -25,7 +25,8 @@ from ..errors import FactorcapError
 from .align import batch_rigid
 from .bridges import keep_pair_lengths, point_bridge, rigid_clusters, rigid_segment_bridge
 
-__all__ = ["linear_bridge", "hermite_bridge", "quintic_bridge", "auto_bridge", "crossfade", "best_transition",
+__all__ = ["linear_bridge", "hermite_bridge", "quintic_bridge", "auto_bridge", "blend_weights", "crossfade",
+           "best_transition",
            "TRANSITIONS", "BRIDGES"]
 
 TRANSITIONS = ("auto", "quintic", "hermite", "linear", "crossfade", "none")
@@ -94,53 +95,88 @@ def quintic_bridge(first, second, n: int, window: int = 4, order: int = 2,
 
 
 def _bridge(first, second, n, window, order, quintic, keep_lengths, name, clusters=None, pairs=True,
-            settings=None):
-    """One bridge; ``settings`` (list of (window, order, quintic)) averages several curves."""
+            settings=None, weights=None):
+    """One bridge; ``settings`` (list of (window, order, quintic)) averages several curves, with
+    ``weights`` (summing to 1; default equal)."""
     a, b = _check(first, second, name)
     if n < 0:
         raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
     settings = [(window, order, quintic)] if settings is None else list(settings)
-    out = np.mean([point_bridge(a, b, n, w, o, q) for w, o, q in settings], axis=0)
+    weights = np.full(len(settings), 1.0 / len(settings)) if weights is None else np.asarray(weights, float)
+    out = np.tensordot(weights, np.array([point_bridge(a, b, n, w, o, q) for w, o, q in settings]), 1)
     if keep_lengths and n > 0:
         if clusters is None:
             clusters = rigid_clusters(np.concatenate([a[-120:], b[:120]]))
-        out = rigid_segment_bridge(a, b, out, clusters=clusters, settings=settings)
+        out = rigid_segment_bridge(a, b, out, clusters=clusters, settings=settings, weights=weights)
         if pairs:
             out = keep_pair_lengths(a, b, out, clusters=clusters)
     return out
 
 
-# candidates of the automatic choice: (name, window, order, quintic); "mean" averages them all.
-# "quintic-3" (derivatives by finite differences over the 3 end frames, the minimum-jerk bridge)
-# lowered the rebuild error of 15 / 30 / 60 removed frames from 2.16 / 8.31 / 44.3 to
-# 2.06 / 8.14 / 43.4 mm on the real recordings of benchmarks/bench_compose.py
+# candidates of the automatic bridge: (name, window, order, quintic). Measured on the real
+# recordings of benchmarks/bench_compose.py (rebuild error of 15 / 30 / 60 removed frames, mm):
+# choosing the best single candidate 2.16 / 8.31 / 44.3 with the first three, 2.06 / 8.14 / 43.4
+# with "quintic-3" (finite differences over the 3 end frames: the minimum-jerk bridge) added;
+# the blend of all four with weights fitted to the held-out frames 1.89 / 7.80 / 43.4
 _AUTO = (("quintic", 4, 2, True), ("quintic-smooth", 8, 3, True), ("hermite", 2, 1, False),
          ("quintic-3", 3, 2, True))
 
 
-def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, str, dict]:
-    """The bridge whose kind predicts the data around the seam best (cross-validated).
+def blend_weights(candidates, target, shrink: float = 0.01) -> np.ndarray:
+    """Weights (summing to 1) of the candidates' combination that best predicts ``target``.
 
-    Each candidate (quintic on 4-frame derivatives, quintic on 8-frame cubic fits, cubic Hermite,
-    quintic on 3-frame finite differences, and "mean": the mean of those curves, rigid bodies by the chordal mean of their rotations)
-    is asked to rebuild ``n`` frames cut out of the end of ``first`` (keeping its last ``holdout``
-    frames as the far side) and out of the start of ``second``; the one with the smallest mean error
-    against those real frames builds the bridge (the mean's score is that of the mean of the
-    candidates' test bridges). Without enough frames for the test the quintic is used.
+    Least squares under the sum-to-one constraint, shrunk towards equal weights by ``shrink`` times
+    the mean curvature of the problem (a ridge penalty: stable when two candidates nearly agree).
+
+    Parameters
+    ----------
+    candidates : ndarray, shape (k, ...)
+        Each candidate's prediction of the same samples (NaN samples are left out).
+    target : ndarray, shape (...)
+        The real samples.
+
+    Returns
+    -------
+    ndarray, shape (k,)
+    """
+    C = np.asarray(candidates, float).reshape(len(candidates), -1)
+    y = np.asarray(target, float).ravel()
+    ok = np.isfinite(y) & np.isfinite(C).all(0)
+    k = C.shape[0]
+    if k == 1 or not ok.any():
+        return np.full(k, 1.0 / k)
+    X = (C[:-1, ok] - C[-1, ok]).T
+    r = y[ok] - C[-1, ok]
+    G = X.T @ X
+    lam = shrink * max(np.trace(G) / (k - 1), 1e-300)
+    wd = np.linalg.solve(G + lam * np.eye(k - 1), X.T @ r + lam / k)
+    return np.append(wd, 1.0 - wd.sum())
+
+
+def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, str, dict]:
+    """The blend of bridge kinds that best predicts the data around the seam (cross-validated).
+
+    Four candidates (quintic on 4-frame derivatives, quintic on 8-frame cubic fits, cubic Hermite,
+    quintic on 3-frame finite differences) are asked to rebuild ``n`` frames cut out of the end of
+    ``first`` (keeping its last ``holdout`` frames as the far side) and out of the start of
+    ``second``. The bridge is their combination with the weights that best rebuild those real frames
+    (:func:`blend_weights`); each rigid body follows the weighted chordal mean of the candidates'
+    rotations, so it stays rigid. Without enough frames for the test the quintic is used.
 
     Returns
     -------
     bridge : ndarray, shape (n, n_points, 3)
     method : str
-        Name of the chosen candidate.
+        ``"blend"``, or ``"quintic"`` when the test could not be made.
     scores : dict
-        Mean held-out error per candidate (motion units), empty when not tested.
+        Mean held-out error per candidate and of the blend (motion units; the blend's is
+        cross-fitted: weights fitted on one test window, scored on the other, when there are two),
+        and ``"weights"``: the blend's weight per candidate. Empty when not tested.
     """
     a, b = _check(first, second, "auto_bridge")
     if n < 0:
         raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
     clusters = rigid_clusters(np.concatenate([a[-120:], b[:120]])) if n > 0 else []
-    scores = {}
     tests = []
     c = holdout
     if a.shape[0] >= n + c + 8:
@@ -148,23 +184,28 @@ def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, st
     if b.shape[0] >= n + c + 8:
         tests.append((b[:c], b[c:c + n], b[c + n:]))
     tests = [t for t in tests if np.isfinite(t[1]).any()]
-    if n > 0 and tests:
-        # the rigid-pair length correction hardly moves the error: left out of the test
-        built = {name: [_bridge(L, R, n, w, o, q, True, name, clusters, False) for L, _, R in tests]
-                 for name, w, o, q in _AUTO}
-        built["mean"] = [np.mean([built[x[0]][k] for x in _AUTO], axis=0) for k in range(len(tests))]
-        for name, bridges in built.items():
-            e = [np.nanmean(np.linalg.norm(br - T, axis=-1)) for br, (_, T, _) in zip(bridges, tests)]
-            scores[name] = float(np.mean(e))
-        best = min(scores, key=scores.get)
+    if n == 0 or not tests:
+        _, w, o, q = _AUTO[0]
+        return _bridge(a, b, n, w, o, q, True, "auto_bridge", clusters), "quintic", {}
+    # the rigid-pair length correction hardly moves the error: left out of the test
+    built = np.array([[_bridge(L, R, n, w, o, q, True, name, clusters, False) for L, _, R in tests]
+                      for name, w, o, q in _AUTO])  # (k, tests, n, P, 3)
+    truth = np.array([T for _, T, _ in tests])
+
+    def err(pred, T):
+        return float(np.nanmean(np.linalg.norm(pred - T, axis=-1)))
+
+    scores = {name: err(built[i], truth) for i, (name, *_) in enumerate(_AUTO)}
+    weights = blend_weights(built, truth)
+    if len(tests) == 2:
+        scores["blend"] = float(np.mean([err(np.tensordot(blend_weights(built[:, 1 - i], truth[1 - i]),
+                                                          built[:, i], 1), truth[i]) for i in range(2)]))
     else:
-        best = "quintic"
-    if best == "mean":
-        out = _bridge(a, b, n, 0, 0, False, True, "auto_bridge", clusters, settings=[x[1:] for x in _AUTO])
-    else:
-        _, w, o, q = next(x for x in _AUTO if x[0] == best)
-        out = _bridge(a, b, n, w, o, q, True, "auto_bridge", clusters)
-    return out, best, scores
+        scores["blend"] = err(np.tensordot(weights, built, 1), truth)
+    scores["weights"] = {name: float(x) for (name, *_), x in zip(_AUTO, weights)}
+    out = _bridge(a, b, n, 0, 0, False, True, "auto_bridge", clusters, settings=[x[1:] for x in _AUTO],
+                  weights=weights)
+    return out, "blend", scores
 
 
 def crossfade(first_overlap, second_overlap) -> np.ndarray:
