@@ -117,7 +117,8 @@ def _bridge(first, second, n, window, order, quintic, keep_lengths, name, cluste
 # recordings of benchmarks/bench_compose.py (rebuild error of 15 / 30 / 60 removed frames, mm):
 # choosing the best single candidate 2.16 / 8.31 / 44.3 with the first three, 2.06 / 8.14 / 43.4
 # with "quintic-3" (finite differences over the 3 end frames: the minimum-jerk bridge) added;
-# the blend of all four with weights fitted to the held-out frames 1.89 / 7.80 / 43.4
+# the blend of all four with weights fitted to the held-out frames 1.89 / 7.80 / 43.4, with held-out
+# windows at two offsets 1.86 / 7.47 / 41.7
 _AUTO = (("quintic", 4, 2, True), ("quintic-smooth", 8, 3, True), ("hermite", 2, 1, False),
          ("quintic-3", 3, 2, True))
 
@@ -153,15 +154,26 @@ def blend_weights(candidates, target, shrink: float = 0.01) -> np.ndarray:
     return np.append(wd, 1.0 - wd.sum())
 
 
-def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, str, dict]:
+def auto_bridge(first, second, n: int, holdout=(8, 24)) -> tuple[np.ndarray, str, dict]:
     """The blend of bridge kinds that best predicts the data around the seam (cross-validated).
 
     Four candidates (quintic on 4-frame derivatives, quintic on 8-frame cubic fits, cubic Hermite,
     quintic on 3-frame finite differences) are asked to rebuild ``n`` frames cut out of the end of
     ``first`` (keeping its last ``holdout`` frames as the far side) and out of the start of
-    ``second``. The bridge is their combination with the weights that best rebuild those real frames
+    ``second`` (the first ``holdout`` frames as the near side), once for each ``holdout`` offset
+    given (two offsets fit the weights better than one: 41.7 against 43.2 mm for 60 frames on the
+    benchmark's recordings). The bridge is their combination with the weights that best rebuild those real frames
     (:func:`blend_weights`); each rigid body follows the weighted chordal mean of the candidates'
     rotations, so it stays rigid. Without enough frames for the test the quintic is used.
+
+    Parameters
+    ----------
+    first, second : ndarray, shape (n_a, n_points, 3) and (n_b, n_points, 3)
+        The aligned motions before and after the bridge.
+    n : int
+        Frames strictly between ``first[-1]`` and ``second[0]``.
+    holdout : int or sequence of int
+        Offsets (frames from the end of ``first`` / the start of ``second``) of the held-out windows.
 
     Returns
     -------
@@ -170,7 +182,7 @@ def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, st
         ``"blend"``, or ``"quintic"`` when the test could not be made.
     scores : dict
         Mean held-out error per candidate and of the blend (motion units; the blend's is
-        cross-fitted: weights fitted on one test window, scored on the other, when there are two),
+        cross-fitted: each test window scored with weights fitted on the others),
         and ``"weights"``: the blend's weight per candidate. Empty when not tested.
     """
     a, b = _check(first, second, "auto_bridge")
@@ -178,11 +190,11 @@ def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, st
         raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
     clusters = rigid_clusters(np.concatenate([a[-120:], b[:120]])) if n > 0 else []
     tests = []
-    c = holdout
-    if a.shape[0] >= n + c + 8:
-        tests.append((a[:-(n + c)], a[-(n + c):-c], a[-c:]))
-    if b.shape[0] >= n + c + 8:
-        tests.append((b[:c], b[c:c + n], b[c + n:]))
+    for c in np.atleast_1d(holdout).astype(int):
+        if a.shape[0] >= n + c + 8:
+            tests.append((a[:-(n + c)], a[-(n + c):-c], a[-c:]))
+        if b.shape[0] >= n + c + 8:
+            tests.append((b[:c], b[c:c + n], b[c + n:]))
     tests = [t for t in tests if np.isfinite(t[1]).any()]
     if n == 0 or not tests:
         _, w, o, q = _AUTO[0]
@@ -197,9 +209,10 @@ def auto_bridge(first, second, n: int, holdout: int = 8) -> tuple[np.ndarray, st
 
     scores = {name: err(built[i], truth) for i, (name, *_) in enumerate(_AUTO)}
     weights = blend_weights(built, truth)
-    if len(tests) == 2:
-        scores["blend"] = float(np.mean([err(np.tensordot(blend_weights(built[:, 1 - i], truth[1 - i]),
-                                                          built[:, i], 1), truth[i]) for i in range(2)]))
+    if len(tests) > 1:
+        rest = [np.arange(len(tests)) != i for i in range(len(tests))]
+        scores["blend"] = float(np.mean([err(np.tensordot(blend_weights(built[:, r], truth[r]), built[:, i], 1),
+                                             truth[i]) for i, r in enumerate(rest)]))
     else:
         scores["blend"] = err(np.tensordot(weights, built, 1), truth)
     scores["weights"] = {name: float(x) for (name, *_), x in zip(_AUTO, weights)}
