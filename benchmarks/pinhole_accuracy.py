@@ -18,8 +18,10 @@ and the ratio self / true, for these cases (one column each):
 
 Then the real 4-camera recording (``multicam.py``) against its reference TRC: self-calibrated
 without and with the image size (OpenPose JSON carries none; the principal point then falls back
-to the median detection), and the shipped calibration through the same triangulation (the floor
-that the cameras alone cannot beat).
+to the median detection), with the final triangulation's rejection by camera subsets, with the
+12-frame static trial by the same cameras joining the bundle adjustment (``extra_tracks``), and
+the shipped calibration through the same triangulation (the floor that the cameras alone cannot
+beat).
 
 The targets of issue 5 are ratio <= 1.2 (clean) and <= 1.3 (outliers), and no mirrored result (a
 mirror shows as ``M``). Run: ``python benchmarks/pinhole_accuracy.py [--max-frames 600] [--cases ..]``.
@@ -144,23 +146,32 @@ def main():
 
 def multicam_rows():
     """The real 4-camera recording against its reference (targets: RMSE <= 30 mm, median <= 20 mm)."""
-    from multicam import CALIBRATION, error_against_reference, load_multicam
+    from multicam import CALIBRATION, error_against_reference, load_multicam, load_static
 
     from factorcap.io.calibration import read_calibration
 
-    tracks, ref = load_multicam()
-    sized = Tracks(tracks.xy, tracks.camera_names, tracks.point_labels, tracks.rate,
-                   np.array([[1088.0, 1920.0]] * tracks.n_cameras), tracks.confidence, tracks.metadata)
+    sized, ref = load_multicam()
+    bare = Tracks(sized.xy, sized.camera_names, sized.point_labels, sized.rate, None,
+                  sized.confidence, sized.metadata)
+    static = load_static()
     rows = []
-    for label, tr in [("no image size (OpenPose JSON)", tracks), ("image size 1088x1920 given", sized)]:
-        cal = self_calibrate(tr, recover(tr))
+    for label, tr, options in [
+            ("no image size (OpenPose JSON)", bare, {}),
+            ("image size 1088x1920 given", sized, {}),
+            ("1088x1920, rejection by subsets", sized, {"rejection": "subsets"}),
+            ("1088x1920, + static trial in the BA", sized, {"extra_tracks": static}),
+            ("1088x1920, + static trial, subsets", sized, {"extra_tracks": static,
+                                                           "rejection": "subsets"})]:
+        cal = self_calibrate(tr, recover(tr), **options)
         rows.append((f"self-calibrated, {label}", error_against_reference(cal.motion, ref),
                      cal.report["pinhole"]["focal_px"]))
-    true, _ = triangulate(tracks, read_calibration(CALIBRATION))
+    true, _ = triangulate(sized, read_calibration(CALIBRATION))
     rows.append(("shipped calibration, same triangulation", error_against_reference(true, ref), None))
     for label, e, focal in rows:
         extra = "" if focal is None else "  focal " + " ".join(f"{f:.0f}" for f in focal) + " px"
         print(f"multicam, {label}: RMSE {1000 * e.rmse:.1f} mm, median {1000 * e.median:.1f} mm{extra}")
+    print("(the static trial's 2-D keypoints are not raw detections: one set of pinhole cameras fits "
+          "them to 0.1 px)")
 
 
 if __name__ == "__main__":

@@ -207,3 +207,29 @@ def test_image_size_option_applies_to_every_camera(tmp_path):
                  "--image-size", "1920", "1080", "--report", str(report)]) == 0
     cams = read_affine_cameras(tmp_path / "r.cameras.toml")
     assert all(tuple(c.size) == (1920.0, 1080.0) for c in cams)
+
+
+def test_extra_tracks_join_the_pinhole_calibration(tmp_path, capsys):
+    # 10 frames of a walk leave focal length loose; a later recording by the same rig pins it
+    from conftest import data_path
+    from factorcap.synth import project_motion
+
+    walk = read_motion(data_path("walking/opensim_rajagopal_motion_capture_walk.trc"))
+    walk = walk.to_units("m").to_up_axis("+Y")
+    sc = make_scene(walk.frames(0, 10), 4, "perspective", noise_px=1.0, seed=3)
+    main_file = write_tracks(sc.tracks, tmp_path / "main.csv")
+    later = write_tracks(project_motion(walk.frames(60, 238), sc.rig, noise_px=1.0, seed=103),
+                         tmp_path / "later.csv")
+    report = tmp_path / "r.json"
+    out = tmp_path / "r.trc"
+    assert main(["recover", str(main_file), "-o", str(out), "--camera-model", "pinhole", "--quiet",
+                 "--extra-tracks", str(later), "--rejection", "subsets", "--report", str(report)]) == 0
+    rep = json.loads(report.read_text())
+    assert rep["pinhole"]["extra_bundle_columns"] > 1000 and rep["pinhole"]["rejection"] == "subsets"
+    for f, cam in zip(rep["pinhole"]["focal_px"], sc.rig):
+        assert abs(f / cam.K[0, 0] - 1) < 0.01
+    assert read_motion(out).n_frames == 10
+    _fails(capsys, ["recover", str(main_file), "-o", str(out), "--extra-tracks", str(later)],
+           "--extra-tracks applies to --camera-model pinhole")
+    _fails(capsys, ["recover", str(main_file), "-o", str(out), "--rejection", "subsets"],
+           "--rejection applies to --calibration or --camera-model pinhole")

@@ -11,7 +11,7 @@ from factorcap.capture.pinhole import pinhole_from_affine, select_columns, self_
 from factorcap.capture.triangulate import triangulate
 from factorcap.errors import FactorcapError
 from factorcap.io import read_motion
-from factorcap.synth import demo_motion, make_scene
+from factorcap.synth import demo_motion, make_scene, project_motion
 from factorcap.tracks import Tracks
 from factorcap.transforms import umeyama
 
@@ -87,7 +87,8 @@ def test_accuracy_within_1_2x_of_true_calibration(walk, n_cameras, gaps, seed):
     assert np.linalg.det(R) > 0  # no mirror (umeyama never reflects; a mirror would fit badly)
 
 
-def test_gross_outliers_rejected():
+@pytest.mark.parametrize("rejection", ["leave-one-out", "subsets"])
+def test_gross_outliers_rejected(rejection):
     motion = read_motion(data_path(KARATE)).frames(0, 400)
     sc = make_scene(motion, 4, "perspective", noise_px=1.0, seed=4)
     clean = _calibrated_rmse(sc)
@@ -100,7 +101,8 @@ def test_gross_outliers_rejected():
     flat[cam, col] = rng.uniform([0, 0], [1920, 1080], (n, 2))
     tr = Tracks(xy, sc.tracks.camera_names, sc.tracks.point_labels, sc.tracks.rate,
                 sc.tracks.image_sizes)
-    cal = self_calibrate(tr, recover(tr))
+    cal = self_calibrate(tr, recover(tr), rejection=rejection)
+    assert cal.report["pinhole"]["rejection"] == rejection
     rmse, _ = _aligned_rmse(cal.motion.points, sc.truth.points)
     assert rmse <= 1.3 * clean
     assert sum(cal.report["pinhole"]["rejected_per_camera"].values()) >= 0.8 * n
@@ -174,3 +176,33 @@ def test_short_clip_three_cameras_where_the_affine_start_fails():
     cal = self_calibrate(sc.tracks, recover(sc.tracks))
     rmse, _ = _aligned_rmse(cal.motion.points, sc.truth.points)
     assert rmse <= 1.2 * _calibrated_rmse(sc)
+
+
+def test_extra_tracks_of_the_same_rig_pin_the_focal_length(walk):
+    # 10 frames of a walk barely constrain focal length against depth (measured: up to 5 % off);
+    # a second recording by the same cameras (later frames) joins the bundle adjustment
+    sc = make_scene(walk.frames(0, 10), 4, "perspective", noise_px=1.0, seed=3)
+    later = project_motion(walk.to_units("m").to_up_axis("+Y").frames(60, 238), sc.rig,
+                           noise_px=1.0, seed=103)
+    rec = recover(sc.tracks)
+
+    def focal_error(cal):
+        return max(abs(c.K[0, 0] / t.K[0, 0] - 1) for c, t in zip(cal.cameras, sc.rig))
+
+    alone = self_calibrate(sc.tracks, rec)
+    joint = self_calibrate(sc.tracks, rec, extra_tracks=[later])
+    assert focal_error(joint) < 0.01 < focal_error(alone)
+    assert joint.report["pinhole"]["extra_bundle_columns"] > 1000
+    assert joint.motion.n_frames == 10  # the extra recording is not part of the result
+    rmse, _ = _aligned_rmse(joint.motion.points, sc.truth.points)
+    assert rmse <= 1.05 * _calibrated_rmse(sc)
+
+
+def test_extra_tracks_of_another_rig_refused():
+    sc = make_scene(demo_motion(), 4, "perspective", noise_px=1.0, seed=8)
+    rec = recover(sc.tracks)
+    three = Tracks(sc.tracks.xy[:3], sc.tracks.camera_names[:3], sc.tracks.point_labels, sc.tracks.rate)
+    with pytest.raises(FactorcapError, match="extra tracks 0 have 3 cameras but the tracks have 4"):
+        self_calibrate(sc.tracks, rec, extra_tracks=three)
+    with pytest.raises(FactorcapError, match="rejection must be .* got 'median'"):
+        self_calibrate(sc.tracks, rec, rejection="median")

@@ -191,14 +191,16 @@ def _pairs(w):
 
 
 def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, progress,
-                      robust_affine=False, residual=None):
+                      robust_affine=False, residual=None, extra=None, budget=2000):
     """Screen many starts on a small subset, refine the best, then the full subset BA. A dict.
 
     Starts: the metric affine cameras (both mirrors when undecided) at several focal lengths, and
     two-view starts (:func:`factorcap.capture.starts.two_view_start`) from every well-covered
     camera pair at two focal lengths. Each gets a short robust (Cauchy) bundle adjustment on a
     small subset of columns; the three cheapest are continued, and the best one is refined on the
-    full subset with the robust loss scaled by the residuals.
+    full subset with the robust loss scaled by the residuals. ``extra`` (xy (F, N, 2), weights
+    (F, N)): columns of other recordings by the same cameras, triangulated with the best
+    small-subset cameras and added to the full-subset adjustment (at most ``budget`` of them).
     """
     loss = "soft_l1" if robust else "linear"
     F = xy.shape[0]
@@ -253,6 +255,14 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
     costs_start = {d["start"]: min(e["cost"] for e in trials if e["start"] == d["start"]) for d in trials}
     # the full subset, started from the best small-subset cameras
     cams = best["cams"]
+    n_extra = 0
+    if extra is not None:
+        xe, we = extra
+        Xe, _, _ = triangulate_columns(cams, xe, we, robust=robust)
+        pick = select_columns(we > 0, Xe, budget=budget, seed=2)
+        n_extra = int(pick.size)
+        xy = np.concatenate([xy, xe[:, pick]], axis=1)
+        w = np.concatenate([w, we[:, pick]], axis=1)
     Xt, _, _ = triangulate_columns(cams, xy, w, robust=robust)
     Xt = np.where(np.isfinite(Xt), Xt, np.nanmean(Xt, axis=0))
     sigma = max(_robust_sigma(cams, xy, w, Xt), 0.3)
@@ -267,12 +277,41 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
         progress(len(starts) + 6, len(starts) + 6)
     return {"cameras": cams, "mirror": mirror, "focal_factor": best["focal_factor"],
             "mirror_costs": costs, "sigma_px": sigma, "start": best["start"], "start_costs": costs_start,
-            "n_starts": len(starts)}
+            "n_starts": len(starts), "n_extra": n_extra}
+
+
+def _extra_columns(tracks, extra_tracks, confidence_threshold):
+    """Observations (F, N, 2) and weights (F, N) of the columns of other recordings, or None."""
+    if extra_tracks is None:
+        return None
+    items = [extra_tracks] if hasattr(extra_tracks, "xy") else list(extra_tracks)
+    xs, ws = [], []
+    for i, et in enumerate(items):
+        if et.n_cameras != tracks.n_cameras:
+            raise FactorcapError(f"extra tracks {i} have {et.n_cameras} cameras but the tracks have "
+                                 f"{tracks.n_cameras}; give recordings by the same cameras, in the "
+                                 "same order")
+        if (tracks.image_sizes is not None and et.image_sizes is not None
+                and not np.allclose(tracks.image_sizes, et.image_sizes, equal_nan=True)):
+            raise FactorcapError(f"extra tracks {i} have image sizes {et.image_sizes.tolist()} but "
+                                 f"the tracks have {tracks.image_sizes.tolist()}; give recordings "
+                                 "by the same cameras")
+        tr = et.with_confidence_threshold(confidence_threshold)
+        if not (np.isfinite(tr.xy[..., 0]).sum(axis=0) >= 2).any():
+            continue
+        mm = measurement_matrix(tr, min_cameras=2)
+        F = mm.n_cameras
+        xs.append(np.stack([mm.W[:F], mm.W[F:]], axis=-1))
+        ws.append(mm.weights)
+    if not xs:
+        return None
+    return np.concatenate(xs, axis=1), np.concatenate(ws, axis=1)
 
 
 def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                    free_principal_point: bool = False, distortion: bool = False, robust: bool = True,
-                   confidence_threshold: float = 0.0, budget: int = 2000, progress=None) -> Recovery:
+                   confidence_threshold: float = 0.0, budget: int = 2000, extra_tracks=None,
+                   rejection: str = "leave-one-out", progress=None) -> Recovery:
     """Pinhole cameras and a re-triangulated motion from tracks and their affine recovery.
 
     Parameters
@@ -294,6 +333,15 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
         As in :func:`factorcap.capture.recover`.
     budget : int
         Columns (a point at a frame) used by the bundle adjustment; all columns are triangulated.
+    extra_tracks : Tracks or sequence of Tracks, optional
+        Other recordings by the same, unmoved cameras in the same order (e.g. a static trial; the
+        point labels need not match): their columns (at most ``budget``, each a point at a frame
+        seen by two or more cameras) join the final bundle adjustment, so that more poses
+        constrain the cameras. They are not part of the result; their confidences weight them as
+        those of ``tracks`` do.
+    rejection : {"leave-one-out", "subsets", "subsets-max"}
+        How the final triangulation of every column drops inconsistent cameras (with ``robust``;
+        see :func:`factorcap.capture.triangulate.triangulate_columns`).
     progress : callable(i, n), optional
 
     Returns
@@ -309,6 +357,10 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     if tracks.n_cameras != len(recovery.cameras):
         raise FactorcapError(f"tracks have {tracks.n_cameras} cameras but the recovery has "
                              f"{len(recovery.cameras)}; pass the tracks the recovery was made from")
+    if rejection not in ("leave-one-out", "subsets", "subsets-max"):
+        raise FactorcapError(f"rejection must be 'leave-one-out', 'subsets' or 'subsets-max', "
+                             f"got {rejection!r}")
+    extra = _extra_columns(tracks, extra_tracks, confidence_threshold)
     tr = tracks.with_confidence_threshold(confidence_threshold)
     mm = measurement_matrix(tr, min_cameras=2)
     F = mm.n_cameras
@@ -327,9 +379,9 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     fit = _calibrate_subset(recovery.cameras, tr, xy[:, sub], w[:, sub], X_rec[sub], options=options,
                             robust=robust, mirrors=mirrors, progress=progress,
                             robust_affine=robust and not recovery.report.get("robust", False),
-                            residual=None if res is None else res[sub])
+                            residual=None if res is None else res[sub], extra=extra, budget=budget)
     cams = fit["cameras"]
-    X, err, rej = triangulate_columns(cams, xy, w, robust=robust)
+    X, err, rej = triangulate_columns(cams, xy, w, robust=robust, rejection=rejection)
     pts = np.full((mm.n_frames, mm.n_points, 3), np.nan)
     pts[mm.frame, mm.point] = X
     if robust:
@@ -363,11 +415,12 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     motion = recovery.motion.with_points(pts)
     motion.metadata["camera_model"] = "pinhole"
     report = _report(tracks, recovery, mm, out_cams, err, rej, w, motion, handed, fit, heading_from,
-                     sub.size, options)
+                     sub.size, options, rejection)
     return Recovery(motion, out_cams, report)
 
 
-def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, heading_from, n_sub, options):
+def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, heading_from, n_sub, options,
+            rejection):
     old = recovery.report
     sv = np.array([np.nan if v is None else v for v in old.get("singular_values", [0, 0, 0])], float)
     rank3 = np.array([np.nan if c.get("rank3_rms_px") is None else c["rank3_rms_px"]
@@ -406,6 +459,8 @@ def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, headin
         "reprojection_rms_px_after": report["reprojection_rms_px"],
         "rejected_per_camera": {c.name: int(rej[f].sum()) for f, c in enumerate(cams)},
         "bundle_columns": int(n_sub),
+        "extra_bundle_columns": fit["n_extra"],
+        "rejection": rejection,
         "initial_focal_factor": fit["focal_factor"],
         "residual_sigma_px": round(fit["sigma_px"], 4),
         "mirror_test": {("mirrored" if m else "as recovered"): round(v, 6) for m, v in costs.items()},

@@ -41,8 +41,13 @@ POSE2SIM = {"confidence_threshold": 0.3, "threshold_px": 15.0, "steps": 0,
 
 
 def run_recovery(tracks, model, robust, confidence_threshold, flip, known_length, height, units,
-                 up_axis, calibration=None, triangulation=None):
-    """Library calls behind ``recover`` (also used by ``demo``)."""
+                 up_axis, calibration=None, triangulation=None, extra_tracks=None,
+                 rejection="leave-one-out"):
+    """Library calls behind ``recover`` (also used by ``demo``).
+
+    ``extra_tracks`` (other recordings by the same cameras) and ``rejection`` go to
+    :func:`factorcap.capture.pinhole.self_calibrate` (``model == "pinhole"``).
+    """
     from ..capture import recover
 
     if calibration is not None:
@@ -67,7 +72,8 @@ def run_recovery(tracks, model, robust, confidence_threshold, flip, known_length
             from ..capture.pinhole import self_calibrate
 
             rec = self_calibrate(tracks, rec, robust=True if robust is None else robust,
-                                 confidence_threshold=confidence_threshold, progress=update)
+                                 confidence_threshold=confidence_threshold,
+                                 extra_tracks=extra_tracks, rejection=rejection, progress=update)
     finally:
         close()
     if up_axis != "+Y":
@@ -103,7 +109,13 @@ def _to_up(rec, up_axis):
 @click.option("--calibration", type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="Use a known calibration (anipose/Pose2Sim TOML) instead of self-calibration.")
 @click.option("--rejection", type=click.Choice(["leave-one-out", "subsets", "subsets-max"]),
-              default=None, help="With --calibration: how inconsistent cameras are dropped.")
+              default=None, help="With --calibration or --camera-model pinhole: how inconsistent "
+                                 "cameras are dropped [default: leave-one-out].")
+@click.option("--extra-tracks", multiple=True, type=click.Path(path_type=Path),
+              help="With --camera-model pinhole: another recording by the same, unmoved cameras "
+                   "(e.g. a static trial), given like TRACKS (repeat the option once per camera "
+                   "file or folder, in the same camera order); its detections join the bundle "
+                   "adjustment, not the output.")
 @click.option("--threshold-px", type=float, default=None,
               help="With --calibration: reprojection threshold for rejecting a camera (px).")
 @click.option("--pose2sim", is_flag=True,
@@ -133,9 +145,9 @@ def _to_up(rec, up_axis):
 @click.option("--report", "report_path", type=click.Path(path_type=Path), help="Write the report as JSON.")
 @click.option("--report-html", type=click.Path(path_type=Path), help="Write a visual HTML report.")
 @click.option("--quiet", is_flag=True, help="Do not print the report.")
-def recover_cmd(tracks, output, model, calibration, rejection, threshold_px, pose2sim, known_length,
-                height, units, up_axis, flip, confidence_threshold, robust, lowpass, one_euro, rate,
-                image_size, report_path, report_html, quiet):
+def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, threshold_px, pose2sim,
+                known_length, height, units, up_axis, flip, confidence_threshold, robust, lowpass,
+                one_euro, rate, image_size, report_path, report_html, quiet):
     """Recover a 3-D motion from 2-D tracks of 3 or more uncalibrated cameras.
 
     TRACKS is one native tracks CSV (frame,camera,point,x,y[,confidence]), or one OpenPose JSON
@@ -148,21 +160,29 @@ def recover_cmd(tracks, output, model, calibration, rejection, threshold_px, pos
     if not 0.0 <= confidence_threshold <= 1.0:
         raise FactorcapError(f"--confidence-threshold must be in [0, 1], got {confidence_threshold}")
     options = {"rate": rate} if rate else {}
+    if extra_tracks and (model != "pinhole" or calibration is not None):
+        raise FactorcapError("--extra-tracks applies to --camera-model pinhole without --calibration")
     tr = read_tracks(list(tracks), **options)
+    extra = read_tracks(list(extra_tracks), **options) if extra_tracks else None
     if image_size:
         from dataclasses import replace
 
         tr = replace(tr, image_sizes=[tuple(image_size)] * tr.n_cameras)
+        if extra is not None:
+            extra = replace(extra, image_sizes=[tuple(image_size)] * extra.n_cameras)
     up = up_axis or FORMAT_UP[output.suffix.lower()]
     triangulation = dict(POSE2SIM) if pose2sim else {}
-    if rejection:
+    if rejection and calibration is not None:
         triangulation["rejection"] = rejection
     if threshold_px is not None:
         triangulation["threshold_px"] = threshold_px
     if triangulation and calibration is None:
-        raise FactorcapError("--pose2sim, --rejection and --threshold-px apply to --calibration only")
+        raise FactorcapError("--pose2sim and --threshold-px apply to --calibration only")
+    if rejection and calibration is None and model != "pinhole":
+        raise FactorcapError("--rejection applies to --calibration or --camera-model pinhole only")
     rec = run_recovery(tr, model, robust, confidence_threshold, flip, known_length, height,
-                       units, up, calibration, triangulation)
+                       units, up, calibration, triangulation, extra,
+                       rejection or "leave-one-out")
     rec.report["input"] = {k: str(v) for k, v in tr.metadata.items()
                            if k in ("format", "model", "subject", "rate_assumed", "frames_per_camera")}
     motion = rec.motion
