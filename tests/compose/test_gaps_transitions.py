@@ -147,6 +147,7 @@ def test_auto_bridge_reports_its_choice(hdm):
     br, chosen, scores = auto_bridge(P[:200], P[230:400], 30)
     assert br.shape == (30, P.shape[1], 3) and chosen == "blend"
     w = scores.pop("weights")
+    assert scores.pop("shrink") in (0.01, 0.1, 1.0, 10.0, np.inf)
     assert set(w) | {"blend"} == set(scores) and np.isclose(sum(w.values()), 1.0)
     # the blend, scored on the test window its weights were not fitted on, beats the paper's line
     A, B = P[:200], P[230:400]
@@ -171,3 +172,17 @@ def test_blend_weights_recover_a_known_mixture():
     np.testing.assert_allclose(blend_weights(np.stack([a]), t), [1.0])
     # heavy shrinkage pulls towards equal weights
     np.testing.assert_allclose(blend_weights(np.stack([a, b, c]), a, shrink=1e9), [1 / 3] * 3, atol=1e-6)
+
+
+def test_auto_bridge_no_jerkier_than_the_motion(hdm):
+    """The blend's peak jerk across both seams stays within the motions' own peak jerk, or the
+    weights have fallen back to equal ones (60 frames removed at several cuts)."""
+    from factorcap.compose.transitions import auto_bridge
+
+    P = hdm.points
+    jerk = lambda X: np.nanmax(np.linalg.norm(np.diff(X, 3, axis=0), axis=-1))
+    for k in range(400, 2400, 400):
+        A, B = P[k - 120:k], P[k + 60:k + 180]
+        br, _, scores = auto_bridge(A, B, 60)
+        j = jerk(np.concatenate([A[-3:], br, B[:3]]))
+        assert j <= 1.05 * max(jerk(A), jerk(B)) or scores["shrink"] == np.inf

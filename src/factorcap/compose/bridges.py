@@ -223,7 +223,7 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
     ----------
     first, second : ndarray, shape (n_a, n_points, 3) and (n_b, n_points, 3)
         The aligned motions before and after the bridge.
-    base : ndarray, shape (n, n_points, 3)
+    base : ndarray, shape (n, n_points, 3), or (r, n, n_points, 3) with 2-D ``weights``
         Per-point bridge (kept for points outside every cluster).
     window, order, quintic
         As for :func:`point_bridge`, applied to each cluster's rotation vector and centroid.
@@ -235,21 +235,25 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
         Several curve settings whose pose curves are averaged (rotations by the chordal mean,
         projected back onto proper rotations), so each body stays rigid; replaces ``window``,
         ``order``, ``quintic``.
-    weights : array-like, shape (len(settings),), optional
-        Weights of that average (summing to 1; default equal).
+    weights : array-like, shape (len(settings),) or (r, len(settings)), optional
+        Weights of that average (each row summing to 1; default equal). With ``r`` rows, ``r``
+        bridges are made at the cost of one pose fit (the identity gives every setting's own).
 
     Returns
     -------
-    ndarray, shape (n, n_points, 3)
+    ndarray, shape (n, n_points, 3), or (r, n, n_points, 3) with 2-D ``weights``
     """
     settings = [(window, order, quintic)] if settings is None else list(settings)
     window = max(x[0] for x in settings)
+    wt = np.full(len(settings), 1.0 / len(settings)) if weights is None else np.asarray(weights, float)
+    rows = wt.ndim == 2
+    W = wt if rows else wt[None]
     A = np.asarray(first, float)
     B = np.asarray(second, float)
-    out = np.array(base, float)
-    n = out.shape[0]
+    out = np.array(base, float) if rows else np.array(base, float)[None]
+    n = out.shape[1]
     if n == 0:
-        return out
+        return out if rows else out[0]
     if clusters is None:
         clusters = rigid_clusters(np.concatenate([A[-context:], B[:context]]))
     k = int(min(window, A.shape[0], B.shape[0]))
@@ -263,16 +267,16 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
         if cl.size == 2:
             # a rod: the difference vector's curve, rescaled to the blended length
             la, lb = np.linalg.norm(A[-1, cl[1]] - A[-1, cl[0]]), np.linalg.norm(B[0, cl[1]] - B[0, cl[0]])
-            mid = out[:, cl].mean(1)
-            dv = out[:, cl[1]] - out[:, cl[0]]
+            mid = out[:, :, cl].mean(2)
+            dv = out[:, :, cl[1]] - out[:, :, cl[0]]
             L = ((1 - blend[:, 0]) * la + blend[:, 0] * lb)
-            dv = dv / np.maximum(np.linalg.norm(dv, axis=1, keepdims=True), 1e-12) * L
-            out[:, cl[0]] = mid - dv / 2
-            out[:, cl[1]] = mid + dv / 2
+            dv = dv / np.maximum(np.linalg.norm(dv, axis=-1, keepdims=True), 1e-12) * L
+            out[:, :, cl[0]] = mid - dv / 2
+            out[:, :, cl[1]] = mid + dv / 2
         else:
             bodies.append(np.asarray(cl))
     if not bodies:
-        return out
+        return out if rows else out[0]
     # every body at once: clusters padded to one size with zero-weight copies of their first point
     m = max(len(cl) for cl in bodies)
     idx = np.array([np.concatenate([cl, np.full(m - len(cl), cl[0])]) for cl in bodies])  # (c, m)
@@ -288,20 +292,22 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
     Rb, tb = poses(B[:k][:, idx])
     curves = [pose_curve(Ra[-kk:], ta[-kk:], Rb[:kk], tb[:kk], n, kk, o, q)
               for kk, o, q in ((int(min(w_, k)), o_, q_) for w_, o_, q_ in settings)]
-    R, t = curves[0]  # (n, c, 3, 3), (n, c, 3)
-    if len(curves) > 1:
-        wt = np.full(len(curves), 1.0 / len(curves)) if weights is None else np.asarray(weights, float)
-        U, _, Vt = np.linalg.svd(np.tensordot(wt, np.array([c[0] for c in curves]), 1))
+    Rs = np.array([c[0] for c in curves])  # (settings, n, c, 3, 3)
+    ts = np.array([c[1] for c in curves])  # (settings, n, c, 3)
+    if len(curves) == 1:
+        R, t = np.broadcast_to(Rs, (len(W),) + Rs.shape[1:]), np.broadcast_to(ts, (len(W),) + ts.shape[1:])
+    else:
+        U, _, Vt = np.linalg.svd(np.tensordot(W, Rs, 1))
         D = np.ones(U.shape[:-1])
         D[..., 2] = np.sign(np.linalg.det(U @ Vt))
-        R, t = (U * D[..., None, :]) @ Vt, np.tensordot(wt, np.array([c[1] for c in curves]), 1)
+        R, t = (U * D[..., None, :]) @ Vt, np.tensordot(W, ts, 1)  # (r, n, c, 3, 3), (r, n, c, 3)
     La = np.einsum("cji,cnj->cni", Ra[-1], A[-1, idx] - ta[-1][:, None])
     Lb = np.einsum("cji,cnj->cni", Rb[0], B[0, idx] - tb[0][:, None])
     Ls = (1 - blend[..., None]) * La + blend[..., None] * Lb  # (n, c, m, 3)
-    X = np.einsum("fcij,fcnj->fcni", R, Ls) + t[:, :, None]
+    X = np.einsum("rfcij,fcnj->rfcni", R, Ls) + t[:, :, :, None]
     for c, cl in enumerate(bodies):
-        out[:, cl] = X[:, c, :len(cl)]
-    return out
+        out[:, :, cl] = X[:, :, c, :len(cl)]
+    return out if rows else out[0]
 
 
 def keep_pair_lengths(first, second, bridge, context: int = 120, n_pairs: int = 40, max_cv: float = 0.02,

@@ -154,7 +154,7 @@ def blend_weights(candidates, target, shrink: float = 0.01) -> np.ndarray:
     return np.append(wd, 1.0 - wd.sum())
 
 
-def auto_bridge(first, second, n: int, holdout=(8, 24)) -> tuple[np.ndarray, str, dict]:
+def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120) -> tuple[np.ndarray, str, dict]:
     """The blend of bridge kinds that best predicts the data around the seam (cross-validated).
 
     Four candidates (quintic on 4-frame derivatives, quintic on 8-frame cubic fits, cubic Hermite,
@@ -164,7 +164,12 @@ def auto_bridge(first, second, n: int, holdout=(8, 24)) -> tuple[np.ndarray, str
     given (two offsets fit the weights better than one: 41.7 against 43.2 mm for 60 frames on the
     benchmark's recordings). The bridge is their combination with the weights that best rebuild those real frames
     (:func:`blend_weights`); each rigid body follows the weighted chordal mean of the candidates'
-    rotations, so it stays rigid. Without enough frames for the test the quintic is used.
+    rotations, so it stays rigid. A blend may not move more abruptly than the motions themselves:
+    when its peak jerk (third difference) across the seams exceeds the largest of the ``context``
+    frames on either side, the weights are shrunk towards equal ones (ridge ``shrink`` 0.01, 0.1,
+    1, 10, then equal weights) until it does not (measured: without this guard the blend's peak
+    seam jerk reached 1.8x the motion's own for 60 frames). Without enough frames for the test
+    the quintic is used.
 
     Parameters
     ----------
@@ -174,6 +179,8 @@ def auto_bridge(first, second, n: int, holdout=(8, 24)) -> tuple[np.ndarray, str
         Frames strictly between ``first[-1]`` and ``second[0]``.
     holdout : int or sequence of int
         Offsets (frames from the end of ``first`` / the start of ``second``) of the held-out windows.
+    context : int
+        Frames of each motion whose peak jerk bounds the blend's.
 
     Returns
     -------
@@ -183,7 +190,8 @@ def auto_bridge(first, second, n: int, holdout=(8, 24)) -> tuple[np.ndarray, str
     scores : dict
         Mean held-out error per candidate and of the blend (motion units; the blend's is
         cross-fitted: each test window scored with weights fitted on the others),
-        and ``"weights"``: the blend's weight per candidate. Empty when not tested.
+        ``"weights"``: the blend's weight per candidate, and ``"shrink"``: the ridge strength used.
+        Empty when not tested.
     """
     a, b = _check(first, second, "auto_bridge")
     if n < 0:
@@ -199,26 +207,51 @@ def auto_bridge(first, second, n: int, holdout=(8, 24)) -> tuple[np.ndarray, str
     if n == 0 or not tests:
         _, w, o, q = _AUTO[0]
         return _bridge(a, b, n, w, o, q, True, "auto_bridge", clusters), "quintic", {}
-    # the rigid-pair length correction hardly moves the error: left out of the test
-    built = np.array([[_bridge(L, R, n, w, o, q, True, name, clusters, False) for L, _, R in tests]
-                      for name, w, o, q in _AUTO])  # (k, tests, n, P, 3)
-    truth = np.array([T for _, T, _ in tests])
+    settings = [x[1:] for x in _AUTO]
+    k = len(settings)
+    # every candidate on every test window; the rigid-pair length correction hardly moves the
+    # error, so it is left out of the test
+    built = np.stack([_rows(L, R, n, settings, clusters, np.eye(k)) for L, _, R in tests], axis=1)
+    truth = np.array([T for _, T, _ in tests])  # built: (k, tests, n, P, 3)
 
     def err(pred, T):
         return float(np.nanmean(np.linalg.norm(pred - T, axis=-1)))
 
     scores = {name: err(built[i], truth) for i, (name, *_) in enumerate(_AUTO)}
-    weights = blend_weights(built, truth)
+    shrinks = (0.01, 0.1, 1.0, 10.0, np.inf)
+    W = np.array([blend_weights(built, truth, x) if np.isfinite(x) else np.full(k, 1.0 / k) for x in shrinks])
     if len(tests) > 1:
         rest = [np.arange(len(tests)) != i for i in range(len(tests))]
         scores["blend"] = float(np.mean([err(np.tensordot(blend_weights(built[:, r], truth[r]), built[:, i], 1),
                                              truth[i]) for i, r in enumerate(rest)]))
     else:
-        scores["blend"] = err(np.tensordot(weights, built, 1), truth)
-    scores["weights"] = {name: float(x) for (name, *_), x in zip(_AUTO, weights)}
-    out = _bridge(a, b, n, 0, 0, False, True, "auto_bridge", clusters, settings=[x[1:] for x in _AUTO],
-                  weights=weights)
+        scores["blend"] = err(np.tensordot(W[0], built, 1), truth)
+    # all shrinkage levels at the cost of one pose fit; the first not jerkier than the motions wins
+    options = _rows(a, b, n, settings, clusters, W)
+    own = max(_peak_jerk(a[-context:]), _peak_jerk(b[:context]))
+    jerk = [_peak_jerk(np.concatenate([a[-3:], br, b[:3]])) for br in options]
+    ok = [i for i, j in enumerate(jerk) if j <= own]
+    pick = ok[0] if ok else int(np.argmin(jerk))
+    scores["weights"] = {name: float(x) for (name, *_), x in zip(_AUTO, W[pick])}
+    scores["shrink"] = float(shrinks[pick])
+    out = keep_pair_lengths(a, b, options[pick], clusters=clusters)
     return out, "blend", scores
+
+
+def _rows(a, b, n, settings, clusters, W):
+    """Bridges (r, n, P, 3) for the rows of weights ``W`` (r, len(settings)) over the settings'
+    curves, rigid clusters moved rigidly (one pose fit for all rows)."""
+    base = np.array([point_bridge(a, b, n, w, o, q) for w, o, q in settings])
+    return rigid_segment_bridge(a, b, np.tensordot(W, base, 1), clusters=clusters, settings=settings, weights=W)
+
+
+def _peak_jerk(X) -> float:
+    """Largest third difference (per frame cubed) of any point over the frames of ``X`` (f, P, 3)."""
+    if X.shape[0] < 4:
+        return 0.0
+    with np.errstate(invalid="ignore"):
+        j = np.linalg.norm(np.diff(X, 3, axis=0), axis=-1)
+    return float(np.nanmax(j)) if np.isfinite(j).any() else 0.0
 
 
 def crossfade(first_overlap, second_overlap) -> np.ndarray:
