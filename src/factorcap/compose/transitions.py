@@ -118,7 +118,8 @@ def _bridge(first, second, n, window, order, quintic, keep_lengths, name, cluste
 # choosing the best single candidate 2.16 / 8.31 / 44.3 with the first three, 2.06 / 8.14 / 43.4
 # with "quintic-3" (finite differences over the 3 end frames: the minimum-jerk bridge) added;
 # the blend of all four with weights fitted to the held-out frames 1.89 / 7.80 / 43.4, with held-out
-# windows at two offsets 1.86 / 7.47 / 41.7
+# windows at two offsets 1.86 / 7.47 / 41.7 (but a peak seam jerk of 1.8x the motion's own for 60
+# frames), with the jerk guard of auto_bridge 1.86 / 7.67 / 43.0 (jerk 0.79x)
 _AUTO = (("quintic", 4, 2, True), ("quintic-smooth", 8, 3, True), ("hermite", 2, 1, False),
          ("quintic-3", 3, 2, True))
 
@@ -161,8 +162,8 @@ def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120) -> t
     quintic on 3-frame finite differences) are asked to rebuild ``n`` frames cut out of the end of
     ``first`` (keeping its last ``holdout`` frames as the far side) and out of the start of
     ``second`` (the first ``holdout`` frames as the near side), once for each ``holdout`` offset
-    given (two offsets fit the weights better than one: 41.7 against 43.2 mm for 60 frames on the
-    benchmark's recordings). The bridge is their combination with the weights that best rebuild those real frames
+    given (two offsets fit the weights better than one; see the figures at ``_AUTO``). The bridge
+    is their combination with the weights that best rebuild those real frames
     (:func:`blend_weights`); each rigid body follows the weighted chordal mean of the candidates'
     rotations, so it stays rigid. A blend may not move more abruptly than the motions themselves:
     when its peak jerk (third difference) across the seams exceeds the largest of the ``context``
