@@ -42,7 +42,7 @@ def test_errors_are_one_line_exit_2(tmp_path, capsys):
         (["render", str(data_path(BVH)), "-o", str(tmp_path / "x.png"), "--size", "big"],
          "--size must look like WIDTHxHEIGHT"),
         (["render", str(data_path(BVH)), "-o", str(tmp_path / "x.gif"), "--frames", "1-2"],
-         "--frames must look like START:STOP"),
+         "--frames: frame range must be 'A:B' with integers"),
         (["view", str(data_path(BVH)), "--no-open", "--provenance", str(tmp_path / "no.json")],
          "provenance file not found"),
     ]

@@ -14,13 +14,9 @@ __all__ = ["register"]
 
 
 def _frame_range(text):
-    if text is None:
-        return None
-    try:
-        a, b = text.split(":")
-        return int(a), int(b)
-    except ValueError:
-        raise InputError(f"--frames must look like START:STOP (e.g. 0:500), got {text!r}") from None
+    from ..compose.plan import parse_range
+
+    return None if text is None else parse_range(text, "--frames")
 
 
 def _size(text):
