@@ -80,7 +80,7 @@ def register(group: click.Group) -> None:
                   help="Longer motions are decimated (and the page says so).")
     def view_cmd(motions, output, no_open, overlay, frames, provenance, segments, max_frames):
         """Write a self-contained HTML viewer of MOTION(s) (body as planes) and open it."""
-        from ..view.body import load_segments_file
+        from ..view.segments import load_segments_file
         from ..view.html import write_viewer_html
 
         ms = _read(motions, _frame_range(frames))
@@ -123,7 +123,7 @@ def register(group: click.Group) -> None:
         """Render MOTION(s) as planes to a video (mp4, gif) or a still (png), headless."""
         from tqdm import tqdm
 
-        from ..view.body import load_segments_file
+        from ..view.segments import load_segments_file
         from ..view.render import render, render_filmstrip
 
         ms = _read(motions)

@@ -126,7 +126,7 @@ def viewer_html(motions, names=None, provenance=None, layout: str = "side", titl
     max_frames : int
         Longer motions are decimated, with a note on the page.
     segments : dict, optional
-        User segment definitions (:func:`factorcap.view.body.load_segments_file`).
+        User segment definitions (:func:`factorcap.view.segments.load_segments_file`).
     """
     scene = prepare_scene(motions, names=names, provenance=provenance, max_frames=max_frames,
                           segments=segments)

@@ -211,7 +211,7 @@ def prepare_scene(motions, names=None, provenance=None, max_frames: int = DEFAUL
         A motion longer than this is decimated (every k-th frame, rate divided by k) and a note says
         so; the viewer stays responsive instead of embedding hundreds of megabytes.
     segments : dict, optional
-        User segment definitions for every motion (see :func:`factorcap.view.body.load_segments_file`).
+        User segment definitions for every motion (see :func:`factorcap.view.segments.load_segments_file`).
 
     Returns
     -------
