@@ -172,6 +172,11 @@ def test_blend_weights_recover_a_known_mixture():
     np.testing.assert_allclose(blend_weights(np.stack([a]), t), [1.0])
     # heavy shrinkage pulls towards equal weights
     np.testing.assert_allclose(blend_weights(np.stack([a, b, c]), a, shrink=1e9), [1 / 3] * 3, atol=1e-6)
+    # several strengths at once give the same rows; inf gives equal weights
+    C = np.stack([a, b, c])
+    rows = blend_weights(C, 0.3 * a + 0.7 * b, [1e-9, 1.0, np.inf])
+    np.testing.assert_allclose(rows[:2], [blend_weights(C, 0.3 * a + 0.7 * b, x) for x in (1e-9, 1.0)])
+    np.testing.assert_allclose(rows[2], [1 / 3] * 3)
 
 
 def test_auto_bridge_no_jerkier_than_the_motion(hdm):

@@ -297,10 +297,14 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
     if len(curves) == 1:
         R, t = np.broadcast_to(Rs, (len(W),) + Rs.shape[1:]), np.broadcast_to(ts, (len(W),) + ts.shape[1:])
     else:
-        U, _, Vt = np.linalg.svd(np.tensordot(W, Rs, 1))
-        D = np.ones(U.shape[:-1])
-        D[..., 2] = np.sign(np.linalg.det(U @ Vt))
-        R, t = (U * D[..., None, :]) @ Vt, np.tensordot(W, ts, 1)  # (r, n, c, 3, 3), (r, n, c, 3)
+        R, t = np.tensordot(W, Rs, 1), np.tensordot(W, ts, 1)  # (r, n, c, 3, 3), (r, n, c, 3)
+        single = np.isclose(W, 1.0).any(1) & (np.count_nonzero(W, axis=1) == 1)
+        mixed = np.flatnonzero(~single)  # a row with one setting is that setting's rotation already
+        if mixed.size:
+            U, _, Vt = np.linalg.svd(R[mixed])
+            D = np.ones(U.shape[:-1])
+            D[..., 2] = np.sign(np.linalg.det(U @ Vt))
+            R[mixed] = (U * D[..., None, :]) @ Vt
     La = np.einsum("cji,cnj->cni", Ra[-1], A[-1, idx] - ta[-1][:, None])
     Lb = np.einsum("cji,cnj->cni", Rb[0], B[0, idx] - tb[0][:, None])
     Ls = (1 - blend[..., None]) * La + blend[..., None] * Lb  # (n, c, m, 3)

@@ -124,11 +124,12 @@ _AUTO = (("quintic", 4, 2, True), ("quintic-smooth", 8, 3, True), ("hermite", 2,
          ("quintic-3", 3, 2, True))
 
 
-def blend_weights(candidates, target, shrink: float = 0.01) -> np.ndarray:
+def blend_weights(candidates, target, shrink=0.01) -> np.ndarray:
     """Weights (summing to 1) of the candidates' combination that best predicts ``target``.
 
     Least squares under the sum-to-one constraint, shrunk towards equal weights by ``shrink`` times
-    the mean curvature of the problem (a ridge penalty: stable when two candidates nearly agree).
+    the mean curvature of the problem (a ridge penalty: stable when two candidates nearly agree;
+    ``inf`` gives equal weights).
 
     Parameters
     ----------
@@ -136,23 +137,29 @@ def blend_weights(candidates, target, shrink: float = 0.01) -> np.ndarray:
         Each candidate's prediction of the same samples (NaN samples are left out).
     target : ndarray, shape (...)
         The real samples.
+    shrink : float or sequence of float
+        One ridge strength, or several (solved from one Gram matrix).
 
     Returns
     -------
-    ndarray, shape (k,)
+    ndarray, shape (k,), or (len(shrink), k) for a sequence
     """
+    shrinks = np.atleast_1d(np.asarray(shrink, float))
     C = np.asarray(candidates, float).reshape(len(candidates), -1)
     y = np.asarray(target, float).ravel()
     ok = np.isfinite(y) & np.isfinite(C).all(0)
     k = C.shape[0]
-    if k == 1 or not ok.any():
-        return np.full(k, 1.0 / k)
-    X = (C[:-1, ok] - C[-1, ok]).T
-    r = y[ok] - C[-1, ok]
-    G = X.T @ X
-    lam = shrink * max(np.trace(G) / (k - 1), 1e-300)
-    wd = np.linalg.solve(G + lam * np.eye(k - 1), X.T @ r + lam / k)
-    return np.append(wd, 1.0 - wd.sum())
+    out = np.full((shrinks.size, k), 1.0 / k)
+    if k > 1 and ok.any():
+        X = (C[:-1, ok] - C[-1, ok]).T
+        r = y[ok] - C[-1, ok]
+        G, g = X.T @ X, X.T @ r
+        for i, x in enumerate(shrinks):
+            if np.isfinite(x):
+                lam = x * max(np.trace(G) / (k - 1), 1e-300)
+                wd = np.linalg.solve(G + lam * np.eye(k - 1), g + lam / k)
+                out[i] = np.append(wd, 1.0 - wd.sum())
+    return out if np.ndim(shrink) else out[0]
 
 
 def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120) -> tuple[np.ndarray, str, dict]:
@@ -220,7 +227,7 @@ def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120) -> t
 
     scores = {name: err(built[i], truth) for i, (name, *_) in enumerate(_AUTO)}
     shrinks = (0.01, 0.1, 1.0, 10.0, np.inf)
-    W = np.array([blend_weights(built, truth, x) if np.isfinite(x) else np.full(k, 1.0 / k) for x in shrinks])
+    W = blend_weights(built, truth, shrinks)
     if len(tests) > 1:
         rest = [np.arange(len(tests)) != i for i in range(len(tests))]
         scores["blend"] = float(np.mean([err(np.tensordot(blend_weights(built[:, r], truth[r]), built[:, i], 1),
