@@ -174,7 +174,8 @@ def unwrap_rotvec(r) -> np.ndarray:
     return r
 
 
-def pose_curve(Ra, ta, Rb, tb, n: int, window: int = 4, order: int = 2, quintic: bool = True):
+def pose_curve(Ra, ta, Rb, tb, n: int, window: int = 4, order: int = 2, quintic: bool = True,
+               settings=None):
     """Velocity-matched curves of rigid poses across ``n`` new frames (one or many bodies at once).
 
     Parameters
@@ -189,30 +190,39 @@ def pose_curve(Ra, ta, Rb, tb, n: int, window: int = 4, order: int = 2, quintic:
     window, order, quintic
         Derivatives from a local polynomial fit of ``order`` over ``window`` frames
         (:func:`end_derivatives`); quintic (C2) or cubic (C1) curve.
+    settings : list of (window, order, quintic), optional
+        Several curves at once (the rotation vectors computed once); replaces the three above.
 
     Returns
     -------
     R : ndarray, shape (n, ..., 3, 3)
     t : ndarray, shape (n, ..., 3)
         The rotation is ``Ra[-1] exp(r(s))`` with ``r`` the Hermite curve of the rotation vectors
-        relative to ``Ra[-1]`` (a velocity-matched, SQUAD-like rotation curve).
+        relative to ``Ra[-1]`` (a velocity-matched, SQUAD-like rotation curve). With ``settings``:
+        arrays with a leading axis of ``len(settings)``.
     """
     Ra, Rb = np.asarray(Ra, float), np.asarray(Rb, float)
+    many = settings is not None
+    settings = list(settings) if many else [(window, order, quintic)]
     R0 = Ra[-1]
 
     def rotvec(R):
-        rel = np.einsum("...ji,f...jk->f...ik", R0, R)
+        rel = np.matmul(np.swapaxes(R0, -1, -2), R)
         return Rotation.from_matrix(rel.reshape(-1, 3, 3)).as_rotvec().reshape(rel.shape[:-1])
 
     ra, rb = rotvec(Ra), unwrap_rotvec(rotvec(Rb))
-    dra, ara = end_derivatives(ra, True, window, order)
-    drb, arb = end_derivatives(rb, False, window, order)
-    dta, ata = end_derivatives(ta, True, window, order)
-    dtb, atb = end_derivatives(tb, False, window, order)
-    r = hermite_curve(ra[-1], dra, ara, rb[0], drb, arb, n, quintic)
-    t = hermite_curve(ta[-1], dta, ata, tb[0], dtb, atb, n, quintic)
+    rs, ts = [], []
+    for w, o, q in settings:
+        dra, ara = end_derivatives(ra, True, w, o)
+        drb, arb = end_derivatives(rb, False, w, o)
+        dta, ata = end_derivatives(ta, True, w, o)
+        dtb, atb = end_derivatives(tb, False, w, o)
+        rs.append(hermite_curve(ra[-1], dra, ara, rb[0], drb, arb, n, q))
+        ts.append(hermite_curve(ta[-1], dta, ata, tb[0], dtb, atb, n, q))
+    r, t = np.array(rs), np.array(ts)
     dR = Rotation.from_rotvec(r.reshape(-1, 3)).as_matrix().reshape(r.shape + (3,))
-    return np.einsum("...ij,f...jk->f...ik", R0, dR), t
+    R = np.matmul(R0, dR)
+    return (R, t) if many else (R[0], t[0])
 
 
 def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, quintic: bool = True,
@@ -290,11 +300,9 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
 
     Ra, ta = poses(A[-k:][:, idx])
     Rb, tb = poses(B[:k][:, idx])
-    curves = [pose_curve(Ra[-kk:], ta[-kk:], Rb[:kk], tb[:kk], n, kk, o, q)
-              for kk, o, q in ((int(min(w_, k)), o_, q_) for w_, o_, q_ in settings)]
-    Rs = np.array([c[0] for c in curves])  # (settings, n, c, 3, 3)
-    ts = np.array([c[1] for c in curves])  # (settings, n, c, 3)
-    if len(curves) == 1:
+    Rs, ts = pose_curve(Ra, ta, Rb, tb, n, settings=[(int(min(w_, k)), o_, q_) for w_, o_, q_ in settings])
+    # Rs (settings, n, c, 3, 3), ts (settings, n, c, 3)
+    if len(settings) == 1:
         R, t = np.broadcast_to(Rs, (len(W),) + Rs.shape[1:]), np.broadcast_to(ts, (len(W),) + ts.shape[1:])
     else:
         R, t = np.tensordot(W, Rs, 1), np.tensordot(W, ts, 1)  # (r, n, c, 3, 3), (r, n, c, 3)
@@ -308,7 +316,7 @@ def rigid_segment_bridge(first, second, base, window: int = 4, order: int = 2, q
     La = np.einsum("cji,cnj->cni", Ra[-1], A[-1, idx] - ta[-1][:, None])
     Lb = np.einsum("cji,cnj->cni", Rb[0], B[0, idx] - tb[0][:, None])
     Ls = (1 - blend[..., None]) * La + blend[..., None] * Lb  # (n, c, m, 3)
-    X = np.einsum("rfcij,fcnj->rfcni", R, Ls) + t[:, :, :, None]
+    X = np.matmul(Ls[None], np.swapaxes(R, -1, -2)) + t[:, :, :, None]  # R Ls per body and frame
     for c, cl in enumerate(bodies):
         out[:, :, cl] = X[:, :, c, :len(cl)]
     return out if rows else out[0]
