@@ -1,7 +1,7 @@
 """Pinhole self-calibration against the DLT with the TRUE cameras, on every real motion.
 
-For every motion of ``real_motions.MOTION_FILES`` (up to ``--max-frames`` frames) seen by virtual
-pinhole rigs (f 1000-1500 px, 1 px noise) the table gives the RMSE after similarity alignment of
+For every motion of ``real_motions.MOTION_FILES`` seen by virtual pinhole rigs (f 1000-1500 px,
+1 px noise) the table gives the RMSE after similarity alignment of
 
 - ``affine``: the weak-perspective factorization (:func:`factorcap.capture.recover`);
 - ``self``: pinhole self-calibration (:func:`factorcap.capture.pinhole.self_calibrate`);
@@ -25,6 +25,11 @@ beat).
 
 The targets of issue 5 are ratio <= 1.2 (clean) and <= 1.3 (outliers), and no mirrored result (a
 mirror shows as ``M``). Run: ``python benchmarks/pinhole_accuracy.py [--max-frames 600] [--cases ..]``.
+
+Frames: ``--max-frames N`` DECIMATES a longer motion to at most N frames (the whole motion at a
+lower rate: 300 frames of a 120 Hz, 35 s recording are 8.6 Hz, and a hop then moves a heel 37 cm
+from one frame to the next; the ``Hz`` column shows the rate); ``--first-frames N`` takes the first
+N frames at the recorded rate instead (a short clip with little motion).
 """
 
 from __future__ import annotations
@@ -91,6 +96,14 @@ def with_outliers(tracks: Tracks, kind: str, fraction: float = 0.03, seed: int =
     return Tracks(xy, tracks.camera_names, tracks.point_labels, tracks.rate, tracks.image_sizes)
 
 
+def load_motion(rel: str, max_frames: int | None, first_frames: int | None):
+    """A motion decimated to at most ``max_frames``, or its first ``first_frames`` at full rate."""
+    if not first_frames:
+        return load(rel, max_frames)
+    m = load(rel, None)
+    return m.frames(0, min(first_frames, m.n_frames))
+
+
 def run(motion, case, seed):
     opts = dict(CASES[case])
     n_cameras = opts.pop("n_cameras")
@@ -111,20 +124,24 @@ def run(motion, case, seed):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--max-frames", type=int, default=600)
+    ap.add_argument("--max-frames", type=int, default=600,
+                    help="decimate each motion to at most this many frames")
+    ap.add_argument("--first-frames", type=int, default=None,
+                    help="instead: the first this many frames at the recorded rate")
     ap.add_argument("--cases", nargs="*", default=list(CASES))
     ap.add_argument("--motions", nargs="*", default=None, help="substrings of motion file names")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--no-multicam", action="store_true", help="skip the real 4-camera recording")
     args = ap.parse_args()
     files = [f for f in MOTION_FILES if not args.motions or any(s in f for s in args.motions)]
-    print(f"{'motion':30s} {'T':>5s} {'P':>3s} | " + " | ".join(f"{c:>17s}" for c in args.cases))
-    print(f"{'':30s} {'':5s} {'':3s} | " + " | ".join(f"{'self/true mm (x)':>17s}" for _ in args.cases))
+    head = f"{'motion':30s} {'T':>5s} {'Hz':>5s} {'P':>3s} | "
+    print(head + " | ".join(f"{c:>17s}" for c in args.cases))
+    print(" " * (len(head) - 2) + "| " + " | ".join(f"{'self/true mm (x)':>17s}" for _ in args.cases))
     worst = {c: 0.0 for c in args.cases}
     ratios = {c: [] for c in args.cases}
     seconds = []
     for rel in files:
-        m = load(rel, args.max_frames)
+        m = load_motion(rel, args.max_frames, args.first_frames)
         cells = []
         for case in args.cases:
             r = run(m, case, args.seed)
@@ -134,10 +151,10 @@ def main():
             seconds.append(r["seconds"])
             flag = "M" if r["mirrored"] else ("*" if r["start"].startswith("two") else " ")
             cells.append(f"{1000 * r['self']:6.1f}/{1000 * r['true']:4.1f} {ratio:4.2f}{flag}")
-        print(f"{Path(rel).stem[:30]:30s} {m.n_frames:5d} {m.n_points:3d} | " + " | ".join(cells),
-              flush=True)
-    print(f"{'worst ratio':40s} | " + " | ".join(f"{worst[c]:17.2f}" for c in args.cases))
-    print(f"{'median ratio':40s} | " + " | ".join(f"{np.median(ratios[c]):17.2f}" for c in args.cases))
+        row = f"{Path(rel).stem[:30]:30s} {m.n_frames:5d} {m.rate:5.1f} {m.n_points:3d} | "
+        print(row + " | ".join(cells), flush=True)
+    print(f"{'worst ratio':46s} | " + " | ".join(f"{worst[c]:17.2f}" for c in args.cases))
+    print(f"{'median ratio':46s} | " + " | ".join(f"{np.median(ratios[c]):17.2f}" for c in args.cases))
     print(f"self-calibration time per run: median {np.median(seconds):.2f} s, max {max(seconds):.2f} s")
     print("true = DLT with the TRUE cameras on the clean observations; M = mirrored; * = two-view start")
     if not args.no_multicam:

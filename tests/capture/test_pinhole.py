@@ -178,6 +178,47 @@ def test_short_clip_three_cameras_where_the_affine_start_fails():
     assert rmse <= 1.2 * _calibrated_rmse(sc)
 
 
+HOP = "cmu_hdm05/hdm05_mm_01-02_03_hop_crawl_getup.c3d"
+
+
+@pytest.fixture(scope="module")
+def hop():
+    """HDM05 hop/crawl (120 Hz) read once; ``hop(step, a, b)``: every step-th frame, a:b of those."""
+    motion = read_motion(data_path(HOP))
+    return lambda step, a, b: motion.with_points(motion.points[::step][a:b].copy(),
+                                                 rate=motion.rate / step)
+
+
+@pytest.fixture(scope="module")
+def hop_8_6_hz(hop):
+    # a landing of both feet (raw frame ~1640) decimated to 8.6 Hz, as
+    # benchmarks/pinhole_accuracy.py --max-frames 300 does: each heel moves 37 cm a frame
+    sc = make_scene(hop(14, 90, 150), 3, "perspective", noise_px=1.0, seed=7)
+    return sc, self_calibrate(sc.tracks, recover(sc.tracks))
+
+
+def test_hop_landing_at_full_rate_within_1_2x_of_true_calibration(hop):
+    sc = make_scene(hop(1, 1540, 1700), 3, "perspective", noise_px=1.0, seed=7)
+    cal = self_calibrate(sc.tracks, recover(sc.tracks))
+    rmse, _ = _aligned_rmse(cal.motion.points, sc.truth.points)
+    assert rmse <= 1.2 * _calibrated_rmse(sc)
+
+
+def test_hop_at_8_6_hz_cameras_as_good_as_the_true_ones(hop_8_6_hz):
+    sc, cal = hop_8_6_hz
+    motion, _ = triangulate(sc.tracks, cal.cameras, robust=False)
+    rmse, _ = _aligned_rmse(motion.points, sc.truth.points)
+    assert rmse <= 1.05 * _calibrated_rmse(sc)
+
+
+@pytest.mark.xfail(strict=True, reason="temporal_repair exchanges the two heels at 8.6 Hz (all cameras "
+                   "agree with both as they are); it does so with the TRUE cameras too")
+def test_hop_at_8_6_hz_within_1_2x_of_true_calibration(hop_8_6_hz):
+    sc, cal = hop_8_6_hz
+    rmse, _ = _aligned_rmse(cal.motion.points, sc.truth.points)
+    assert rmse <= 1.2 * _calibrated_rmse(sc)
+
+
 def test_extra_tracks_of_the_same_rig_pin_the_focal_length(walk):
     # 10 frames of a walk barely constrain focal length against depth (measured: up to 5 % off);
     # a second recording by the same cameras (later frames) joins the bundle adjustment
