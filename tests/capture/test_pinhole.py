@@ -211,9 +211,9 @@ def test_hop_at_8_6_hz_cameras_as_good_as_the_true_ones(hop_8_6_hz):
     assert rmse <= 1.05 * _calibrated_rmse(sc)
 
 
-@pytest.mark.xfail(strict=True, reason="temporal_repair exchanges the two heels at 8.6 Hz (all cameras "
-                   "agree with both as they are); it does so with the TRUE cameras too")
 def test_hop_at_8_6_hz_within_1_2x_of_true_calibration(hop_8_6_hz):
+    # two heels landing together move 37 cm a frame at 8.6 Hz and each sits on the other's track;
+    # temporal_repair used to exchange them although every camera agreed with both (1.4x)
     sc, cal = hop_8_6_hz
     rmse, _ = _aligned_rmse(cal.motion.points, sc.truth.points)
     assert rmse <= 1.2 * _calibrated_rmse(sc)

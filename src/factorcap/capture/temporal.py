@@ -36,20 +36,22 @@ def _temporal_prediction(X):
     return out
 
 
-def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=None, steps: int = 3,
-                    drop: float | None = 3.0):
+def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, search: float = 3.0,
+                    threshold_px=None, steps: int = 3, drop: float | None = 3.0):
     """Re-solve the points that jump away from their neighbours in time from a better camera subset.
 
     Per-column rejection cannot undo errors on which several cameras agree: a left/right swap made
     by two of four cameras at once gives two consistent pairs, one of them wrong. Time can: the
     swapped point leaves its track. A point farther from the median of its neighbours (frames
-    t-2..t+2) than ``jump`` times the median such distance is re-triangulated from every subset of
+    t-2..t+2) than ``search`` times the median such distance is re-triangulated from every subset of
     at least two of its cameras (unless three or more cameras see it and all agree with it: a fast
     limb); the subsets whose cameras agree (every error below the camera's
     threshold) and whose point is less than half as far from the neighbours as before are
     candidates; the largest candidate (the nearest among equals) replaces the point. Two points
     that still jump, each nearer the other's track than half its distance from its own (most
-    cameras exchanged them), are exchanged back. A point still farther than ``drop`` times that
+    cameras exchanged them), are exchanged back, unless three or more cameras see each and all
+    agree with both as they are (measured: at 8.6 Hz two heels landing together move 37 cm a
+    frame and each sits on the other's track). A point still farther than ``drop`` times that
     limit from its neighbours is made missing (nothing explains it). Other points stay as they are.
 
     Parameters
@@ -63,6 +65,10 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
     X : ndarray, shape (T, P, 3)
         Triangulated points in the cameras' frame.
     jump : float
+        Points farther than ``jump`` median distances may be exchanged or made missing.
+    search : float
+        Points farther than ``search`` median distances are searched for a better camera subset
+        (a subset must also halve the distance).
     drop : float or None
         Points left farther than ``drop * jump`` median distances (and a tenth of the body's RMS
         size) from their neighbours become NaN (all their observations count as dropped); None
@@ -93,7 +99,7 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
     if fin.sum() < 10:
         return X, used_not, none
     scale = np.median(d[fin])
-    flagged = np.argwhere(fin & (d > jump * max(scale, 1e-12)))
+    flagged = np.argwhere(fin & (d > min(search, jump) * max(scale, 1e-12)))
     if flagged.size == 0:
         return X, used_not, none
     t, p = flagged[:, 0], flagged[:, 1]
@@ -153,11 +159,10 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, threshold_px=
         gap[none[tt]] = np.inf
         q = int(np.argmin(np.nan_to_num(gap, nan=np.inf)))
         # each nearer the other's track than half its distance from its own (fast limbs move
-        # several cm a frame); where all cameras agree with both as they are (hands together in
-        # a fast move, not a swap), also within the jump limit
+        # several cm a frame); not where all cameras agree with both as they are (hands or
+        # feet together in a fast move, not a swap)
         own = min(np.linalg.norm(X[tt, pp] - pred[tt, pp]), np.linalg.norm(X[tt, q] - pred[tt, q]))
-        loose = not (trust[tt, pp] and trust[tt, q])
-        if none[tt, pp] or not gap[q] < (0.5 * own if loose else min(limit, 0.5 * own)):
+        if none[tt, pp] or (trust[tt, pp] and trust[tt, q]) or not gap[q] < 0.5 * own:
             continue
         X[tt, [pp, q]] = X[tt, [q, pp]]
         none[tt, [pp, q]] = True
