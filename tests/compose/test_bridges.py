@@ -66,6 +66,23 @@ def test_pose_curve_batched_equals_one_body_at_a_time(seed, n):
         np.testing.assert_allclose(t[:, c], tc, atol=1e-12)
 
 
+@settings(max_examples=10, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 30))
+def test_pose_curve_several_settings_equal_one_at_a_time(seed, n):
+    rng = np.random.default_rng(seed)
+    k = 8
+    Ra = Rotation.random(k * 2, random_state=seed).as_matrix().reshape(k, 2, 3, 3)
+    Rb = Rotation.random(k * 2, random_state=seed + 1).as_matrix().reshape(k, 2, 3, 3)
+    ta, tb = rng.normal(size=(k, 2, 3)), rng.normal(size=(k, 2, 3))
+    settings = [(4, 2, True), (8, 3, True), (2, 1, False)]
+    R, t = pose_curve(Ra, ta, Rb, tb, n, settings=settings)
+    assert R.shape == (3, n, 2, 3, 3) and t.shape == (3, n, 2, 3)
+    for i, (w, o, q) in enumerate(settings):
+        Ri, ti = pose_curve(Ra[-w:], ta[-w:], Rb[:w], tb[:w], n, w, o, q)
+        np.testing.assert_allclose(R[i], Ri, atol=1e-9)
+        np.testing.assert_allclose(t[i], ti, atol=1e-9)
+
+
 def test_keep_pair_lengths_restores_a_rod_and_leaves_the_seams():
     """A rod of length 0.4 swinging through 90 degrees: the straight bridge cuts it short by 29 %;
     the correction holds it within its measured lengths; an unrelated point is not moved."""
@@ -148,3 +165,24 @@ def test_averaged_settings_keep_bodies_rigid_and_track_a_turning_body():
     assert np.linalg.norm(out - truth, axis=-1).mean() < 1e-3
     # the point-wise curves alone are not rigid (chords of the arcs), so the test can fail
     assert np.abs(np.linalg.norm(base[:, :, None] - base[:, None], axis=-1) - d0).max() > 1e-4
+
+
+def test_rows_of_weights_equal_one_bridge_per_row():
+    """2-D weights make one bridge per row at the cost of one pose fit: each row equals the bridge
+    made with that row alone, and an identity row is that setting's own bridge."""
+    from factorcap.compose.bridges import rigid_segment_bridge
+
+    P = _spinning_body(turns_per_s=0.3)
+    A, B = P[:80], P[110:]
+    settings = [(4, 2, True), (8, 3, True), (2, 1, False)]
+    bases = np.array([point_bridge(A, B, 30, w, o, q) for w, o, q in settings])
+    W = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.5, 0.8, -0.3]])
+    rows = rigid_segment_bridge(A, B, np.tensordot(W, bases, 1), clusters=[np.arange(8)], settings=settings,
+                                weights=W)
+    assert rows.shape == (3, 30, 8, 3)
+    for r in range(3):
+        one = rigid_segment_bridge(A, B, np.tensordot(W[r], bases, 1), clusters=[np.arange(8)],
+                                   settings=settings, weights=W[r])
+        np.testing.assert_allclose(rows[r], one, atol=1e-12)
+    own = rigid_segment_bridge(A, B, bases[2], 2, 1, False, clusters=[np.arange(8)])
+    np.testing.assert_allclose(rows[1], own, atol=1e-9)
