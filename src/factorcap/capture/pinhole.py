@@ -3,15 +3,18 @@
 The factorization (paper section 2) is exact only for distant cameras. Here its metric affine cameras
 (weak perspective, ``A_f = s_f [i_f; j_f]``, Eq. 8) start a perspective bundle adjustment:
 
-1. **Start.** Rotation rows ``i_f, j_f`` (orthonormalised) and ``k_f = i_f x j_f``; the weak-perspective
-   scale is ``s_f = focal / depth``, so a focal length fixes the depth of the centroid
-   ``Z_f = focal / s_f``, and the image offset gives the rest of the translation. The focal length is
-   chosen by a short search (:func:`_initial_focal`): the one whose bundle adjustment fits best.
-2. **Bundle adjustment** on a well-spread subset of columns (a few thousand at most): per camera a
-   rotation vector, a position and a focal length (optionally shared), optionally the principal point
-   and radial distortion k1, k2; every 3-D point of the subset. Robust loss (soft L1) in two rounds,
-   the second with a scale from the residuals of the first; a sparse Jacobian (``jac_sparsity``), so
-   the cost is that of the few camera parameters plus 3 x 3 blocks.
+1. **Start.** Pinhole cameras from the affine ones at several focal multiples
+   (:func:`factorcap.capture.affine_start.affine_start`: a focal length fixes the depth of the
+   centroid, ``Z_f = focal / s_f``), and two-view starts from the essential matrix of the
+   best-covered camera pairs (:func:`factorcap.capture.starts.two_view_start`); each gets a short
+   robust bundle adjustment on a small subset and the best few are continued.
+2. **Bundle adjustment** on a well-spread subset of columns (a few thousand at most,
+   :func:`factorcap.capture.columns.select_columns`): per camera a rotation vector, a position and a
+   focal length (optionally shared), optionally the principal point and radial distortion k1, k2;
+   every 3-D point of the subset. Robust loss, the final round scaled by the residuals; the normal
+   equations are solved through the Schur complement of the point blocks
+   (:func:`factorcap.capture.bundle.bundle_adjust`), so the cost is that of the few camera
+   parameters plus 3 x 3 blocks.
 3. **Mirror.** ``(M, S)`` and ``(-M, -S)`` fit an affine camera equally, but from the wrong mirror no
    finite pinhole fits (near and far are swapped). When the body did not decide the mirror, both are
    adjusted and the better fit is kept.
@@ -31,7 +34,9 @@ import numpy as np
 
 from ..errors import FactorcapError
 from ..motion import up_rotation
+from .affine_start import affine_start, pinhole_from_affine
 from .bundle import bundle_adjust
+from .columns import affine_residual, select_columns
 from .cameras import PinholeCamera
 from .cameras import affine_from_measurement_rows
 from .measurement import MeasurementMatrix, measurement_matrix
@@ -39,108 +44,11 @@ from .recover import factorize
 from .orient import camera_up, world_frame
 from .recover import Recovery
 from .report import build_report
-from .starts import image_centre, nominal_focal, two_view_start
+from .starts import nominal_focal, two_view_start
 from .temporal import temporal_repair
 from .triangulate import reprojection_errors, triangulate_columns, undistort_pixels
 
 __all__ = ["self_calibrate", "pinhole_from_affine", "select_columns"]
-
-
-def pinhole_from_affine(camera, centroid, focal, principal_point) -> PinholeCamera:
-    """Pinhole camera with the same first-order (weak-perspective) image as an affine camera.
-
-    Parameters
-    ----------
-    camera : AffineCamera
-        ``x = A X + b`` with ``A`` (2, 3) ~ ``s [i; j]``.
-    centroid : ndarray, shape (3,)
-        Where the two models agree to first order (the centroid of the points).
-    focal : float
-        Focal length (px); the depth of ``centroid`` becomes ``focal / s``.
-    principal_point : ndarray, shape (2,)
-
-    Returns
-    -------
-    PinholeCamera
-        ``R`` rows ``i, j, i x j``; ``t`` so that the centroid projects where the affine camera puts it.
-    """
-    A = camera.A
-    U, sv, Vt = np.linalg.svd(A, full_matrices=False)
-    ij = U @ Vt  # nearest orthonormal rows
-    R = np.vstack([ij, np.cross(ij[0], ij[1])])
-    s = float(np.mean(sv))
-    depth = focal / s
-    c = np.asarray(principal_point, float)
-    x0 = A @ centroid + camera.b
-    t = np.empty(3)
-    t[2] = depth - R[2] @ centroid
-    t[:2] = (x0 - c) * depth / focal - R[:2] @ centroid
-    K = np.array([[focal, 0, c[0]], [0, focal, c[1]], [0, 0, 1.0]])
-    return PinholeCamera(K, R, t, None, camera.name, camera.size)
-
-
-def select_columns(observed, points, budget: int = 2000, seed: int = 0, residual=None) -> np.ndarray:
-    """A well-spread subset of columns for the bundle adjustment.
-
-    Columns seen by the most cameras are preferred; among them one column per cell of a coarse 3-D
-    grid over the 2-98 % extent of ``points`` is taken in turn (spread in space; columns far
-    outside that extent, typically wrecked by a gross error, are left to the random draw), then the
-    rest at random (spread in time).
-
-    Parameters
-    ----------
-    observed : ndarray of bool, shape (F, Q)
-    points : ndarray, shape (Q, 3)
-        Initial 3-D points (NaN = unsolved, never selected).
-    budget : int
-    residual : ndarray, shape (Q,), optional
-        Reprojection error of each column (px) under the starting cameras: columns above three
-        times the median are used only when too few are left (a column holding a gross error
-        that the start absorbed would otherwise own a grid cell of its own and enrich the subset
-        in outliers).
-
-    Returns
-    -------
-    ndarray of int, sorted column indices (at most ``budget``).
-    """
-    n_cam = observed.sum(axis=0)
-    ok = np.isfinite(points).all(axis=1) & (n_cam >= 2)
-    cand = np.flatnonzero(ok)
-    if cand.size <= budget:
-        return cand
-    rng = np.random.default_rng(seed)
-    need = min(3, observed.shape[0])
-    good = cand[n_cam[cand] >= need]
-    if residual is not None:
-        r = np.asarray(residual, dtype=np.float64)
-        fine = good[np.nan_to_num(r[good], nan=np.inf) <= 3.0 * np.nanmedian(r[cand])]
-        good = fine if fine.size >= budget else good
-    pool = good if good.size >= budget else cand
-    if pool.size > 100 * budget:  # the spread needs only a sample (keeps the cost flat in Q)
-        pool = np.sort(rng.choice(pool, 100 * budget, replace=False))
-    p = points[pool]
-    # robust extent: a column wrecked by a gross error lies far out and would own a cell of its own
-    lo, hi = np.percentile(p, 2, axis=0), np.percentile(p, 98, axis=0)
-    margin = 0.1 * (hi - lo)
-    inside = np.all((p >= lo - margin) & (p <= hi + margin), axis=1)
-    cell = np.floor((p - lo) / np.maximum(hi - lo, 1e-12) * 12).clip(0, 11).astype(int)
-    key = (cell[:, 0] * 12 + cell[:, 1]) * 12 + cell[:, 2]
-    order = rng.permutation(np.flatnonzero(inside))
-    _, first = np.unique(key[order], return_index=True)
-    spread = pool[order[first]]
-    if spread.size >= budget:
-        return np.sort(rng.choice(spread, budget, replace=False))
-    free = np.ones(pool.size, dtype=bool)
-    free[order[first]] = False
-    extra = rng.choice(pool[free], budget - spread.size, replace=False)
-    return np.sort(np.concatenate([spread, extra]))
-
-
-def _start(affine, tracks, X, focal_factor, focal_range):
-    centroid = np.nanmean(X, axis=0)
-    return [pinhole_from_affine(cam, centroid,
-                                float(np.clip(focal_factor * nominal_focal(tracks, f), *focal_range[f])),
-                                image_centre(tracks, f)) for f, cam in enumerate(affine)]
 
 
 @dataclass
@@ -156,17 +64,6 @@ class _ReportCamera:
 def _spread(X):
     X = X[np.isfinite(X).all(axis=1)]
     return float(np.sqrt(np.mean(np.sum((X - X.mean(axis=0)) ** 2, axis=1)))) if len(X) else np.nan
-
-
-def _affine_residual(affine, xy, w, X):
-    """Largest reprojection error (px) of each column (Q,) under the affine cameras (NaN: none)."""
-    with np.errstate(invalid="ignore"):
-        e = np.stack([np.linalg.norm(X @ c.A.T + c.b - xy[f], axis=1) for f, c in enumerate(affine)])
-    e = np.where(w > 0, e, np.nan)
-    out = np.full(e.shape[1], np.nan)
-    ok = np.isfinite(e).any(axis=0)
-    out[ok] = np.nanmax(e[:, ok], axis=0)
-    return out
 
 
 def _robust_sigma(cams, xy, w, X):
@@ -214,7 +111,7 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
         aff = [type(c)(sgn * c.A, c.b, c.name, c.size) for c in affine]
         for k in FOCAL_FACTORS:
             starts.append(("weak-perspective factorization", mirror, k,
-                           _start(aff, tracks, sgn * X, k, focal_range), sgn * X[small]))
+                           affine_start(aff, tracks, sgn * X, k, focal_range), sgn * X[small]))
     if robust_affine:
         # the recovery did not reject gross errors: a robust factorization of the subset alone
         sub = MeasurementMatrix(np.concatenate([xy[..., 0], xy[..., 1]]), np.arange(xy.shape[1]),
@@ -230,7 +127,7 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
                 aff = affine_from_measurement_rows(sgn * M, t, tracks.camera_names, sizes)
                 for k in FOCAL_FACTORS[:3]:
                     starts.append(("robust weak-perspective factorization", None, k,
-                                   _start(aff, tracks, sgn * Xr, k, focal_range), sgn * Xr[small]))
+                                   affine_start(aff, tracks, sgn * Xr, k, focal_range), sgn * Xr[small]))
     for pair in _pairs(w[:, small]):
         for k in TWO_VIEW_FACTORS:
             two = two_view_start(tracks, xy[:, small], w[:, small], pair, k, focal_range)
@@ -367,7 +264,7 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     xy = np.stack([mm.W[:F], mm.W[F:]], axis=-1)
     w = mm.weights
     X_rec = recovery.motion.points[mm.frame, mm.point]
-    res = _affine_residual(recovery.cameras, xy, w, X_rec) if robust else None
+    res = affine_residual(recovery.cameras, xy, w, X_rec) if robust else None
     sub = select_columns(w > 0, X_rec, budget=budget, residual=res)
     if sub.size < 10:
         raise FactorcapError(f"only {sub.size} points were recovered by the factorization; at least 10 "
