@@ -14,7 +14,8 @@ from itertools import combinations
 
 import numpy as np
 
-from .triangulate import _solve, _stack, outlier_thresholds, reprojection_errors, undistort_pixels
+from .dlt import _solve, _stack, reprojection_errors, undistort_pixels
+from .solve import outlier_thresholds
 
 __all__ = ["temporal_repair"]
 
