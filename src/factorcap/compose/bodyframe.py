@@ -24,7 +24,7 @@ Arrays are ``(n_frames, n_points, 3)`` in the motions' units; velocities are per
 from __future__ import annotations
 
 import numpy as np
-from .align import batch_rigid
+from .rigid import batch_rigid
 from .bridges import point_bridge, pose_curve, rigid_segment_bridge
 
 __all__ = ["root_cluster", "body_bridge"]

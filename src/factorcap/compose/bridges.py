@@ -27,7 +27,7 @@ import numpy as np
 from scipy.cluster.hierarchy import fcluster, linkage
 from scipy.spatial.transform import Rotation
 
-from .align import batch_rigid, rigid_pairs
+from .rigid import batch_rigid, rigid_pairs
 
 __all__ = ["end_derivatives", "hermite_curve", "rigid_clusters", "rigid_segment_bridge", "point_bridge",
            "pose_curve", "unwrap_rotvec", "keep_pair_lengths"]

@@ -18,7 +18,8 @@ import numpy as np
 from ..errors import DegenerateError, FactorcapError
 from ..markersets import handedness_score
 from ..motion import Motion
-from .align import align_boundary, rigid_pairs, scale_from_pairs
+from .align import align_boundary
+from .rigid import rigid_pairs, scale_from_pairs
 from .labels import map_labels
 from .paper import paper_from_params
 from .points import transfer_point

@@ -32,7 +32,7 @@ from scipy.interpolate import CubicSpline
 
 from ..errors import FactorcapError
 from ..motion import Motion
-from .align import batch_rigid
+from .rigid import batch_rigid
 
 __all__ = ["Gap", "FillReport", "find_gaps", "fill_gaps", "METHODS"]
 

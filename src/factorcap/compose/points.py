@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import DegenerateError, FactorcapError
-from .align import batch_rigid
+from .rigid import batch_rigid
 
 __all__ = ["PointTransfer", "transfer_point", "rank_neighbours"]
 

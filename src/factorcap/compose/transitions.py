@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import FactorcapError
-from .align import batch_rigid
+from .rigid import batch_rigid
 from .bridges import keep_pair_lengths, point_bridge, rigid_clusters, rigid_segment_bridge
 
 __all__ = ["linear_bridge", "hermite_bridge", "quintic_bridge", "auto_bridge", "blend_weights", "crossfade",
