@@ -43,7 +43,7 @@ def _label_map(path):
               help="Output motion (.c3d .trc .csv); a .provenance.json side file is written beside it.")
 @click.option("--transition", type=click.Choice(["auto", "quintic", "hermite", "linear", "crossfade", "none"]),
               default="auto", show_default=True,
-              help="How consecutive motions are joined (auto: the bridge that best rebuilds held-out frames).")
+              help="How consecutive motions are joined (auto: the blend of bridges that best rebuilds held-out frames).")
 @click.option("--length", default=None, help="Transition frames, or 'auto' (default 0.1 s).")
 @click.option("--map", "mapping", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Label mapping file (.toml .json .csv: old -> new).")

@@ -238,8 +238,8 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
     transition : {"auto", "quintic", "hermite", "linear", "crossfade", "none"} or list of them
         Per seam (one value for all, or ``len(motions) - 1`` values). "linear" is the paper's linear
         interpolation; "hermite" / "quintic" match velocities / accelerations and move rigid body
-        segments rigidly; "auto" picks, per seam, the bridge that best rebuilds frames held out of
-        the two motions (:func:`factorcap.compose.transitions.auto_bridge`); "crossfade" blends over
+        segments rigidly; "auto" blends, per seam, the bridges with the weights that best rebuild
+        frames held out of the two motions (:func:`factorcap.compose.transitions.auto_bridge`); "crossfade" blends over
         an overlap of ``length`` frames.
     length : int or list of int, optional
         Transition frames per seam. Default: automatic, from 0.1 s lengthened (up to 1 s) until no
