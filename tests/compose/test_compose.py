@@ -106,8 +106,8 @@ def test_cli_connect_compose_and_outputs(cmu, tmp_path, capsys):
     lib = tmp_path / "lib"
     assert main(["library", "add", str(a), "--name", "first", "--frames", "0:200", "--library", str(lib)]) == 0
     plan = tmp_path / "plan.toml"
-    plan.write_text(f'[[primitive]]\nname = "first"\nlength = 10\n[[primitive]]\nfile = "b.c3d"\n'
-                    f'frames = "0:100"\nturn = 45\nrepeat = 2\nlength = 12\n')
+    plan.write_text('[[primitive]]\nname = "first"\nlength = 10\n[[primitive]]\nfile = "b.c3d"\n'
+                    'frames = "0:100"\nturn = 45\nrepeat = 2\nlength = 12\n')
     assert main(["compose", str(plan), "-o", str(tmp_path / "c.c3d"), "--library", str(lib)]) == 0
     assert read_motion(tmp_path / "c.c3d").n_frames == 200 + 10 + 100 + 12 + 100
     plan.write_text('[[primitive]]\nname = "nope"\n')
@@ -143,3 +143,21 @@ def test_composed_csv_reads_back_exactly_with_its_record(tmp_path):
     assert back.rate == c.motion.rate and back.labels == c.motion.labels
     assert back.metadata["columns"]["segment"] == c.frame_labels
     assert back.metadata["columns"]["source_frame"] == [str(int(v)) for v in c.source_frame]
+
+
+def test_provenance_is_strict_json_even_with_non_finite_values(tmp_path):
+    """JSON has no NaN or Infinity (the browser's JSON.parse refuses them): they are written as null."""
+    from factorcap.compose.compose import ComposedMotion
+
+    m = Motion(np.zeros((3, 2, 3)), ["a", "b"], 100.0, "m", "+Y")
+    seg = [{"kind": "primitive", "name": "p", "holdout_rms": float("nan"),
+            "scores": {"shrink": np.inf, "w": np.float32(0.5)}}]
+    c = ComposedMotion(m, np.zeros(3, int), np.arange(3), seg)
+    _, side = write_composed(c, tmp_path / "out.csv")
+
+    def refuse(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+
+    data = json.loads(side.read_text(), parse_constant=refuse)
+    assert data["segments"][0]["holdout_rms"] is None
+    assert data["segments"][0]["scores"] == {"shrink": None, "w": 0.5}

@@ -147,7 +147,7 @@ def test_auto_bridge_reports_its_choice(hdm):
     br, chosen, scores = auto_bridge(P[:200], P[230:400], 30)
     assert br.shape == (30, P.shape[1], 3) and chosen == "blend"
     w = scores.pop("weights")
-    assert scores.pop("shrink") in (0.01, 0.1, 1.0, 10.0, np.inf)
+    assert scores.pop("shrink") in (0.01, 0.1, 1.0, 10.0, None)
     assert set(w) | {"blend"} == set(scores) and np.isclose(sum(w.values()), 1.0)
     # the blend, scored on the test window its weights were not fitted on, beats the paper's line
     A, B = P[:200], P[230:400]
@@ -190,4 +190,4 @@ def test_auto_bridge_no_jerkier_than_the_motion(hdm):
         A, B = P[k - 120:k], P[k + 60:k + 180]
         br, _, scores = auto_bridge(A, B, 60)
         j = jerk(np.concatenate([A[-3:], br, B[:3]]))
-        assert j <= 1.05 * max(jerk(A), jerk(B)) or scores["shrink"] == np.inf
+        assert j <= 1.05 * max(jerk(A), jerk(B)) or scores["shrink"] is None

@@ -81,12 +81,30 @@ class ComposedMotion:
         filled = [] if self.filled is None else [
             {"label": self.motion.labels[p], "n_samples": int(self.filled[:, p].sum())}
             for p in np.flatnonzero(self.filled.any(0))]
-        return {"n_frames": self.motion.n_frames, "rate": self.motion.rate, "units": self.motion.units,
-                "labels": list(self.motion.labels), "segments": self.segments, "filled": filled,
-                "frames": {"segment": self.segment.tolist(), "source_frame": self.source_frame.tolist()}}
+        return _json_safe({"n_frames": self.motion.n_frames, "rate": self.motion.rate,
+                           "units": self.motion.units, "labels": list(self.motion.labels),
+                           "segments": self.segments, "filled": filled,
+                           "frames": {"segment": self.segment.tolist(),
+                                      "source_frame": self.source_frame.tolist()}})
 
     def provenance_json(self) -> str:
         return json.dumps(self.provenance(), indent=1)
+
+
+def _json_safe(obj):
+    """``obj`` with numpy scalars and arrays as Python values and non-finite floats as None (JSON
+    has no NaN or Infinity; a strict reader, such as the browser's ``JSON.parse``, refuses them)."""
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _json_safe(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, (np.integer, np.bool_)):
+        return obj.item()
+    return obj
 
 
 def resample(motion: Motion, rate: float) -> Motion:

@@ -42,5 +42,5 @@ def write_composed(composed: ComposedMotion, path) -> tuple[Path, Path]:
         write_motion(m, path)
     side = provenance_path(path)
     with atomic_text(side) as fh:
-        json.dump(composed.provenance(), fh, indent=1)
+        json.dump(composed.provenance(), fh, indent=1, allow_nan=False)
     return path, side

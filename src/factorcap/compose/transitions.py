@@ -198,7 +198,8 @@ def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120) -> t
     scores : dict
         Mean held-out error per candidate and of the blend (motion units; the blend's is
         cross-fitted: each test window scored with weights fitted on the others),
-        ``"weights"``: the blend's weight per candidate, and ``"shrink"``: the ridge strength used.
+        ``"weights"``: the blend's weight per candidate, and ``"shrink"``: the ridge strength used
+        (None when the weights fell back to equal ones).
         Empty when not tested.
     """
     a, b = _check(first, second, "auto_bridge")
@@ -241,7 +242,7 @@ def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120) -> t
     ok = [i for i, j in enumerate(jerk) if j <= own]
     pick = ok[0] if ok else int(np.argmin(jerk))
     scores["weights"] = {name: float(x) for (name, *_), x in zip(_AUTO, W[pick])}
-    scores["shrink"] = float(shrinks[pick])
+    scores["shrink"] = float(shrinks[pick]) if np.isfinite(shrinks[pick]) else None  # None: equal weights
     out = keep_pair_lengths(a, b, options[pick], clusters=clusters)
     return out, "blend", scores
 
