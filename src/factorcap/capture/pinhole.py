@@ -136,6 +136,8 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
     ba = dict(loss="cauchy" if robust else loss, f_scale=5.0, **options)
     trials = []
     for name, mirror, k, cams0, X0 in starts:
+        if not np.isfinite(X0).all(axis=1).any():
+            continue  # a degenerate start (no point triangulated): nothing to adjust
         X0 = np.where(np.isfinite(X0), X0, np.nanmean(X0, axis=0))
         cams, Xs, cost = bundle_adjust(cams0, xy[:, small], w[:, small], X0, max_iterations=6, **ba)
         trials.append({"start": name, "mirror": mirror, "focal_factor": k, "cost": cost, "cams": cams,
