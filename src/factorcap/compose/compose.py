@@ -10,7 +10,6 @@ a Hermite bridge, or a cross-fade). Every output frame records where it came fro
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,9 +19,9 @@ from ..markersets import handedness_score
 from ..motion import Motion
 from .align import align_boundary
 from .rigid import rigid_pairs, scale_from_pairs
-from .labels import map_labels
+from .labels import expand_to_labels, union_labels
 from .paper import paper_from_params
-from .points import transfer_point
+from .points import fill_missing_points
 from .transitions import (BRIDGES, TRANSITIONS, auto_bridge, best_transition, crossfade, hermite_bridge,
                           linear_bridge, quintic_bridge)
 
@@ -143,37 +142,6 @@ def _place(points, up, placement):
     return (points - c) @ R.T + c + mv
 
 
-def _union_labels(motions, label_map, min_common):
-    """Canonical labels of every motion, the union in order of first appearance, output names."""
-    mapped = [map_labels(m, label_map) for m in motions]
-    union, own = [], {}
-    for m, orig in zip(mapped, motions):
-        for c, o in zip(m.labels, orig.labels):
-            # unlabelled points (C3D "*0", "*1" ...) are not the same landmark across takes
-            if c not in own and not re.match(r"^\*\d+$", c):
-                own[c] = o
-                union.append(c)
-    for k in range(1, len(mapped)):
-        shared = [x for x in mapped[k - 1].labels if x in set(mapped[k].labels) and x in own]
-        if len(shared) < min_common:
-            a = ", ".join(mapped[k - 1].labels[:6])
-            b = ", ".join(mapped[k].labels[:6])
-            raise FactorcapError(
-                f"the motions share {len(shared)} labels (need {min_common}); e.g. [{a}] vs [{b}]; "
-                "give a label mapping file (--map) that renames them to common names")
-    return mapped, union, [own[c] for c in union]
-
-
-def _expand(m: Motion, union) -> tuple[np.ndarray, np.ndarray]:
-    """Points of ``m`` in the ``union`` columns (NaN where it lacks a label) and the presence mask."""
-    col = {x: i for i, x in enumerate(m.labels)}
-    has = np.array([x in col for x in union])
-    X = np.full((m.n_frames, len(union), 3), np.nan)
-    idx = [col[x] for x in union if x in col]
-    X[:, has] = m.points[:, idx]
-    return X, has
-
-
 def _near_seam(X, at_end, n=600):
     return X[-n:] if at_end else X[:n]
 
@@ -207,32 +175,6 @@ def _seam_stats(fixed, moving, shared, fixed_info):
     if ha is None or hb is None or min(abs(ha), abs(hb)) <= 0.2:
         return scale, None
     return scale, bool((-ha if fixed_info["mirrored"] else ha) * hb < 0)
-
-
-def _fill_missing_points(prims, has, names, union, own):
-    """Fill, in each aligned primitive, the points it lacks from the nearest primitive that has them.
-
-    Returns per primitive the list of fill records and the (n_points,) mask of filled columns.
-    """
-    records = [[] for _ in prims]
-    for i, X in enumerate(prims):
-        for u in np.flatnonzero(~has[i]):
-            srcs = sorted((j for j in range(len(prims)) if has[j][u]), key=lambda j: (abs(j - i), j))
-            entry = {"label": own[u], "from": None, "model": "unfilled"}
-            for j in srcs:
-                cand = np.flatnonzero(has[i] & has[j])
-                try:
-                    vals, info = transfer_point(prims[j], X, int(u), cand)
-                except DegenerateError as e:
-                    entry["reason"] = str(e)
-                    continue
-                X[:, u] = vals
-                entry = {"label": own[u], "from": names[j], "model": info["model"],
-                         "neighbours": [own[k] for k in info["neighbours"]],
-                         "holdout_rms": info["holdout_rms"], "n_frames": int(np.isfinite(vals[:, 0]).sum())}
-                break
-            records[i].append(entry)
-    return records
 
 
 def connect(motions, transition: str = "auto", length=None, *, names=None, placements=None,
@@ -311,7 +253,7 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
                     "resample it first or allow resampling (--resample)")
             m = resample(m, rate)
         fixed.append(m)
-    mapped, union, own = _union_labels(fixed, label_map, 3)
+    mapped, union, own = union_labels(fixed, label_map, 3)
     first = mapped[0]
     up_axis, units = first.up_axis, first.units
     X, has = [], []
@@ -320,7 +262,7 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
             m = m.to_up_axis(up_axis)
         if units not in ("unknown",) and m.units not in ("unknown", units):
             m = m.to_units(units)
-        x, h = _expand(m, union)
+        x, h = expand_to_labels(m, union)
         X.append(x)
         has.append(h)
     up = first.up_vector
@@ -384,7 +326,7 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
     fill_rec = [[] for _ in Y]
     if any((~h).any() for h in has):
         if fill_points:
-            fill_rec = _fill_missing_points(Y, has, names, union, own)
+            fill_rec = fill_missing_points(Y, has, names, own)
         else:
             fill_rec = [[{"label": own[u], "from": None, "model": "unfilled", "reason": "fill_points=False"}
                          for u in np.flatnonzero(~h)] for h in has]

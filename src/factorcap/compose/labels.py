@@ -5,6 +5,8 @@ A label is mapped to a canonical name in three steps: a user mapping (file or di
 subject prefix is stripped (``Male:LFHD`` -> ``LFHD``, :func:`factorcap.markersets.strip_prefix`);
 else an alias table of common sets renames it (Plug-in Gait ``LASI`` and the CMU/HDM05 ``LFWT`` are the
 same landmark; OpenPose ``LShoulder`` is ``LSHO`` ...). Matching is case-insensitive.
+:func:`union_labels` gives the label set of a composition and :func:`expand_to_labels` puts a
+motion's points in its columns.
 """
 
 from __future__ import annotations
@@ -13,12 +15,15 @@ import csv
 import re
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import FactorcapError, InputError
 from ..io._common import check_input, read_settings, read_text
 from ..markersets import strip_prefix
 from ..motion import Motion
 
-__all__ = ["ALIASES", "BVH_TO_OPENCAP", "canonical_label", "read_label_mapping", "map_labels", "common_labels"]
+__all__ = ["ALIASES", "BVH_TO_OPENCAP", "canonical_label", "read_label_mapping", "map_labels", "common_labels",
+           "union_labels", "expand_to_labels"]
 
 # alias -> canonical (canonical names follow the CMU/HDM05 41-marker set where it has the landmark)
 ALIASES = {
@@ -123,3 +128,34 @@ def common_labels(motions, mapping: dict | None = None, min_common: int = 3) -> 
             f"the motions share {len(order)} labels (need {min_common}); e.g. [{a}] vs [{b}]; "
             "give a label mapping file (--map) that renames them to common names")
     return [m.select(order) for m in mapped]
+
+
+def union_labels(motions, label_map, min_common):
+    """Canonical labels of every motion, the union in order of first appearance, output names."""
+    mapped = [map_labels(m, label_map) for m in motions]
+    union, own = [], {}
+    for m, orig in zip(mapped, motions):
+        for c, o in zip(m.labels, orig.labels):
+            # unlabelled points (C3D "*0", "*1" ...) are not the same landmark across takes
+            if c not in own and not re.match(r"^\*\d+$", c):
+                own[c] = o
+                union.append(c)
+    for k in range(1, len(mapped)):
+        shared = [x for x in mapped[k - 1].labels if x in set(mapped[k].labels) and x in own]
+        if len(shared) < min_common:
+            a = ", ".join(mapped[k - 1].labels[:6])
+            b = ", ".join(mapped[k].labels[:6])
+            raise FactorcapError(
+                f"the motions share {len(shared)} labels (need {min_common}); e.g. [{a}] vs [{b}]; "
+                "give a label mapping file (--map) that renames them to common names")
+    return mapped, union, [own[c] for c in union]
+
+
+def expand_to_labels(m: Motion, union) -> tuple[np.ndarray, np.ndarray]:
+    """Points of ``m`` in the ``union`` columns (NaN where it lacks a label) and the presence mask."""
+    col = {x: i for i, x in enumerate(m.labels)}
+    has = np.array([x in col for x in union])
+    X = np.full((m.n_frames, len(union), 3), np.nan)
+    idx = [col[x] for x in union if x in col]
+    X[:, has] = m.points[:, idx]
+    return X, has

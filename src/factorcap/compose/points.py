@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import DegenerateError, FactorcapError
 from .rigid import batch_rigid
 
-__all__ = ["PointTransfer", "transfer_point", "rank_neighbours"]
+__all__ = ["PointTransfer", "transfer_point", "rank_neighbours", "fill_missing_points"]
 
 
 def rank_neighbours(source, point: int, candidates, n_neighbours: int = 5, pool: int = 8,
@@ -191,3 +191,45 @@ def transfer_point(source, target, point: int, candidates, n_neighbours: int = 5
     tr = PointTransfer(source[:, nb], source[:, point])
     return tr.apply(target[:, nb]), {"neighbours": nb.tolist(), "model": tr.model,
                                      "holdout_rms": tr.holdout_rms, "n_train": tr.n_train}
+
+
+def fill_missing_points(prims, has, names, own):
+    """Fill, in each aligned primitive, the points it lacks from the nearest primitive that has them.
+
+    Parameters
+    ----------
+    prims : list of ndarray, shape (n_frames_i, n_points, 3)
+        The primitives in one frame and scale, in the columns of one label set (filled in place).
+    has : list of ndarray of bool, shape (n_points,)
+        Which columns each primitive measured.
+    names : list of str
+        Primitive names (for the records).
+    own : list of str
+        Output label of each column.
+
+    Returns
+    -------
+    list of list of dict
+        Per primitive, one record per column it lacked: ``label``, ``from`` (the teaching
+        primitive), ``model``, ``neighbours``, ``holdout_rms``, ``n_frames``; or ``model =
+        "unfilled"`` with a ``reason``.
+    """
+    records = [[] for _ in prims]
+    for i, X in enumerate(prims):
+        for u in np.flatnonzero(~has[i]):
+            srcs = sorted((j for j in range(len(prims)) if has[j][u]), key=lambda j: (abs(j - i), j))
+            entry = {"label": own[u], "from": None, "model": "unfilled"}
+            for j in srcs:
+                cand = np.flatnonzero(has[i] & has[j])
+                try:
+                    vals, info = transfer_point(prims[j], X, int(u), cand)
+                except DegenerateError as e:
+                    entry["reason"] = str(e)
+                    continue
+                X[:, u] = vals
+                entry = {"label": own[u], "from": names[j], "model": info["model"],
+                         "neighbours": [own[k] for k in info["neighbours"]],
+                         "holdout_rms": info["holdout_rms"], "n_frames": int(np.isfinite(vals[:, 0]).sum())}
+                break
+            records[i].append(entry)
+    return records
