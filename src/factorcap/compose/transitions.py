@@ -94,23 +94,18 @@ def quintic_bridge(first, second, n: int, window: int = 4, order: int = 2,
     return _bridge(first, second, n, window, order, True, keep_lengths, "quintic_bridge")
 
 
-def _bridge(first, second, n, window, order, quintic, keep_lengths, name, clusters=None, pairs=True,
-            settings=None, weights=None):
-    """One bridge; ``settings`` (list of (window, order, quintic)) averages several curves, with
-    ``weights`` (summing to 1; default equal)."""
+def _bridge(first, second, n, window, order, quintic, keep_lengths, name, clusters=None):
+    """One Hermite (``quintic`` False) or quintic bridge; rigid clusters moved rigidly and the most
+    rigid pairs held to their lengths when ``keep_lengths``."""
     a, b = _check(first, second, name)
     if n < 0:
         raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
-    settings = [(window, order, quintic)] if settings is None else list(settings)
-    weights = np.full(len(settings), 1.0 / len(settings)) if weights is None else np.asarray(weights, float)
-    out = np.tensordot(weights, np.array([point_bridge(a, b, n, w, o, q) for w, o, q in settings]), 1)
-    if keep_lengths and n > 0:
-        if clusters is None:
-            clusters = rigid_clusters(np.concatenate([a[-120:], b[:120]]))
-        out = rigid_segment_bridge(a, b, out, clusters=clusters, settings=settings, weights=weights)
-        if pairs:
-            out = keep_pair_lengths(a, b, out, clusters=clusters)
-    return out
+    if not keep_lengths or n == 0:
+        return point_bridge(a, b, n, window, order, quintic)
+    if clusters is None:
+        clusters = rigid_clusters(np.concatenate([a[-120:], b[:120]]))
+    out = _rows(a, b, n, [(window, order, quintic)], clusters, np.ones((1, 1)))[0]
+    return keep_pair_lengths(a, b, out, clusters=clusters)
 
 
 # candidates of the automatic bridge: (name, window, order, quintic). Measured on the real
