@@ -222,8 +222,10 @@ def test_extra_tracks_join_the_pinhole_calibration(tmp_path, capsys):
                          tmp_path / "later.csv")
     report = tmp_path / "r.json"
     out = tmp_path / "r.trc"
+    w, h = (str(int(v)) for v in sc.tracks.image_sizes[0])  # --image-size applies to both recordings
     assert main(["recover", str(main_file), "-o", str(out), "--camera-model", "pinhole", "--quiet",
-                 "--extra-tracks", str(later), "--rejection", "subsets", "--report", str(report)]) == 0
+                 "--extra-tracks", str(later), "--rejection", "subsets", "--image-size", w, h,
+                 "--report", str(report)]) == 0
     rep = json.loads(report.read_text())
     assert rep["pinhole"]["extra_bundle_columns"] > 1000 and rep["pinhole"]["rejection"] == "subsets"
     for f, cam in zip(rep["pinhole"]["focal_px"], sc.rig):

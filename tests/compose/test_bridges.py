@@ -50,14 +50,19 @@ def test_body_bridge_without_a_root_falls_back_to_the_point_bridge():
     assert out.shape == (40, 8, 3)
 
 
+def _random_poses(seed, k, bodies):
+    """Poses of ``bodies`` rigid bodies over ``k`` frames at each end: Ra, ta, Rb, tb."""
+    rng = np.random.default_rng(seed)
+    Ra = Rotation.random(k * bodies, random_state=seed).as_matrix().reshape(k, bodies, 3, 3)
+    Rb = Rotation.random(k * bodies, random_state=seed + 1).as_matrix().reshape(k, bodies, 3, 3)
+    ta, tb = rng.normal(size=(k, bodies, 3)), rng.normal(size=(k, bodies, 3))
+    return Ra, ta, Rb, tb
+
+
 @settings(max_examples=20, deadline=None)
 @given(st.integers(0, 10_000), st.integers(1, 30))
 def test_pose_curve_batched_equals_one_body_at_a_time(seed, n):
-    rng = np.random.default_rng(seed)
-    k = 4
-    Ra = Rotation.random(k * 3, random_state=seed).as_matrix().reshape(k, 3, 3, 3)
-    Rb = Rotation.random(k * 3, random_state=seed + 1).as_matrix().reshape(k, 3, 3, 3)
-    ta, tb = rng.normal(size=(k, 3, 3)), rng.normal(size=(k, 3, 3))
+    Ra, ta, Rb, tb = _random_poses(seed, 4, 3)
     R, t = pose_curve(Ra, ta, Rb, tb, n)
     assert R.shape == (n, 3, 3, 3) and t.shape == (n, 3, 3)
     for c in range(3):
@@ -69,11 +74,7 @@ def test_pose_curve_batched_equals_one_body_at_a_time(seed, n):
 @settings(max_examples=10, deadline=None)
 @given(st.integers(0, 10_000), st.integers(1, 30))
 def test_pose_curve_several_settings_equal_one_at_a_time(seed, n):
-    rng = np.random.default_rng(seed)
-    k = 8
-    Ra = Rotation.random(k * 2, random_state=seed).as_matrix().reshape(k, 2, 3, 3)
-    Rb = Rotation.random(k * 2, random_state=seed + 1).as_matrix().reshape(k, 2, 3, 3)
-    ta, tb = rng.normal(size=(k, 2, 3)), rng.normal(size=(k, 2, 3))
+    Ra, ta, Rb, tb = _random_poses(seed, 8, 2)
     settings = [(4, 2, True), (8, 3, True), (2, 1, False)]
     R, t = pose_curve(Ra, ta, Rb, tb, n, settings=settings)
     assert R.shape == (3, n, 2, 3, 3) and t.shape == (3, n, 2, 3)

@@ -167,9 +167,8 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
     if image_size:
         from dataclasses import replace
 
-        tr = replace(tr, image_sizes=[tuple(image_size)] * tr.n_cameras)
-        if extra is not None:
-            extra = replace(extra, image_sizes=[tuple(image_size)] * extra.n_cameras)
+        tr, extra = (None if t is None else replace(t, image_sizes=[tuple(image_size)] * t.n_cameras)
+                     for t in (tr, extra))
     up = up_axis or FORMAT_UP[output.suffix.lower()]
     triangulation = dict(POSE2SIM) if pose2sim else {}
     if rejection and calibration is not None:
