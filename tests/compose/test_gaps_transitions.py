@@ -186,8 +186,11 @@ def test_auto_bridge_no_jerkier_than_the_motion(hdm):
 
     P = hdm.points
     jerk = lambda X: np.nanmax(np.linalg.norm(np.diff(X, 3, axis=0), axis=-1))
+    kept = 0
     for k in range(400, 2400, 400):
         A, B = P[k - 120:k], P[k + 60:k + 180]
         br, _, scores = auto_bridge(A, B, 60)
         j = jerk(np.concatenate([A[-3:], br, B[:3]]))
         assert j <= 1.05 * max(jerk(A), jerk(B)) or scores["shrink"] is None
+        kept += scores["shrink"] is not None
+    assert kept >= 3  # the guard does not simply fall back to equal weights everywhere
