@@ -149,14 +149,15 @@ def main():
             worst[case] = max(worst[case], ratio)
             ratios[case].append(ratio)
             seconds.append(r["seconds"])
-            flag = "M" if r["mirrored"] else ("*" if r["start"].startswith("two") else " ")
+            flag = "M" if r["mirrored"] else {"two": "*", "pro": "p"}.get(r["start"][:3], " ")
             cells.append(f"{1000 * r['self']:6.1f}/{1000 * r['true']:4.1f} {ratio:4.2f}{flag}")
         row = f"{Path(rel).stem[:30]:30s} {m.n_frames:5d} {m.rate:5.1f} {m.n_points:3d} | "
         print(row + " | ".join(cells), flush=True)
     print(f"{'worst ratio':46s} | " + " | ".join(f"{worst[c]:17.2f}" for c in args.cases))
     print(f"{'median ratio':46s} | " + " | ".join(f"{np.median(ratios[c]):17.2f}" for c in args.cases))
     print(f"self-calibration time per run: median {np.median(seconds):.2f} s, max {max(seconds):.2f} s")
-    print("true = DLT with the TRUE cameras on the clean observations; M = mirrored; * = two-view start")
+    print("true = DLT with the TRUE cameras on the clean observations; M = mirrored; * = two-view start, "
+          "p = projective factorization start (else the weak-perspective factorization)")
     if not args.no_multicam:
         multicam_rows()
 

@@ -5,9 +5,13 @@ The factorization (paper section 2) is exact only for distant cameras. Here its 
 
 1. **Start.** Pinhole cameras from the affine ones at several focal multiples
    (:func:`factorcap.capture.affine_start.affine_start`: a focal length fixes the depth of the
-   centroid, ``Z_f = focal / s_f``), and two-view starts from the essential matrix of the
-   best-covered camera pairs (:func:`factorcap.capture.starts.two_view_start`); each gets a short
-   robust bundle adjustment on a small subset and the best few are continued.
+   centroid, ``Z_f = focal / s_f``), two-view starts from the essential matrix of the
+   best-covered camera pairs (:func:`factorcap.capture.starts.two_view_start`), and the
+   Sturm-Triggs projective factorization with a linear self-calibration
+   (:func:`factorcap.capture.projective.projective_start`); each gets a short robust bundle
+   adjustment on a small subset and the best few are continued (``benchmarks/pinhole_starts.py``
+   measures every start before adjustment: the affine one suffices for a subject in place, a
+   subject crossing the rig needs a perspective one).
 2. **Bundle adjustment** on a well-spread subset of columns (a few thousand at most,
    :func:`factorcap.capture.columns.select_columns`): per camera a rotation vector, a position and a
    focal length (optionally shared), optionally the principal point and radial distortion k1, k2;
@@ -42,6 +46,7 @@ from .cameras import affine_from_measurement_rows
 from .measurement import MeasurementMatrix, measurement_matrix
 from .recover import factorize
 from .orient import camera_up, world_frame
+from .projective import projective_start
 from .recover import Recovery
 from .report import build_report
 from .starts import nominal_focal, two_view_start
@@ -91,9 +96,10 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
                       robust_affine=False, residual=None, extra=None, budget=2000):
     """Screen many starts on a small subset, refine the best, then the full subset BA. A dict.
 
-    Starts: the metric affine cameras (both mirrors when undecided) at several focal lengths, and
+    Starts: the metric affine cameras (both mirrors when undecided) at several focal lengths,
     two-view starts (:func:`factorcap.capture.starts.two_view_start`) from every well-covered
-    camera pair at two focal lengths. Each gets a short robust (Cauchy) bundle adjustment on a
+    camera pair at two focal lengths, and the projective factorization of the columns every
+    camera saw (:func:`factorcap.capture.projective.projective_start`). Each gets a short robust (Cauchy) bundle adjustment on a
     small subset of columns; the three cheapest are continued, and the best one is refined on the
     full subset with the robust loss scaled by the residuals. ``extra`` (xy (F, N, 2), weights
     (F, N)): columns of other recordings by the same cameras, triangulated with the best
@@ -128,6 +134,10 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
                 for k in FOCAL_FACTORS[:3]:
                     starts.append(("robust weak-perspective factorization", None, k,
                                    affine_start(aff, tracks, sgn * Xr, k, focal_range), sgn * Xr[small]))
+    proj = projective_start(tracks, xy[:, small], w[:, small], focal_range)
+    if proj is not None:
+        k = float(np.median([c.K[0, 0] / nominal_focal(tracks, f) for f, c in enumerate(proj[0])]))
+        starts.append(("projective factorization (Sturm-Triggs)", None, k, proj[0], proj[1]))
     for pair in _pairs(w[:, small]):
         for k in TWO_VIEW_FACTORS:
             two = two_view_start(tracks, xy[:, small], w[:, small], pair, k, focal_range)

@@ -1,0 +1,116 @@
+"""Which perspective start the pinhole self-calibration needs: every start's error before adjustment.
+
+Issue 5 asks to measure whether the weak-perspective start suffices where cameras are close to a
+subject that moves a lot, or an iterative perspective factorization is needed. For real motions
+seen by virtual pinhole rigs (1 px noise), this prints, for each start the self-calibration tries,
+the RMSE (mm, after similarity alignment) of the whole motion triangulated with the start's
+cameras BEFORE any bundle adjustment, the final self-calibrated RMSE and the start that won:
+
+- ``affine``: the metric weak-perspective factorization (paper Eq. 8) as pinhole cameras, best of
+  its focal multiples (:func:`factorcap.capture.affine_start.affine_start`);
+- ``two-view``: essential matrix of the best camera pair and resection of the others, best pair
+  and focal multiple (:func:`factorcap.capture.starts.two_view_start`);
+- ``projective``: Sturm-Triggs projective factorization with Pollefeys' linear self-calibration
+  (:func:`factorcap.capture.projective.projective_start`).
+
+Run: ``python benchmarks/pinhole_starts.py [--max-frames 300]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from real_motions import MOTION_FILES, load  # noqa: E402
+
+from factorcap.capture import recover  # noqa: E402
+from factorcap.capture.affine_start import affine_start  # noqa: E402
+from factorcap.capture.columns import select_columns  # noqa: E402
+from factorcap.capture.measurement import measurement_matrix  # noqa: E402
+from factorcap.capture.pinhole import (FOCAL_FACTORS, FOCAL_LIMITS, TWO_VIEW_FACTORS, _pairs,  # noqa: E402
+                                       self_calibrate)
+from factorcap.capture.projective import projective_start  # noqa: E402
+from factorcap.capture.starts import nominal_focal, two_view_start  # noqa: E402
+from factorcap.capture.triangulate import triangulate_columns  # noqa: E402
+from factorcap.evaluate import aligned_error  # noqa: E402
+from factorcap.synth import make_scene  # noqa: E402
+
+CASES = {"3c 3-6m": dict(n_cameras=3), "4c 3-6m": dict(n_cameras=4),
+         "4c 2.5m": dict(n_cameras=4, distance=(2.5, 2.5)), "3c 2m": dict(n_cameras=3, distance=(2.0, 2.0))}
+
+
+def start_errors(motion, case, seed):
+    """RMSE (m) of the best start of each kind before adjustment, the final RMSE, the winning start."""
+    opts = dict(CASES[case])
+    sc = make_scene(motion, opts.pop("n_cameras"), "perspective", noise_px=1.0, seed=seed, **opts)
+    tr = sc.tracks
+    rec = recover(tr)
+    mm = measurement_matrix(tr)
+    F = mm.n_cameras
+    xy = np.stack([mm.W[:F], mm.W[F:]], axis=-1)
+    w = mm.weights
+    X_rec = rec.motion.points[mm.frame, mm.point]
+    small = select_columns(w > 0, X_rec, budget=300, seed=1)
+    fr = np.array([[FOCAL_LIMITS[0] * nominal_focal(tr, f), FOCAL_LIMITS[1] * nominal_focal(tr, f)]
+                   for f in range(F)])
+
+    def err(cams):
+        X, _, _ = triangulate_columns(cams, xy, w, robust=False)
+        pts = np.full(rec.motion.points.shape, np.nan)
+        pts[mm.frame, mm.point] = X
+        return aligned_error(rec.motion.with_points(pts), sc.truth).rmse
+
+    kinds = {"affine": [], "two-view": [], "projective": []}
+    for sgn in (1.0, -1.0):
+        aff = [type(c)(sgn * c.A, c.b, c.name, c.size) for c in rec.cameras]
+        kinds["affine"] += [err(affine_start(aff, tr, sgn * X_rec, k, fr)) for k in FOCAL_FACTORS]
+    for pair in _pairs(w[:, small]):
+        for k in TWO_VIEW_FACTORS:
+            two = two_view_start(tr, xy[:, small], w[:, small], pair, k, fr)
+            if two is not None:
+                kinds["two-view"].append(err(two[0]))
+    proj = projective_start(tr, xy[:, small], w[:, small], fr)
+    if proj is not None:
+        kinds["projective"].append(err(proj[0]))
+    best = {k: (np.nanmin(v) if len(v) and np.isfinite(v).any() else np.nan) for k, v in kinds.items()}
+    cal = self_calibrate(tr, rec)
+    return best, aligned_error(cal.motion, sc.truth).rmse, cal.report["pinhole"]["start"]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--max-frames", type=int, default=300)
+    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--motions", nargs="*", default=None, help="substrings of motion file names")
+    args = ap.parse_args()
+    files = [f for f in MOTION_FILES if not args.motions or any(s in f for s in args.motions)]
+    print("RMSE (mm) before adjustment of the best start of each kind: affine / two-view / projective;"
+          " then the final self-calibrated RMSE and the start that won (a/t/p)")
+    print(f"{'motion':30s} | " + " | ".join(f"{c:>26s}" for c in CASES))
+    wins = {"a": 0, "t": 0, "p": 0}
+    worst = {k: {c: 0.0 for c in CASES} for k in ("affine", "two-view", "projective")}
+    for rel in files:
+        m = load(rel, args.max_frames)
+        cells = []
+        for case in CASES:
+            best, final, start = start_errors(m, case, args.seed)
+            tag = {"two": "t", "pro": "p"}.get(start[:3], "a")
+            wins[tag] += 1
+            for k, v in best.items():
+                worst[k][case] = max(worst[k][case], v if np.isfinite(v) else np.inf)
+            cells.append(" / ".join(f"{1000 * best[k]:5.0f}" for k in ("affine", "two-view", "projective"))
+                         + f" {1000 * final:4.1f}{tag}")
+        print(f"{Path(rel).stem[:30]:30s} | " + " | ".join(f"{c:>26s}" for c in cells), flush=True)
+    for k in worst:
+        print(f"worst {k:25s} | " + " | ".join(f"{1000 * worst[k][c]:26.0f}" for c in CASES))
+    print("starts that won: " + ", ".join(f"{n} {k}" for k, n in
+                                          zip(("affine", "two-view", "projective"), wins.values())))
+
+
+if __name__ == "__main__":
+    main()
