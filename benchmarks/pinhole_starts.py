@@ -74,7 +74,8 @@ def start_errors(motion, case, seed):
             two = two_view_start(tr, xy[:, small], w[:, small], pair, k, fr)
             if two is not None:
                 kinds["two-view"].append(err(two[0]))
-    proj = projective_start(tr, xy[:, small], w[:, small], fr)
+    sub = select_columns(w > 0, X_rec, budget=2000)
+    proj = projective_start(tr, xy[:, sub], w[:, sub], fr)
     if proj is not None:
         kinds["projective"].append(err(proj[0]))
     best = {k: (np.nanmin(v) if len(v) and np.isfinite(v).any() else np.nan) for k, v in kinds.items()}
@@ -93,7 +94,8 @@ def main():
           " then the final self-calibrated RMSE and the start that won (a/t/p)")
     print(f"{'motion':30s} | " + " | ".join(f"{c:>26s}" for c in CASES))
     wins = {"a": 0, "t": 0, "p": 0}
-    worst = {k: {c: 0.0 for c in CASES} for k in ("affine", "two-view", "projective")}
+    kinds = ("affine", "two-view", "projective")
+    seen = {k: {c: [] for c in CASES} for k in kinds}
     for rel in files:
         m = load(rel, args.max_frames)
         cells = []
@@ -102,12 +104,15 @@ def main():
             tag = {"two": "t", "pro": "p"}.get(start[:3], "a")
             wins[tag] += 1
             for k, v in best.items():
-                worst[k][case] = max(worst[k][case], v if np.isfinite(v) else np.inf)
+                seen[k][case].append(v if np.isfinite(v) else np.inf)
             cells.append(" / ".join(f"{1000 * best[k]:5.0f}" for k in ("affine", "two-view", "projective"))
                          + f" {1000 * final:4.1f}{tag}")
         print(f"{Path(rel).stem[:30]:30s} | " + " | ".join(f"{c:>26s}" for c in cells), flush=True)
-    for k in worst:
-        print(f"worst {k:25s} | " + " | ".join(f"{1000 * worst[k][c]:26.0f}" for c in CASES))
+    for what, fn in (("median", np.median), ("worst", np.max)):
+        for k in kinds:
+            print(f"{what + ' ' + k:30s} | " + " | ".join(f"{1000 * fn(seen[k][c]):26.0f}" for c in CASES))
+    print("above 50 mm before adjustment (of " + str(len(files)) + " motions): " + "; ".join(
+        f"{k} " + "/".join(str(int(np.sum(np.array(seen[k][c]) > 0.05))) for c in CASES) for k in kinds))
     print("starts that won: " + ", ".join(f"{n} {k}" for k, n in
                                           zip(("affine", "two-view", "projective"), wins.values())))
 

@@ -134,10 +134,12 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
                 for k in FOCAL_FACTORS[:3]:
                     starts.append(("robust weak-perspective factorization", None, k,
                                    affine_start(aff, tracks, sgn * Xr, k, focal_range), sgn * Xr[small]))
-    proj = projective_start(tracks, xy[:, small], w[:, small], focal_range)
+    # all the subset's columns (measured on a 10 m walk: 300 columns give a start up to 1 m off,
+    # a few thousand 0.15 m; the factorization costs one SVD of 3F rows)
+    proj = projective_start(tracks, xy, w, focal_range)
     if proj is not None:
         k = float(np.median([c.K[0, 0] / nominal_focal(tracks, f) for f, c in enumerate(proj[0])]))
-        starts.append(("projective factorization (Sturm-Triggs)", None, k, proj[0], proj[1]))
+        starts.append(("projective factorization (Sturm-Triggs)", None, k, proj[0], proj[1][small]))
     for pair in _pairs(w[:, small]):
         for k in TWO_VIEW_FACTORS:
             two = two_view_start(tracks, xy[:, small], w[:, small], pair, k, focal_range)
