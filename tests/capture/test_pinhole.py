@@ -106,6 +106,15 @@ def test_gross_outliers_rejected(rejection):
     rmse, _ = _aligned_rmse(cal.motion.points, sc.truth.points)
     assert rmse <= 1.3 * clean
     assert sum(cal.report["pinhole"]["rejected_per_camera"].values()) >= 0.8 * n
+    # the report says where: the listed rejections are the injected outliers
+    where = cal.report["rejected"]
+    assert where["listed"] == where["n"] == sum(where["per_frame"])
+    assert sum(p["n_rejected"] for p in cal.report["points"]) == where["n"]
+    injected = {(sc.tracks.camera_names[c], int(q // P), sc.tracks.point_labels[q % P])
+                for c, q in zip(cam, col)}
+    listed = {(c, t, lab) for c, t, lab, _ in where["items"]}
+    assert len(listed & injected) >= 0.8 * n
+    assert len(listed & injected) >= 0.9 * len(listed)
 
 
 def test_report_schema():

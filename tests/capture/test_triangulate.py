@@ -64,6 +64,11 @@ def test_gross_outliers_are_rejected(rng):
     assert report["observations"]["rejected_outliers"] >= 60
     per_cam = [c["n_rejected"] for c in report["cameras"]]
     assert per_cam == [int(np.sum(cam == f)) for f in range(4)] or sum(per_cam) >= 60
+    # where: every corrupted observation is listed, with its camera, frame and label
+    items = {(c, t, lab) for c, t, lab, _ in report["rejected"]["items"]}
+    want = {(sc.tracks.camera_names[c], int(q // P), sc.tracks.point_labels[q % P]) for c, q in zip(cam, bad)}
+    assert want <= items
+    assert sum(report["rejected"]["per_frame"]) == report["rejected"]["n"]
 
 
 def test_distortion_round_trip():
@@ -118,6 +123,13 @@ def test_real_recording_with_shipped_calibration():
     assert e.size > 0.95 * b[..., 0].size
     assert np.median(e) < 0.006
     assert report["observations"]["rejected_outliers"] > 0
+    # the confidence cut-off leaves a wrist 250 px off in cam_03 (frames 82-86), found and reported
+    cam_, frame, label, px = report["rejected"]["items"][0]
+    assert (cam_, label) == ("cam_03", "RWrist") and 80 <= frame <= 90 and px > 200
+    # without the cut-off the example of a gross detection error: a nose 550 px off
+    _, report = triangulate(tracks, cams)
+    cam_, frame, label, px = report["rejected"]["items"][0]
+    assert (cam_, label) == ("cam_01", "Nose") and px > 500
     # Pose2Sim's rule (camera subsets, mean error < 15 px, plain DLT) reproduces the reference TRC
     p2s, _ = triangulate(tracks, cams, confidence_threshold=0.3, threshold_px=15.0, steps=0,
                          rejection="subsets", temporal=False)

@@ -64,3 +64,14 @@ def test_missing_keys_are_tolerated():
     assert "<h2>Cameras" in page
     with pytest.raises(InputError, match="must be a JSON object"):
         verdict(["not", "a", "dict"])
+
+
+def test_worst_rejections_are_listed_on_the_page(sample_report):
+    rep = copy.deepcopy(sample_report)
+    rep["rejected"] = {"n": 2, "per_frame": [], "listed": 2,
+                       "items": [["cam1", 15, "<b>Nose", 651.7], ["cam2", 8, "LWrist", 120.2]]}
+    page = report_html(rep)
+    assert "The 2 worst rejected observations" in page
+    table = page[page.index("The 2 worst rejected observations"):]
+    assert table.index("<td>652</td>") < table.index("<td>120</td>") and "&lt;b&gt;Nose" in table
+    assert "The 0 worst" not in report_html(sample_report)

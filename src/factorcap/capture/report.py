@@ -6,8 +6,9 @@ Schema::
      "singular_values": [...],                      # of W~ (Eq. 4); a rank-3 gap is the model's check
      "cameras": [{"name", "axis": [3], "image_down": [3], "scale", "rank3_rms_px",
                   "reprojection_rms_px", "n_observations", "n_rejected"}],
-     "points": [{"label", "reprojection_rms_px", "n_frames_missing"}],
+     "points": [{"label", "reprojection_rms_px", "n_frames_missing", "n_rejected"}],
      "reprojection_rms_per_frame_px": [...],
+     "rejected": {"n", "per_frame": [...], "listed", "items": [[camera, frame, label, px], ...]},
      "observations": {"total", "used", "single_camera_dropped", "rejected_outliers", "unobserved"},
      "handedness": {"resolved", "score", "flipped", "mirror_corrected", "method"},
      "heading_from": "body" | "cameras", "upgrade": {...}, "warnings": [...]}
@@ -17,12 +18,44 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["build_report", "format_report"]
+__all__ = ["build_report", "format_report", "rejected_observations"]
+
+MAX_LISTED = 5000  # rejected observations listed one by one (the worst first)
 
 
 def _f(x):
     x = float(x)
     return None if not np.isfinite(x) else round(x, 6)
+
+
+def rejected_observations(rejected, errors, frame, point, camera_names, labels, n_frames) -> dict:
+    """Where observations were rejected: counts per frame and the worst ones one by one.
+
+    Parameters
+    ----------
+    rejected : ndarray of bool, shape (F, Q)
+        Rejected observation of camera f in column q.
+    errors : ndarray, shape (F, Q)
+        Reprojection error (px) of every observation against the final point (NaN = none).
+    frame, point : ndarray of int, shape (Q,)
+        Frame and point index of every column.
+    camera_names, labels : sequences of str
+    n_frames : int
+
+    Returns
+    -------
+    dict
+        ``n`` (total), ``per_frame`` (n_frames counts), ``listed`` and ``items``: up to
+        ``MAX_LISTED`` entries ``[camera, frame, label, reprojection_px]``, largest error first.
+    """
+    f_idx, q_idx = np.nonzero(rejected)
+    e = errors[f_idx, q_idx]
+    order = np.argsort(-np.where(np.isfinite(e), e, np.inf), kind="stable")[:MAX_LISTED]
+    items = [[camera_names[f_idx[i]], int(frame[q_idx[i]]), labels[point[q_idx[i]]], _f(e[i])]
+             for i in order]
+    per_frame = np.bincount(frame[q_idx], minlength=n_frames) if q_idx.size else np.zeros(n_frames, int)
+    return {"n": int(f_idx.size), "per_frame": per_frame.astype(int).tolist(), "listed": len(items),
+            "items": items}
 
 
 def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, heading_from) -> dict:
@@ -64,8 +97,10 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
     with np.errstate(invalid="ignore", divide="ignore"):
         point_rms = np.sqrt(grid_s.sum(axis=0) / grid_n.sum(axis=0))
         per_frame = np.sqrt(grid_s.sum(axis=1) / grid_n.sum(axis=1))
+    rej_point = np.bincount(mm.point, weights=rej.sum(axis=0), minlength=P)
     per_point = [{"label": motion.labels[p], "reprojection_rms_px": _f(point_rms[p]),
-                  "n_frames_missing": int(missing[:, p].sum())} for p in range(P)]
+                  "n_frames_missing": int(missing[:, p].sum()), "n_rejected": int(rej_point[p])}
+                 for p in range(P)]
     unsolved = int(np.sum(used & ~np.isfinite(resid)))
     warnings = []
     if not handedness["resolved"]:
@@ -94,6 +129,8 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
         "points": per_point,
         "reprojection_rms_per_frame_px": [_f(v) for v in per_frame],
         "reprojection_rms_px": _f(np.sqrt(r2.sum() / max(n_used.sum(), 1))),
+        "rejected": rejected_observations(rej, resid, mm.frame, mm.point, [c.name for c in cameras],
+                                          motion.labels, mm.n_frames),
         "observations": {
             "total": n_obs,
             "used": int(used.sum()),
@@ -139,6 +176,11 @@ def format_report(report: dict) -> str:
         lines.append(f"observations: {o.get('used', '?')} used of {o.get('total', '?')}, "
                      f"{o.get('rejected_outliers', 0)} rejected as inconsistent, "
                      f"{o.get('single_camera_dropped', 0)} seen by one camera only (dropped)")
+    rj = g("rejected")
+    if rj and rj.get("items"):
+        worst = "; ".join(f"{c} frame {t} {lab} {_num(px, '.0f')} px" for c, t, lab, px in rj["items"][:3])
+        lines.append(f"rejected, worst: {worst} (all {rj['n']} listed in the JSON report"
+                     + (f", the worst {rj['listed']}" if rj["listed"] < rj["n"] else "") + ")")
     h = g("handedness")
     if h:
         lines.append(f"handedness: {h.get('method', '?')}"

@@ -23,6 +23,7 @@ from ..errors import FactorcapError
 from ..motion import Motion
 from ..tracks import Tracks
 from .dlt import _solve, _stack, reprojection_errors, undistort_pixels
+from .report import rejected_observations
 from .solve import outlier_thresholds
 
 __all__ = ["triangulate", "triangulate_columns", "undistort_pixels",
@@ -291,8 +292,12 @@ def triangulation_report(tracks, cameras, err, rejected, X) -> dict:
     cams = [{"name": c.name, "reprojection_rms_px": rms(err[f][used[f]]),
              "n_observations": int(used[f].sum()), "n_rejected": int(rejected[f].sum())}
             for f, c in enumerate(cameras)]
+    T, P = tracks.n_frames, tracks.n_points
+    cols = np.arange(T * P)
+    where = rejected_observations(rejected, err, cols // P, cols % P, [c.name for c in cameras],
+                                  list(tracks.point_labels), T)
     return {"model": "pinhole (calibrated)", "n_cameras": len(cameras),
-            "reprojection_rms_px": rms(err[used]), "cameras": cams,
+            "reprojection_rms_px": rms(err[used]), "cameras": cams, "rejected": where,
             "observations": {"total": int(tracks.observed.sum()), "used": int(used.sum()),
                              "rejected_outliers": int(rejected.sum()),
                              "unsolved_points": int((~np.isfinite(X).all(axis=1) & seen.any(axis=0)).sum())}}

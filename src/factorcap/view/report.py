@@ -341,11 +341,23 @@ def report_html(report: dict) -> str:
              _line(report.get("reprojection_rms_per_frame_px") or [], "RMS over points, per frame",
                    runs=_bad_runs(report.get("reprojection_rms_per_frame_px") or [])),
              "<h2>Observations</h2>", _observations(report.get("observations") or {}),
+             _bars([p.get("n_rejected") for p in pts], [p.get("label", i) for i, p in enumerate(pts)],
+                   "observations rejected as outliers, per point", "", height=200),
+             _rejected_table((report.get("rejected") or {}).get("items") or []),
              _bars([p.get("n_frames_missing") for p in pts],
                    [p.get("label", i) for i, p in enumerate(pts)],
                    "frames missing in the output, per point", "frames", height=200)]
     return ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>factorcap recovery "
             f"report</title><style>{_CSS}</style></head><body>{''.join(parts)}</body></html>")
+
+
+def _rejected_table(items, n: int = 20) -> str:
+    """The worst rejected observations: camera, frame, point and reprojection error."""
+    if not items:
+        return ""
+    rows = [([c, t, lab, _fmt(px, 0)], False) for c, t, lab, px in items[:n]]
+    return (f"<p><small>The {min(n, len(items))} worst rejected observations (all are listed in the "
+            "JSON report):</small></p>" + _table(rows, ["camera", "frame", "point", "reprojection px"]))
 
 
 def _observations(obs: dict) -> str:
