@@ -235,3 +235,26 @@ def test_extra_tracks_join_the_pinhole_calibration(tmp_path, capsys):
            "--extra-tracks applies to --camera-model pinhole")
     _fails(capsys, ["recover", str(main_file), "-o", str(out), "--rejection", "subsets"],
            "--rejection applies to --calibration or --camera-model pinhole")
+
+
+def test_detector_tracks_get_model_and_image_size_hints(tmp_path, capsys):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    from multicam import REFERENCE, TRIAL
+
+    if not REFERENCE.exists():
+        pytest.skip("real data not available")
+    folders = [str(p) for p in sorted((TRIAL / "pose").glob("cam0*_json"))]
+    out = tmp_path / "r.trc"
+    report = tmp_path / "r.json"
+    assert main(["recover", *folders, "--rate", "60", "-o", str(out), "--report", str(report)]) == 0
+    assert "--camera-model pinhole usually fits" in capsys.readouterr().out
+    assert any("--camera-model pinhole" in w for w in json.loads(report.read_text())["warnings"])
+    assert main(["recover", *folders, "--rate", "60", "-o", str(out), "--camera-model", "pinhole"]) == 0
+    printed = capsys.readouterr().out
+    assert "image size unknown" in printed and "--camera-model pinhole usually" not in printed
+    assert main(["recover", *folders, "--rate", "60", "-o", str(out), "--camera-model", "pinhole",
+                 "--image-size", "1088", "1920"]) == 0
+    assert "warning" not in capsys.readouterr().out

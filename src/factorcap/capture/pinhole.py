@@ -355,6 +355,9 @@ def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, headin
     report = build_report(tracks, mm, rc, info, err, motion, "pinhole", handed, heading_from)
     report["warnings"] = [x for x in report["warnings"] if "handedness unresolved" not in x
                           or not handed.get("resolved")]
+    if tracks.image_sizes is None or not np.isfinite(tracks.image_sizes).all():
+        report["warnings"].append("image size unknown: the principal point was put at the median "
+                                  "detection; give the image size (--image-size W H) for a better fit")
     before = {c.get("name"): c.get("reprojection_rms_px") for c in old.get("cameras", [])}
     for entry, c in zip(report["cameras"], cams):
         entry["focal_px"] = round(float(c.K[0, 0]), 3)

@@ -182,6 +182,11 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
     rec = run_recovery(tr, model, robust, confidence_threshold, flip, known_length, height,
                        units, up, calibration, triangulation, extra,
                        rejection or "leave-one-out")
+    if (model != "pinhole" and calibration is None
+            and tr.metadata.get("format") in ("openpose", "deeplabcut")):
+        rec.report.setdefault("warnings", []).append(
+            "detections from real video cameras: the affine camera model is exact only for distant "
+            "cameras; --camera-model pinhole usually fits cameras a few metres away better")
     rec.report["input"] = {k: str(v) for k, v in tr.metadata.items()
                            if k in ("format", "model", "subject", "rate_assumed", "frames_per_camera")}
     motion = rec.motion
