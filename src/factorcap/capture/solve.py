@@ -13,6 +13,23 @@ __all__ = ["solve_points", "solve_cameras", "residuals", "leave_one_out_errors",
            "robust_weights"]
 
 
+def _sym3_solve(A, b):
+    """Solve the symmetric 3 x 3 systems ``A x = b`` (Q, 3, 3), (Q, 3) by the adjugate (closed form)."""
+    a, bb, c = A[:, 0, 0], A[:, 1, 1], A[:, 2, 2]
+    d, e, f = A[:, 0, 1], A[:, 1, 2], A[:, 0, 2]
+    c00 = bb * c - e * e
+    c01 = f * e - d * c
+    c02 = d * e - bb * f
+    c11 = a * c - f * f
+    c12 = d * f - a * e
+    c22 = a * bb - d * d
+    det = a * c00 + d * c01 + f * c02
+    x0 = c00 * b[:, 0] + c01 * b[:, 1] + c02 * b[:, 2]
+    x1 = c01 * b[:, 0] + c11 * b[:, 1] + c12 * b[:, 2]
+    x2 = c02 * b[:, 0] + c12 * b[:, 1] + c22 * b[:, 2]
+    return np.stack([x0, x1, x2]) / det, det
+
+
 def solve_points(W, t, M, weights, min_cameras: int = 2, cond_max: float = 1e8):
     """Weighted least-squares 3-D point of every column (Eq. 6 inverted per column).
 
@@ -28,27 +45,48 @@ def solve_points(W, t, M, weights, min_cameras: int = 2, cond_max: float = 1e8):
         Weight per camera observation; 0 = unused.
     min_cameras : int
         Columns with fewer cameras of positive weight are NaN.
+    cond_max : float
+        Columns whose 3 x 3 normal matrix has a condition number above this (near-parallel views)
+        are NaN.
 
     Returns
     -------
     S : ndarray, shape (3, Q)
         NaN for columns that are unsolvable (too few cameras, or near-parallel views).
+
+    Notes
+    -----
+    The normal matrices and right-hand sides are matrix products (BLAS), the 3 x 3 systems are
+    solved in closed form, and the conditioning test is first the cheap sufficient bound
+    ``det / trace^3 >= 1 / cond_max`` (``lambda_min / lambda_max >= det / trace^3`` for a positive
+    semi-definite matrix); only the columns that fail it get an eigenvalue decomposition. The
+    result equals a per-column ``numpy.linalg.solve``.
     """
     F = M.shape[0] // 2
+    Q = W.shape[1]
     Wc = np.nan_to_num(W - t[:, None])
     C = np.einsum("fi,fj->fij", M[:F], M[:F]) + np.einsum("fi,fj->fij", M[F:], M[F:])  # (F,3,3)
-    A = np.einsum("fq,fij->qij", weights, C)
-    rhs = (np.einsum("fq,fi,fq->qi", weights, M[:F], Wc[:F])
-           + np.einsum("fq,fi,fq->qi", weights, M[F:], Wc[F:]))
     n_cam = (weights > 0).sum(axis=0)
     ok = n_cam >= min_cameras
-    S = np.full((3, W.shape[1]), np.nan)
-    if ok.any():
-        Aok = A[ok]
-        evals = np.linalg.eigvalsh(Aok)
-        good = evals[:, 0] > evals[:, -1] / cond_max
-        idx = np.flatnonzero(ok)[good]
-        S[:, idx] = np.linalg.solve(Aok[good], rhs[ok][good][..., None])[..., 0].T
+    S = np.full((3, Q), np.nan)
+    if not ok.any():
+        return S
+    idx = np.flatnonzero(ok)
+    w = weights[:, idx] if idx.size < Q else weights
+    A = (w.T @ C.reshape(F, 9)).reshape(-1, 3, 3)
+    Wx, Wy = (Wc[:F, idx], Wc[F:, idx]) if idx.size < Q else (Wc[:F], Wc[F:])
+    rhs = (w * Wx).T @ M[:F] + (w * Wy).T @ M[F:]
+    X, det = _sym3_solve(A, rhs)
+    tr = A[:, 0, 0] + A[:, 1, 1] + A[:, 2, 2]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        good = det > tr ** 3 / cond_max
+    unsure = np.flatnonzero(~good & (tr > 0))
+    if unsure.size:
+        ev = np.linalg.eigvalsh(A[unsure])
+        fine = ev[:, 0] > ev[:, -1] / cond_max
+        good[unsure[fine]] = True
+        X[:, unsure[fine]] = np.linalg.solve(A[unsure[fine]], rhs[unsure[fine]][..., None])[..., 0].T
+    S[:, idx[good]] = X[:, good]
     return S
 
 
@@ -69,10 +107,13 @@ def solve_cameras(W, S, weights):
     ok = np.isfinite(S).all(axis=0)
     Sh = np.vstack([S[:, ok], np.ones(ok.sum())])  # (4, Q')
     Wk = np.nan_to_num(W[:, ok])
-    w = np.vstack([weights[:, ok], weights[:, ok]])  # (2F, Q')
-    N = np.einsum("rq,iq,jq->rij", w, Sh, Sh)  # (2F, 4, 4)
-    b = np.einsum("rq,iq,rq->ri", w, Sh, Wk)
-    sol = np.linalg.solve(N + 1e-12 * np.eye(4), b[..., None])[..., 0]
+    wk = weights[:, ok]
+    F = weights.shape[0]
+    sol = np.empty((2 * F, 4))
+    for r in range(2 * F):
+        Sw = Sh * wk[r % F]
+        N = Sw @ Sh.T + 1e-12 * np.eye(4)
+        sol[r] = np.linalg.solve(N, Sw @ Wk[r])
     return sol[:, :3], sol[:, 3]
 
 
