@@ -123,6 +123,31 @@ def test_gross_outliers_are_rejected():
     assert robust < 1.5 * clean < naive
 
 
+@pytest.mark.parametrize("missing", [0.0, 0.1])
+def test_cameras_fitted_on_a_subset_of_columns(monkeypatch, missing):
+    # long recordings fit the few camera parameters on FIT_COLUMNS columns and solve every column
+    # once: as accurate as the fit on all columns, and outliers outside the subset still rejected
+    import sys
+
+    rc = sys.modules["factorcap.capture.recover"]  # the module (the package exports the function)
+
+    scene = make_scene(demo_motion(), 4, "weak-perspective", noise_px=1.0, missing=missing, seed=8)
+    xy = scene.tracks.xy.copy()
+    rng = np.random.default_rng(1)
+    bad = (rng.random(xy.shape[:3]) < 0.02) & np.isfinite(xy[..., 0])
+    xy[bad] = rng.uniform(0, 1000, size=(bad.sum(), 2))
+    tr = Tracks(xy, scene.tracks.camera_names, scene.tracks.point_labels, rate=24)
+    full = recover(tr, robust=True)
+    monkeypatch.setattr(rc, "FIT_COLUMNS", 800)  # of 5760 columns
+    sub = recover(tr, robust=True)
+    e_full = aligned_error(full.motion, scene.truth).rmse
+    e_sub = aligned_error(sub.motion, scene.truth).rmse
+    assert e_sub <= 1.05 * e_full
+    n_full = full.report["observations"]["rejected_outliers"]
+    n_sub = sub.report["observations"]["rejected_outliers"]
+    assert 0.8 * bad.sum() <= n_sub <= 1.3 * bad.sum() and abs(n_sub - n_full) <= 0.05 * n_full
+
+
 def test_robust_is_on_for_detector_output_only():
     scene = make_scene(demo_motion(), 3, "weak-perspective", seed=8)
     tr = scene.tracks

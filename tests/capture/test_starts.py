@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -187,3 +189,19 @@ def test_temporal_repair_leaves_clean_motion_alone():
     motion, _ = triangulate(sc.tracks, sc.rig, temporal=False)
     Xr, dropped, fixed = temporal_repair(sc.rig, sc.tracks.xy, None, motion.points)
     assert np.array_equal(Xr, motion.points, equal_nan=True) or fixed.sum() < 0.002 * fixed.size
+
+
+def test_temporal_prediction_is_the_median_of_the_present_neighbours(rng):
+    from factorcap.capture.temporal import _temporal_prediction
+
+    X = rng.normal(0, 1, (60, 5, 3))
+    X[rng.random(X.shape) < 0.3] = np.nan
+    pad = np.full((64, 5, 3), np.nan)
+    pad[2:-2] = X
+    nb = np.stack([pad[0:60], pad[1:61], pad[3:63], pad[4:64]])
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        want = np.nanmedian(nb, axis=0)
+    got = _temporal_prediction(X)
+    assert np.array_equal(np.isnan(got), np.isnan(want))
+    assert np.allclose(got[np.isfinite(want)], want[np.isfinite(want)])

@@ -66,7 +66,10 @@ class _ReportCamera:
     scale: float
 
 
-def _spread(X):
+def _spread(X, at_most: int = 200_000):
+    """RMS distance of the points (N, 3) from their centroid (a fixed random subset of long ones)."""
+    if len(X) > at_most:
+        X = X[np.random.default_rng(0).choice(len(X), at_most, replace=False)]
     X = X[np.isfinite(X).all(axis=1)]
     return float(np.sqrt(np.mean(np.sum((X - X.mean(axis=0)) ** 2, axis=1)))) if len(X) else np.nan
 

@@ -49,6 +49,9 @@ class Recovery:
     report: dict = field(default_factory=dict)
 
 
+FIT_COLUMNS = 100_000  # columns the cameras of the missing-data and robust path are fitted on
+
+
 def _initial_factors(mm: MeasurementMatrix, robust: bool = False, rounds: int = 3):
     """Affine factors from the columns every camera saw (Eqs. 4-7).
 
@@ -128,28 +131,52 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
     if uniform:
         # Eq. (7) directly: S^ = Sigma^1/2 V^T = U3^T W~ / sqrt(sigma)
         S_hat = (U3.T @ mm.W - (U3.T @ t)[:, None]) / sq[:, None]
-    else:
-        S_hat = solve_points(mm.W, t, M_hat, w)
     if not uniform or robust:
+        # the few camera parameters are fitted on at most FIT_COLUMNS columns; every column is
+        # then solved once with the final cameras (the points are independent given the cameras)
+        Qn = mm.W.shape[1]
+        fit = (None if Qn <= FIT_COLUMNS else
+               np.sort(np.random.default_rng(0).choice(Qn, FIT_COLUMNS, replace=False)))
+        Wf = mm.W if fit is None else mm.W[:, fit]
+        wf = base if fit is None else base[:, fit]
+        S_f = (solve_points(Wf, t, M_hat, wf) if not uniform
+               else S_hat if fit is None else S_hat[:, fit])
+        rej_f = np.zeros_like(wf, dtype=bool)
         for it in range(iterations):
             if progress is not None:
                 progress(it, iterations)
             changed = False
             if robust:
-                r, rest = leave_one_out_errors(mm.W, t, M_hat, w)
-                w, rej = robust_weights(r, rest, w)
+                r, rest = leave_one_out_errors(Wf, t, M_hat, wf)
+                wf, rej = robust_weights(r, rest, wf)
                 if rej.any():
-                    rejected |= rej
+                    rej_f |= rej
                     changed = True
             if uniform and not changed:
                 break
-            M_new, t_new = solve_cameras(mm.W, S_hat, w)
-            S_new = solve_points(mm.W, t_new, M_new, w)
-            step = np.nanmax(np.abs(M_new @ np.nan_to_num(S_new) - M_hat @ np.nan_to_num(S_hat)))
-            M_hat, t, S_hat = M_new, t_new, S_new
+            M_new, t_new = solve_cameras(Wf, S_f, wf)
+            S_new = solve_points(Wf, t_new, M_new, wf)
+            step = np.nanmax(np.abs(M_new @ np.nan_to_num(S_new) - M_hat @ np.nan_to_num(S_f)))
+            M_hat, t, S_f = M_new, t_new, S_new
             uniform = False
             if not changed and step < 1e-3:
                 break
+        if fit is None:
+            w, rejected, S_hat = wf, rej_f, S_f
+        else:
+            w = base.copy()
+            w[:, fit] = wf
+            rejected[:, fit] = rej_f
+            # the columns outside the fit: rejected with the final cameras (as many passes as a
+            # column may lose cameras), then solved
+            for _ in range(mm.n_cameras - 2 if robust else 0):
+                r, rest = leave_one_out_errors(mm.W, t, M_hat, w)
+                w, rej = robust_weights(r, rest, w)
+                if not rej.any():
+                    break
+                rejected |= rej
+            if not uniform or rejected.any():
+                S_hat = solve_points(mm.W, t, M_hat, w)
     Q, up_info = upgrade_matrix(M_hat, model)
     M = M_hat @ Q
     S = np.linalg.inv(Q) @ S_hat  # NaN columns stay NaN

@@ -23,16 +23,20 @@ __all__ = ["temporal_repair"]
 def _temporal_prediction(X):
     """Median of each point's neighbours t-2, t-1, t+1, t+2 (T, P, 3); NaN where none is present.
 
-    Per coordinate, by sorting the (at most four) present values: no ``nanmedian`` (slow).
+    Per coordinate, by a sorting network of the (at most four) present values with missing ones as
+    +inf (last): no ``nanmedian`` and no sort (both slow on long recordings).
     """
     T = X.shape[0]
-    pad = np.full((T + 4,) + X.shape[1:], np.nan)
-    pad[2:-2] = X
-    nb = np.sort(np.stack([pad[0:T], pad[1:T + 1], pad[3:T + 3], pad[4:T + 4]]), axis=0)  # NaN last
-    n = np.isfinite(nb).sum(axis=0)
-    lo = np.take_along_axis(nb, np.maximum((n - 1) // 2, 0)[None], axis=0)[0]
-    hi = np.take_along_axis(nb, np.maximum(n // 2, 0)[None], axis=0)[0]
-    out = 0.5 * (lo + hi)
+    pad = np.full((T + 4,) + X.shape[1:], np.inf)
+    pad[2:-2] = np.where(np.isnan(X), np.inf, X)
+    v = [pad[0:T], pad[1:T + 1], pad[3:T + 3], pad[4:T + 4]]
+    for i, j in ((0, 1), (2, 3), (0, 2), (1, 3), (1, 2)):
+        v[i], v[j] = np.minimum(v[i], v[j]), np.maximum(v[i], v[j])
+    n = sum(np.isfinite(x).astype(np.int8) for x in v)
+    lo = np.where(n >= 3, v[1], v[0])  # element (n - 1) // 2 of the sorted values
+    hi = np.where(n >= 4, v[2], np.where(n >= 2, v[1], v[0]))  # element n // 2
+    with np.errstate(invalid="ignore"):
+        out = 0.5 * (lo + hi)
     out[n == 0] = np.nan
     return out
 

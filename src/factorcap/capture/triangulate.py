@@ -15,6 +15,8 @@ Cost and memory are linear in the number of columns Q (processed in chunks).
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from itertools import combinations
 
 import numpy as np
@@ -29,7 +31,8 @@ from .solve import outlier_thresholds
 __all__ = ["triangulate", "triangulate_columns", "undistort_pixels",
            "reprojection_errors", "outlier_thresholds", "camera_up_axis"]
 
-_CHUNK = 1 << 17
+_CHUNK = 1 << 15  # columns per batch (measured fastest: the temporaries stay in cache)
+_WORKERS = min(4, os.cpu_count() or 1)
 
 
 def _ratio(err, thr, active):
@@ -164,10 +167,20 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
     P = _stack(cameras)
     X = np.full((N, 3), np.nan)
     err = np.full((F, N), np.nan)
-    for a in range(0, N, chunk):
+
+    def part(a):
         s = slice(a, min(a + chunk, N))
         X[s] = _solve(P, und[:, s], w[:, s], steps)
         err[:, s] = reprojection_errors(P, und[:, s], X[s])
+
+    starts = range(0, N, chunk)
+    if len(starts) > 1 and _WORKERS > 1:
+        # numpy's element-wise kernels release the GIL: chunks run in parallel threads
+        with ThreadPoolExecutor(_WORKERS) as pool:
+            list(pool.map(part, starts))
+    else:
+        for a in starts:
+            part(a)
     rejected = np.zeros((F, N), dtype=bool)
     if robust and F > 2:
         thr = (outlier_thresholds(err, w) if threshold_px is None
@@ -185,10 +198,11 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
             rejected[:, cols] = active[:, cols] & ~keep
             X[cols], err[:, cols] = Xc, ec
             return X, err, rejected
+        # only columns with an inconsistent camera change: after the first test, only they are
+        # tested again
+        bad = np.flatnonzero(_ratio(err, thr, active).max(axis=0) > 1.0)
+        cols = bad[active[:, bad].sum(axis=0) > 2]
         for _ in range(F - 2):
-            ratio = _ratio(err, thr, active)
-            bad = ratio.max(axis=0) > 1.0
-            cols = np.flatnonzero(bad & (active.sum(axis=0) > 2))
             if cols.size == 0:
                 break
             drop, Xc, ec = _best_drop(P, und[:, cols], w[:, cols], active[:, cols], thr, steps)
@@ -196,9 +210,11 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
             rejected[drop, cols] = True
             X[cols] = Xc
             err[:, cols] = ec
+            still = _ratio(ec, thr, active[:, cols]).max(axis=0) > 1.0
+            cols = cols[still & (active[:, cols].sum(axis=0) > 2)]
         # a column still inconsistent with only two cameras left cannot be trusted: missing
-        ratio = _ratio(err, thr, active)
-        lost = (ratio.max(axis=0) > 1.0) & (active.sum(axis=0) <= 2)
+        lost = bad[(_ratio(err[:, bad], thr, active[:, bad]).max(axis=0) > 1.0)
+                   & (active[:, bad].sum(axis=0) <= 2)]
         X[lost] = np.nan
     return X, err, rejected
 
