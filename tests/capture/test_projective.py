@@ -102,3 +102,13 @@ def test_projective_start_needs_columns_every_camera_saw():
     xy = xy.copy()
     xy[0, 8:] = np.nan  # camera 0 sees only 8 columns
     assert projective_start(sc.tracks, xy, w) is None
+
+
+def test_degenerate_columns_give_no_start():
+    # every point on one line through the rig: no projective reconstruction, no exception
+    sc = _scene()
+    _, xy, w = _columns(sc)
+    line = np.linspace(0, 1, xy.shape[1])
+    xy = np.stack([np.stack([100 + 500 * line, 200 + 300 * line], axis=1)] * xy.shape[0])
+    out = projective_start(sc.tracks, xy, w)
+    assert out is None

@@ -240,14 +240,21 @@ def projective_start(tracks, xy, w, focal_range=None):
     g = np.array([nominal_focal(tracks, f) for f in range(F)])
     m = np.concatenate([(xy[:, full] - c[:, None]) / g[:, None, None],
                         np.ones((F, int(full.sum()), 1))], axis=2)
-    P, Xh, _, _ = projective_factorization(m)
-    H = self_calibrate_linear(P)
-    if H is None:
+    try:
+        with np.errstate(all="ignore"):
+            P, Xh, _, _ = projective_factorization(m)
+            H = self_calibrate_linear(P)
+            if H is None:
+                return None
+            Pm = np.einsum("fij,jk->fik", P, H)
+            Xm = np.linalg.solve(H, Xh)
+            X3 = (Xm[:3] / Xm[3]).T
+            kr = _metric_cameras(Pm)
+    except np.linalg.LinAlgError:
+        return None  # a degenerate configuration: the other starts remain
+    if not (np.isfinite(X3).all() and all(np.isfinite(K).all() and np.isfinite(t).all()
+                                          for K, _, t in kr)):
         return None
-    Pm = np.einsum("fij,jk->fik", P, H)
-    Xm = np.linalg.solve(H, Xh)
-    X3 = (Xm[:3] / Xm[3]).T
-    kr = _metric_cameras(Pm)
     depth = np.array([(X3 @ R.T + t)[:, 2] for _, R, t in kr])
     if np.mean(depth > 0) < 0.5:
         # the other sign of H's last column: points and centres reflected through the origin
