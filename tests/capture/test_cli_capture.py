@@ -151,6 +151,16 @@ def test_pinhole_model_and_filter_from_the_command_line(tmp_path, truth_file, ca
     from factorcap.io.calibration import read_calibration
 
     assert len(read_calibration(tmp_path / "rec.cameras.toml")) == 4
+    # the filter is recorded in the output: C3D parameters, the CSV comment, the report
+    for suffix in (".c3d", ".csv"):
+        out = tmp_path / f"filtered{suffix}"
+        report = tmp_path / f"filtered{suffix}.json"
+        assert main(["recover", str(tracks), "-o", str(out), "--lowpass", "8", "--one-euro", "1", "0.5",
+                     "--quiet", "--report", str(report)]) == 0
+        got = read_motion(out).metadata["filters"]
+        assert [f["type"] for f in got] == ["butterworth", "one_euro"] and got[0]["cutoff_hz"] == 8.0
+        assert json.loads(report.read_text())["filters"] == got
+    assert "filters" not in read_motion(affine).metadata
 
 
 def test_recover_with_a_shipped_calibration(tmp_path, capsys):

@@ -67,3 +67,25 @@ def test_extra_text_columns_are_kept_not_parsed(tmp_path):
     assert m.labels == ["A"] and m.points.shape == (2, 1, 3)
     assert m.points[1, 0, 2] == 6.0
     assert m.metadata["columns"]["segment"] == ["stand_up", "transition:hermite"]
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".c3d"])
+def test_filter_record_round_trip(tmp_path, suffix):
+    from factorcap.capture.filters import butterworth
+
+    rng = np.random.default_rng(0)
+    m = Motion(np.cumsum(rng.normal(0, 1, (200, 3, 3)), axis=0), ["A", "B", "C"], rate=100.0, units="mm")
+    f = butterworth(m, 6.0)
+    out = write_motion(f, tmp_path / f"f{suffix}")
+    back = read_motion(out)
+    assert back.metadata["filters"] == f.metadata["filters"]
+    assert back.metadata["filters"][0]["cutoff_hz"] == 6.0
+    assert "filters" not in read_motion(write_motion(m, tmp_path / f"m{suffix}")).metadata
+
+
+def test_broken_filter_record_is_named(tmp_path):
+    p = tmp_path / "m.csv"
+    p.write_text("# factorcap motion: units=mm rate=100 up_axis=+Y\n# factorcap filters: [{oops\n"
+                 "frame,time,A_x,A_y,A_z\n0,0.0,1,2,3\n")
+    with pytest.raises(InputError, match="m.csv.*filter record"):
+        read_motion(p)

@@ -198,6 +198,8 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
             motion = butterworth(motion, lowpass)
         if one_euro is not None:
             motion = one_euro_filter(motion, *one_euro)
+    if motion.metadata.get("filters"):
+        rec.report["filters"] = motion.metadata["filters"]
     write_motion(motion, output)
     cam_file = write_cameras(rec.cameras, cameras_path(output),
                              {"units": motion.units, "up_axis": motion.up_axis, "model": model})

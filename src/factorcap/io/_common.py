@@ -6,13 +6,14 @@ message starts with the file name.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
 from ..errors import InputError
 
 __all__ = ["check_input", "read_text", "read_settings", "parse_float", "format_float",
-           "unique_labels"]
+           "unique_labels", "filters_record", "parse_filters"]
 
 
 def check_input(path, *, directory: bool = False) -> Path:
@@ -119,3 +120,21 @@ def unique_labels(labels) -> tuple[list[str], bool]:
         seen.add(name)
         out.append(name)
     return out, changed
+
+
+def filters_record(motion) -> str | None:
+    """The temporal filters applied to ``motion`` (``metadata["filters"]``) as one JSON line, or None."""
+    entries = motion.metadata.get("filters")
+    return json.dumps(list(entries), separators=(",", ":")) if entries else None
+
+
+def parse_filters(text: str, path) -> list:
+    """The filter record written by :func:`filters_record` back to a list of dicts."""
+    try:
+        entries = json.loads(text)
+    except ValueError:
+        raise InputError(f"the filter record {text[:60]!r} is not JSON; remove it or fix it", path) from None
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise InputError("the filter record must be a JSON list of objects", path)
+    return entries
+

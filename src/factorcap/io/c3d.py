@@ -24,7 +24,8 @@ ezc3d writes float C3D (float32 on disk). Missing samples are written as NaN wit
 present ones with residual 0. ``POINT:UNITS`` is set for metric units, ``POINT:Y_SCREEN`` and
 ``X_SCREEN`` describe the up axis, and a ``FACTORCAP`` group keeps ``UNITS`` (also ``unknown``,
 whose numbers are written as they are), ``UP_AXIS`` and ``RATE`` (as text: ``POINT:RATE`` is
-float32, 59.94 would come back as 59.939998) so that a round trip restores the motion.
+float32, 59.94 would come back as 59.939998) so that a round trip restores the motion, and, for a
+temporally filtered motion, ``FILTERS`` (the JSON list of ``metadata["filters"]``).
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ import numpy as np
 from ..errors import InputError
 from ..motion import Motion
 from ._atomic import atomic_path
-from ._common import check_input, unique_labels
+from ._common import check_input, filters_record, parse_filters, unique_labels
 
 __all__ = ["read_c3d", "write_c3d"]
 
@@ -172,6 +173,9 @@ def read_c3d(path) -> Motion:
         up = "+Z"
         meta["up_axis_source"] = "C3D convention (+Z)"
     meta.update({f"c3d_{k.lower()}": v for k, v in screen.items() if v})
+    record = _first_str(_param(c3d, "FACTORCAP", "FILTERS"))
+    if record:
+        meta["filters"] = parse_filters(record, path)
     try:
         return Motion(pts, labels, rate=rate, units=units, up_axis=up, metadata=meta)
     except ValueError as e:
@@ -218,6 +222,9 @@ def write_c3d(motion: Motion, path) -> Path:
     c3d.add_parameter("FACTORCAP", "UNITS", motion.units)
     c3d.add_parameter("FACTORCAP", "UP_AXIS", motion.up_axis)
     c3d.add_parameter("FACTORCAP", "RATE", repr(motion.rate))
+    record = filters_record(motion)
+    if record:
+        c3d.add_parameter("FACTORCAP", "FILTERS", record)
     with atomic_path(path) as tmp:
         c3d.write(str(tmp))
     return path

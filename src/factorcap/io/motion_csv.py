@@ -13,7 +13,9 @@ Layout::
   has no rate (then the rate is 1 / median time step, noted in the metadata);
 - every label has three columns ``<label>_x``, ``<label>_y``, ``<label>_z``; an empty field or
   ``nan`` is missing. Without a comment line the units are ``unknown`` and the up axis ``+Y``
-  (recorded in the metadata as assumed).
+  (recorded in the metadata as assumed);
+- a temporally filtered motion has a line ``# factorcap filters: [JSON list]`` after the comment
+  line (``metadata["filters"]``, e.g. ``[{"type": "butterworth", "cutoff_hz": 6.0, ...}]``).
 """
 
 from __future__ import annotations
@@ -27,9 +29,11 @@ import numpy as np
 from ..errors import FactorcapError, InputError
 from ..motion import Motion
 from ._atomic import atomic_text
-from ._common import format_float, parse_float, read_text
+from ._common import filters_record, format_float, parse_filters, parse_float, read_text
 
 __all__ = ["read_motion_csv", "write_motion_csv", "parse_comment"]
+
+_FILTERS = "# factorcap filters:"  # the temporal filters applied (JSON list), when any
 
 
 def parse_comment(lines: list[str]) -> dict[str, str]:
@@ -59,7 +63,8 @@ def read_motion_csv(path) -> Motion:
     """
     path = Path(path)
     lines = read_text(path).splitlines()
-    comments = [ln for ln in lines if ln.startswith("#")]
+    comments = [ln for ln in lines if ln.startswith("#") and not ln.startswith(_FILTERS)]
+    records = [ln[len(_FILTERS):].strip() for ln in lines if ln.startswith(_FILTERS)]
     body = [ln for ln in lines if ln.strip() and not ln.startswith("#")]
     header = next(csv.reader([body[0]])) if body else []
     if header[:2] != ["frame", "time"]:
@@ -99,6 +104,8 @@ def read_motion_csv(path) -> Motion:
     data = np.asarray(rows)
     info = parse_comment(comments)
     meta = {"source": str(path), "format": "csv"}
+    if records:
+        meta["filters"] = parse_filters(records[-1], path)
     if extra_idx:
         meta["columns"] = {header[j]: [r[k] for r in extra] for k, j in enumerate(extra_idx)}
     assumed = []
@@ -147,6 +154,9 @@ def write_motion_csv(motion: Motion, path, columns: dict | None = None) -> Path:
     with atomic_text(path, newline="") as fh:
         fh.write(f"# factorcap motion: units={motion.units} rate={motion.rate!r} "
                  f"up_axis={motion.up_axis}\n")
+        record = filters_record(motion)
+        if record:
+            fh.write(f"{_FILTERS} {record}\n")
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(["frame", "time", *columns]
                         + [f"{lab}_{c}" for lab in motion.labels for c in "xyz"])
