@@ -24,11 +24,15 @@ __all__ = ["run_capture_demo", "run_compose_demo"]
 def run_capture_demo(output_dir, *, n_cameras: int = 3, seed: int = 7, progress=None) -> dict:
     """Film the built-in human with ``n_cameras`` virtual cameras, recover it, write the results.
 
+    The recovery is the paper's (weak-perspective factorization); the pinhole self-calibration of the
+    same tracks and the triangulation with the TRUE cameras are measured beside it.
+
     Parameters
     ----------
     output_dir : path-like
         Created if needed; receives ``tracks.csv``, ``recovered.c3d``, ``recovered.trc``, the
-        cameras TOML and ``report.json``.
+        cameras TOML, ``report.json``, and the pinhole self-calibration of the same tracks
+        (``recovered_pinhole.c3d`` and its cameras in the anipose/Pose2Sim TOML layout).
 
     Returns
     -------
@@ -57,6 +61,16 @@ def run_capture_demo(output_dir, *, n_cameras: int = 3, seed: int = 7, progress=
     files["cameras"] = write_cameras(rec.cameras, cameras_path(out / "recovered.trc"),
                                      {"units": "m", "up_axis": "+Y", "model": "weak-perspective"})
     files["report"] = write_json(rec.report, out / "report.json")
+    # the same tracks through the pinhole self-calibration (issue 5): cameras 4-6 m away are not
+    # affine, a bundle adjustment started from the factorization fits them
+    from .capture.pinhole import self_calibrate
+
+    pin = self_calibrate(scene.tracks, rec)
+    files["pinhole"] = write_motion(pin.motion, out / "recovered_pinhole.c3d", units="mm", up_axis="+Z")
+    files["pinhole_cameras"] = write_cameras(pin.cameras, cameras_path(files["pinhole"]), {})
+    from .capture.triangulate import triangulate
+
+    calibrated, _ = triangulate(scene.tracks, scene.rig, robust=False)
     # height error without alignment: the recovered motion is metric and on the floor by itself
     top_true = np.nanmax(scene.truth.points[..., 1])
     top_rec = np.nanmax(rec.motion.points[..., 1])
@@ -66,6 +80,8 @@ def run_capture_demo(output_dir, *, n_cameras: int = 3, seed: int = 7, progress=
         "median_mm": 1000 * err.median,
         "mirrored": is_mirrored(rec.motion, scene.truth),
         "height_error_mm": 1000 * abs(top_rec - top_true),
+        "pinhole_rmse_mm": 1000 * aligned_error(pin.motion, scene.truth).rmse,
+        "calibrated_rmse_mm": 1000 * aligned_error(calibrated, scene.truth).rmse,
         "report": rec.report,
         "recovery": rec,
         "scene": scene,

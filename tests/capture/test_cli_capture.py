@@ -66,8 +66,17 @@ def test_demo_runs_and_reports_small_error(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "RMSE" in out and "mirrored: no" in out and "YES" not in out
     for name in ("recovered.c3d", "compound.c3d", "compound.csv", "compound.provenance.json",
-                 "compound.html", "primitive_stand_up.c3d", "primitive_raise_right_hand.c3d"):
+                 "compound.html", "primitive_stand_up.c3d", "primitive_raise_right_hand.c3d",
+                 "recovered_pinhole.c3d", "recovered_pinhole.cameras.toml"):
         assert (tmp_path / "demo" / name).exists(), name
+
+
+def test_demo_pinhole_recovery_matches_the_true_cameras(tmp_path):
+    from factorcap.demo import run_capture_demo
+
+    res = run_capture_demo(tmp_path)
+    # measured: 15.2 mm affine, 5.1 mm pinhole, 5.1 mm with the TRUE cameras
+    assert res["pinhole_rmse_mm"] <= 1.1 * res["calibrated_rmse_mm"] < 0.6 * res["rmse_mm"]
 
 
 def test_demo_composition_is_seamless_and_close_to_the_truth(tmp_path):

@@ -32,9 +32,12 @@ def demo_cmd(output_dir, n_cameras, seed):
                f"{res['rmse_mm']:.1f} mm, median {res['median_mm']:.1f} mm; "
                f"mirrored: {'YES' if res['mirrored'] else 'no'}; metric from the pelvis width, "
                f"standing height off by {res['height_error_mm']:.1f} mm.")
+    click.echo(f"   The same tracks with the pinhole self-calibration (--camera-model pinhole): RMSE "
+               f"{res['pinhole_rmse_mm']:.1f} mm; triangulated with the TRUE cameras (the best any "
+               f"method can do with these tracks): {res['calibrated_rmse_mm']:.1f} mm.")
     click.echo("4. Outputs:")
     for kind, path in res["files"].items():
-        click.echo(f"   {kind:8s} {path}")
+        click.echo(f"   {kind:15s} {path}")
     click.echo("5. Compose (paper section 4): 'stand up' and 'raise the right hand' filmed separately by "
                "two different rigs, each recovered in its own frame and scale, registered and connected:")
     comp = run_compose_demo(output_dir, seed=seed + 4)
