@@ -85,22 +85,34 @@ def test_pose_curve_several_settings_equal_one_at_a_time(seed, n):
 
 
 def test_keep_pair_lengths_restores_a_rod_and_leaves_the_seams():
-    """A rod of length 0.4 swinging through 90 degrees: the straight bridge cuts it short by 29 %;
-    the correction holds it within its measured lengths; an unrelated point is not moved."""
+    """A rod of length 0.4 swinging through 90 degrees: the straight bridge cuts it short by 29 %,
+    the velocity-matched one by 6 %; the smooth correction holds it within 3 % / 0.3 % (measured
+    2.98 % / 0.26 %; a correction that must vanish smoothly at the seams cannot follow the straight
+    bridge's kink) and, unlike a frame-by-frame projection, adds no jerk; an unrelated point is not
+    moved."""
     f = np.arange(300)
     q = np.where(f < 100, 0.0, np.where(f < 200, (f - 100) / 100 * np.pi / 2, np.pi / 2))
     P = np.zeros((300, 3, 3))
     P[:, 1] = 0.4 * np.stack([np.cos(q), np.sin(q), 0 * q], 1)
     P[:, 2] = np.stack([1.0 + 0.001 * f, 0 * f, 0 * f], 1)  # a free point far away
     A, B = P[:100], P[200:]
+
+    def jerk(X):
+        return np.linalg.norm(np.diff(np.concatenate([A[-3:], X, B[:3]]), 3, axis=0), axis=-1).max()
+
     lin = A[-1] + (np.arange(1, 101) / 101)[:, None, None] * (B[0] - A[-1])
-    L0 = np.linalg.norm(lin[:, 1] - lin[:, 0], axis=-1)
-    assert L0.min() < 0.3
-    out = keep_pair_lengths(A, B, lin)
-    L = np.linalg.norm(out[:, 1] - out[:, 0], axis=-1)
-    assert np.abs(L - 0.4).max() < 1e-3
-    # the far point pairs vary (their distance is not rigid) so it keeps the bridge's curve
-    np.testing.assert_allclose(out[:, 2], lin[:, 2], atol=1e-9)
+    quin = point_bridge(A, B, 100)
+    for base, short, tol in ((lin, 0.28, 0.03), (quin, 0.05, 0.003)):
+        L0 = np.linalg.norm(base[:, 1] - base[:, 0], axis=-1)
+        assert L0.min() < 0.4 * (1 - short)
+        out = keep_pair_lengths(A, B, base)
+        L = np.linalg.norm(out[:, 1] - out[:, 0], axis=-1)
+        assert np.abs(L - 0.4).max() < tol * 0.4
+        # the far point pairs vary (their distance is not rigid) so it keeps the bridge's curve
+        np.testing.assert_allclose(out[:, 2], base[:, 2], atol=1e-9)
+    framewise = keep_pair_lengths(A, B, quin, rounds=0)
+    assert np.abs(np.linalg.norm(framewise[:, 1] - framewise[:, 0], axis=-1) - 0.4).max() < 1e-9
+    assert jerk(keep_pair_lengths(A, B, quin)) < 0.85 * jerk(framewise)
 
 
 def test_keep_pair_lengths_keeps_cluster_points():
