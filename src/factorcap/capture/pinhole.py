@@ -102,11 +102,12 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
     Starts: the metric affine cameras (both mirrors when undecided) at several focal lengths,
     two-view starts (:func:`factorcap.capture.starts.two_view_start`) from every well-covered
     camera pair at two focal lengths, and the projective factorization of the columns every
-    camera saw (:func:`factorcap.capture.projective.projective_start`). Each gets a short robust (Cauchy) bundle adjustment on a
-    small subset of columns; the three cheapest are continued, and the best one is refined on the
-    full subset with the robust loss scaled by the residuals. ``extra`` (xy (F, N, 2), weights
-    (F, N)): columns of other recordings by the same cameras, triangulated with the best
-    small-subset cameras and added to the full-subset adjustment (at most ``budget`` of them).
+    camera saw (:func:`factorcap.capture.projective.projective_start`). Each gets a short robust
+    (Cauchy) bundle adjustment on a small subset of columns; the three cheapest are continued,
+    and the best one is refined on the full subset with the robust loss scaled by the residuals.
+    ``extra`` (xy (F, N, 2), weights (F, N)): columns of other recordings by the same cameras,
+    triangulated with the best small-subset cameras and added to the full-subset adjustment (at
+    most ``budget`` of them).
     """
     loss = "soft_l1" if robust else "linear"
     F = xy.shape[0]

@@ -31,7 +31,8 @@ from .cameras import PinholeCamera
 from .starts import image_centre, nominal_focal
 from .triangulate import triangulate_columns
 
-__all__ = ["fundamental_matrix", "epipolar_depths", "projective_factorization", "self_calibrate_linear", "projective_start"]
+__all__ = ["fundamental_matrix", "epipolar_depths", "projective_factorization", "self_calibrate_linear",
+           "projective_start"]
 
 MIN_COLUMNS = 12
 

@@ -9,25 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .dlt import _PAIRS, _solve_sym3
+
 __all__ = ["solve_points", "solve_cameras", "residuals", "leave_one_out_errors", "outlier_thresholds",
            "robust_weights"]
-
-
-def _sym3_solve(A, b):
-    """Solve the symmetric 3 x 3 systems ``A x = b`` (Q, 3, 3), (Q, 3) by the adjugate (closed form)."""
-    a, bb, c = A[:, 0, 0], A[:, 1, 1], A[:, 2, 2]
-    d, e, f = A[:, 0, 1], A[:, 1, 2], A[:, 0, 2]
-    c00 = bb * c - e * e
-    c01 = f * e - d * c
-    c02 = d * e - bb * f
-    c11 = a * c - f * f
-    c12 = d * f - a * e
-    c22 = a * bb - d * d
-    det = a * c00 + d * c01 + f * c02
-    x0 = c00 * b[:, 0] + c01 * b[:, 1] + c02 * b[:, 2]
-    x1 = c01 * b[:, 0] + c11 * b[:, 1] + c12 * b[:, 2]
-    x2 = c02 * b[:, 0] + c12 * b[:, 1] + c22 * b[:, 2]
-    return np.stack([x0, x1, x2]) / det, det
 
 
 def solve_points(W, t, M, weights, min_cameras: int = 2, cond_max: float = 1e8):
@@ -76,7 +61,8 @@ def solve_points(W, t, M, weights, min_cameras: int = 2, cond_max: float = 1e8):
     A = (w.T @ C.reshape(F, 9)).reshape(-1, 3, 3)
     Wx, Wy = (Wc[:F, idx], Wc[F:, idx]) if idx.size < Q else (Wc[:F], Wc[F:])
     rhs = (w * Wx).T @ M[:F] + (w * Wy).T @ M[F:]
-    X, det = _sym3_solve(A, rhs)
+    X, det = _solve_sym3({(i, j): A[:, i, j] for i, j in _PAIRS}, rhs)
+    X = X.T
     tr = A[:, 0, 0] + A[:, 1, 1] + A[:, 2, 2]
     with np.errstate(invalid="ignore", divide="ignore"):
         good = det > tr ** 3 / cond_max
