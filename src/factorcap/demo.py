@@ -40,6 +40,8 @@ def run_capture_demo(output_dir, *, n_cameras: int = 3, seed: int = 7, progress=
         Paths written and the errors against ground truth (mm).
     """
     from .capture import recover
+    from .capture.pinhole import self_calibrate
+    from .capture.triangulate import triangulate
     from .io import write_motion, write_tracks
     from .io.results import cameras_path, write_cameras, write_json
 
@@ -63,13 +65,9 @@ def run_capture_demo(output_dir, *, n_cameras: int = 3, seed: int = 7, progress=
     files["report"] = write_json(rec.report, out / "report.json")
     # the same tracks through the pinhole self-calibration (issue 5): cameras 4-6 m away are not
     # affine, a bundle adjustment started from the factorization fits them
-    from .capture.pinhole import self_calibrate
-
     pin = self_calibrate(scene.tracks, rec)
     files["pinhole"] = write_motion(pin.motion, out / "recovered_pinhole.c3d", units="mm", up_axis="+Z")
     files["pinhole_cameras"] = write_cameras(pin.cameras, cameras_path(files["pinhole"]), {})
-    from .capture.triangulate import triangulate
-
     calibrated, _ = triangulate(scene.tracks, scene.rig, robust=False)
     # height error without alignment: the recovered motion is metric and on the floor by itself
     top_true = np.nanmax(scene.truth.points[..., 1])

@@ -71,7 +71,7 @@ def test_extra_text_columns_are_kept_not_parsed(tmp_path):
 
 @pytest.mark.parametrize("suffix", [".csv", ".c3d"])
 def test_filter_record_round_trip(tmp_path, suffix):
-    from factorcap.capture.filters import butterworth
+    from factorcap.capture.filters import butterworth, one_euro
 
     rng = np.random.default_rng(0)
     m = Motion(np.cumsum(rng.normal(0, 1, (200, 3, 3)), axis=0), ["A", "B", "C"], rate=100.0, units="mm")
@@ -80,6 +80,11 @@ def test_filter_record_round_trip(tmp_path, suffix):
     back = read_motion(out)
     assert back.metadata["filters"] == f.metadata["filters"]
     assert back.metadata["filters"][0]["cutoff_hz"] == 6.0
+    # a record longer than one C3D string (255 characters) survives too
+    for _ in range(6):
+        f = one_euro(butterworth(f, 6.0), 1.0, 0.5)
+    back = read_motion(write_motion(f, tmp_path / f"long{suffix}"))
+    assert len(back.metadata["filters"]) == 13 and back.metadata["filters"] == f.metadata["filters"]
     assert "filters" not in read_motion(write_motion(m, tmp_path / f"m{suffix}")).metadata
 
 

@@ -137,4 +137,3 @@ def parse_filters(text: str, path) -> list:
     if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
         raise InputError("the filter record must be a JSON list of objects", path)
     return entries
-

@@ -173,9 +173,9 @@ def read_c3d(path) -> Motion:
         up = "+Z"
         meta["up_axis_source"] = "C3D convention (+Z)"
     meta.update({f"c3d_{k.lower()}": v for k, v in screen.items() if v})
-    record = _first_str(_param(c3d, "FACTORCAP", "FILTERS"))
-    if record:
-        meta["filters"] = parse_filters(record, path)
+    chunks = _param(c3d, "FACTORCAP", "FILTERS")
+    if chunks is not None and len(chunks):
+        meta["filters"] = parse_filters("".join(str(c) for c in chunks), path)
     try:
         return Motion(pts, labels, rate=rate, units=units, up_axis=up, metadata=meta)
     except ValueError as e:
@@ -183,6 +183,7 @@ def read_c3d(path) -> Motion:
 
 
 _SCREEN_X = {"X": "+Y", "Y": "+X", "Z": "+X"}
+_PIECE = 200  # characters per string of the FACTORCAP:FILTERS parameter
 
 
 def write_c3d(motion: Motion, path) -> Path:
@@ -224,7 +225,9 @@ def write_c3d(motion: Motion, path) -> Path:
     c3d.add_parameter("FACTORCAP", "RATE", repr(motion.rate))
     record = filters_record(motion)
     if record:
-        c3d.add_parameter("FACTORCAP", "FILTERS", record)
+        # C3D strings hold at most 255 characters: the JSON in pieces (only the last is padded)
+        c3d.add_parameter("FACTORCAP", "FILTERS",
+                          tuple(record[i:i + _PIECE] for i in range(0, len(record), _PIECE)))
     with atomic_path(path) as tmp:
         c3d.write(str(tmp))
     return path
