@@ -48,13 +48,21 @@ def test_single_camera_column_is_nan():
     assert report["observations"]["unsolved_points"] == 1
 
 
-def test_gross_outliers_are_rejected(rng):
+def _corrupted(rng, n=60):
+    """A 4-camera scene and its tracks with ``n`` observations moved 80-400 px: (scene, xy, columns,
+    cameras) of the corrupted ones."""
     sc = _scene(noise=0.5)
     xy = sc.tracks.xy.copy()
     T, P = xy.shape[1:3]
-    bad = rng.choice(T * P, 60, replace=False)
-    cam = rng.integers(0, 4, 60)
-    xy.reshape(4, T * P, 2)[cam, bad] += rng.uniform(80, 400, (60, 2)) * rng.choice([-1, 1], (60, 2))
+    bad = rng.choice(T * P, n, replace=False)
+    cam = rng.integers(0, 4, n)
+    xy.reshape(4, T * P, 2)[cam, bad] += rng.uniform(80, 400, (n, 2)) * rng.choice([-1, 1], (n, 2))
+    return sc, xy, bad, cam
+
+
+def test_gross_outliers_are_rejected(rng):
+    sc, xy, bad, cam = _corrupted(rng)
+    T, P = xy.shape[1:3]
     tr = Tracks(xy, sc.tracks.camera_names, sc.tracks.point_labels, sc.tracks.rate)
     plain, _ = triangulate(tr, sc.rig, robust=False)
     robust, report = triangulate(tr, sc.rig, robust=True)
@@ -141,12 +149,8 @@ def test_real_recording_with_shipped_calibration():
 
 @pytest.mark.parametrize("rejection", ["subsets", "subsets-max"])
 def test_subset_rejection_drops_the_bad_camera(rng, rejection):
-    sc = _scene(noise=0.5)
-    xy = sc.tracks.xy.copy()
+    sc, xy, bad, cam = _corrupted(rng)
     T, P = xy.shape[1:3]
-    bad = rng.choice(T * P, 60, replace=False)
-    cam = rng.integers(0, 4, 60)
-    xy.reshape(4, T * P, 2)[cam, bad] += rng.uniform(80, 400, (60, 2)) * rng.choice([-1, 1], (60, 2))
     X, err, rej = triangulate_columns(sc.rig, xy.reshape(4, T * P, 2), rejection=rejection)
     e = np.linalg.norm(X - sc.truth.points.reshape(-1, 3), axis=-1)
     assert np.nanmax(e) < 0.03
