@@ -135,6 +135,11 @@ def test_missing_input_and_bad_output(tmp_path, capsys):
     _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "no" / "r.trc")], "does not exist")
     _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc"), "--known-length", "LASI",
                     "XXX", "1"], "not a point label")
+    # a side output that cannot be written is refused before anything is written
+    for option in ("--report", "--report-html"):
+        _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc"), option,
+                        str(tmp_path / "no" / "r.out")], "does not exist")
+        assert not (tmp_path / "r.trc").exists() and not (tmp_path / "r.cameras.toml").exists()
 
 
 def test_project_refuses_unknown_scale(tmp_path, capsys):

@@ -29,7 +29,7 @@ def progress_bar(desc: str):
 
 
 def _check_output(path: Path, suffixes=MOTION_SUFFIXES) -> Path:
-    if path.suffix.lower() not in suffixes:
+    if suffixes and path.suffix.lower() not in suffixes:
         raise InputError(f"output must end in {', '.join(suffixes)}", path)
     if not path.parent.exists():
         raise InputError("output folder does not exist; create it first", path.parent)
@@ -157,6 +157,9 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
     from ..io import read_tracks, write_motion
 
     _check_output(output)
+    for side in (report_path, report_html):  # checked before any work: nothing half-written
+        if side is not None:
+            _check_output(side, ())
     if not 0.0 <= confidence_threshold <= 1.0:
         raise FactorcapError(f"--confidence-threshold must be in [0, 1], got {confidence_threshold}")
     options = {"rate": rate} if rate else {}
