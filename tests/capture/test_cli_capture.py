@@ -140,6 +140,12 @@ def test_missing_input_and_bad_output(tmp_path, capsys):
         _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc"), option,
                         str(tmp_path / "no" / "r.out")], "does not exist")
         assert not (tmp_path / "r.trc").exists() and not (tmp_path / "r.cameras.toml").exists()
+    # one that fails while being written (a folder of that name): nothing appears either
+    (tmp_path / "r.html").mkdir()
+    _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc"), "--report",
+                    str(tmp_path / "r.json"), "--report-html", str(tmp_path / "r.html")], "is a folder")
+    assert not any((tmp_path / f).exists() for f in ("r.trc", "r.cameras.toml", "r.json"))
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary file left
 
 
 def test_project_refuses_unknown_scale(tmp_path, capsys):

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from ..errors import FactorcapError, InputError
+from ..io._atomic import output_group
 from ..io.results import cameras_path, write_cameras, write_json
 
 MOTION_SUFFIXES = (".c3d", ".trc", ".csv")
@@ -203,15 +204,16 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
             motion = one_euro_filter(motion, *one_euro)
     if motion.metadata.get("filters"):
         rec.report["filters"] = motion.metadata["filters"]
-    write_motion(motion, output)
-    cam_file = write_cameras(rec.cameras, cameras_path(output),
-                             {"units": motion.units, "up_axis": motion.up_axis, "model": model})
-    if report_path:
-        write_json(rec.report, report_path)
-    if report_html:
-        from ..view.report import write_report_html
+    with output_group():  # the motion, its cameras and reports appear together, or none
+        write_motion(motion, output)
+        cam_file = write_cameras(rec.cameras, cameras_path(output),
+                                 {"units": motion.units, "up_axis": motion.up_axis, "model": model})
+        if report_path:
+            write_json(rec.report, report_path)
+        if report_html:
+            from ..view.report import write_report_html
 
-        write_report_html(rec.report, report_html)
+            write_report_html(rec.report, report_html)
     if not quiet:
         for key, value in rec.report["input"].items():
             click.echo(f"input {key.replace('_', ' ')}: {value}")
@@ -252,9 +254,10 @@ def project_cmd(motion_file, output, n_cameras, model, noise, missing, gaps, dis
                          "(convert it with a known scale first)", motion_file)
     scene = make_scene(motion, n_cameras, model, noise_px=noise, missing=missing, gaps=gaps,
                        seed=seed, distance=tuple(distance), focal=tuple(focal))
-    write_tracks(scene.tracks, output)
-    cam_file = write_cameras(scene.rig, cameras_path(output),
-                             {"units": "m", "up_axis": "+Y", "model": model, "truth": True})
+    with output_group():
+        write_tracks(scene.tracks, output)
+        cam_file = write_cameras(scene.rig, cameras_path(output),
+                                 {"units": "m", "up_axis": "+Y", "model": model, "truth": True})
     seen = scene.tracks.observed.mean()
     click.echo(f"wrote {output}: {n_cameras} {model} cameras, {scene.tracks.n_frames} frames, "
                f"{scene.tracks.n_points} points, {100 * seen:.1f} % of observations present; "

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..io import write_motion
 from ..io.motion_csv import write_motion_csv
-from ..io._atomic import atomic_text
+from ..io._atomic import atomic_text, output_group
 from .compose import ComposedMotion
 
 __all__ = ["write_composed", "provenance_path"]
@@ -35,12 +35,13 @@ def write_composed(composed: ComposedMotion, path) -> tuple[Path, Path]:
     """
     path = Path(path)
     m = composed.motion
-    if path.suffix.lower() == ".csv":
-        write_motion_csv(m, path, columns={"segment": composed.frame_labels,
-                                           "source_frame": [int(v) for v in composed.source_frame]})
-    else:
-        write_motion(m, path)
     side = provenance_path(path)
-    with atomic_text(side) as fh:
-        json.dump(composed.provenance(), fh, indent=1, allow_nan=False)
+    with output_group():  # the motion and its record appear together, or neither
+        if path.suffix.lower() == ".csv":
+            write_motion_csv(m, path, columns={"segment": composed.frame_labels,
+                                               "source_frame": [int(v) for v in composed.source_frame]})
+        else:
+            write_motion(m, path)
+        with atomic_text(side) as fh:
+            json.dump(composed.provenance(), fh, indent=1, allow_nan=False)
     return path, side
