@@ -288,3 +288,34 @@ def test_detector_tracks_get_model_and_image_size_hints(tmp_path, capsys):
     assert main(["recover", *folders, "--rate", "60", "-o", str(out), "--camera-model", "pinhole",
                  "--image-size", "1088", "1920"]) == 0
     assert "warning" not in capsys.readouterr().out
+
+
+def test_rate_and_image_sizes_from_the_cameras_videos(tmp_path, capsys):
+    import sys
+    from pathlib import Path
+
+    pytest.importorskip("imageio_ffmpeg")
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    from multicam import REFERENCE, TRIAL
+
+    if not REFERENCE.exists():
+        pytest.skip("real data not available")
+    folders = [str(p) for p in sorted((TRIAL / "pose").glob("cam0*_json"))]
+    out, report = tmp_path / "v.trc", tmp_path / "v.json"
+    assert main(["recover", *folders, "--videos", str(TRIAL / "videos"), "--camera-model", "pinhole",
+                 "-o", str(out), "--report", str(report)]) == 0
+    assert "warning" not in capsys.readouterr().out  # neither the rate nor the image size is guessed
+    rep = json.loads(report.read_text())
+    # the videos' headers: 60 fps; cam01/cam02 encoded at 1080 x 1920, cam03/cam04 at 1088 x 1920
+    assert "60 Hz and image sizes 1080x1920, 1080x1920, 1088x1920, 1088x1920" in rep["input"]["from_videos"]
+    assert "rate_assumed" not in rep["input"] and read_motion(out).rate == 60.0
+    # --rate wins over the videos; one video for four cameras, or a file that is no video, refused
+    assert main(["recover", *folders, "--videos", str(TRIAL / "videos"), "--rate", "50", "-o", str(out),
+                 "--quiet"]) == 0
+    assert read_motion(out).rate == 50.0
+    _fails(capsys, ["recover", *folders, "--videos", str(TRIAL / "videos" / "cam01.mp4"), "-o", str(out)],
+           "1 video(s) given for 4 cameras")
+    bad = tmp_path / "bad.mp4"
+    bad.write_text("not a video")
+    _fails(capsys, ["recover", *folders, *(["--videos", str(bad)] * 4), "-o", str(out)],
+           "bad.mp4: not a readable video")

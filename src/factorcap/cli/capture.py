@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import click
@@ -143,12 +144,16 @@ def _to_up(rec, up_axis):
 @click.option("--image-size", nargs=2, type=int, default=None, metavar="WIDTH HEIGHT",
               help="Image size of every camera in px (OpenPose and DeepLabCut files have none; the "
                    "pinhole model puts the principal point at the image centre).")
+@click.option("--videos", multiple=True, type=click.Path(path_type=Path),
+              help="The cameras' videos (repeat once per camera, in camera order, or give one folder "
+                   "holding one video per camera): frame rate and image sizes are read from them "
+                   "(needs the view extra). --rate and --image-size override them.")
 @click.option("--report", "report_path", type=click.Path(path_type=Path), help="Write the report as JSON.")
 @click.option("--report-html", type=click.Path(path_type=Path), help="Write a visual HTML report.")
 @click.option("--quiet", is_flag=True, help="Do not print the report.")
 def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, threshold_px, pose2sim,
                 known_length, height, units, up_axis, flip, confidence_threshold, robust, lowpass,
-                one_euro, rate, image_size, report_path, report_html, quiet):
+                one_euro, rate, image_size, videos, report_path, report_html, quiet):
     """Recover a 3-D motion from 2-D tracks of 3 or more uncalibrated cameras.
 
     TRACKS is one native tracks CSV (frame,camera,point,x,y[,confidence]), or one OpenPose JSON
@@ -163,15 +168,27 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
             _check_output(side, ())
     if not 0.0 <= confidence_threshold <= 1.0:
         raise FactorcapError(f"--confidence-threshold must be in [0, 1], got {confidence_threshold}")
-    options = {"rate": rate} if rate else {}
     if extra_tracks and (model != "pinhole" or calibration is not None):
         raise FactorcapError("--extra-tracks applies to --camera-model pinhole without --calibration")
+    options = {"rate": rate} if rate else {}
     tr = read_tracks(list(tracks), **options)
     extra = read_tracks(list(extra_tracks), **options) if extra_tracks else None
-    if image_size:
-        from dataclasses import replace
+    sizes = None
+    if videos:
+        from ..io.video import videos_info
 
-        tr, extra = (None if t is None else replace(t, image_sizes=[tuple(image_size)] * t.n_cameras)
+        video_rate, sizes, files = videos_info(videos, tr.n_cameras)
+        note = (f"{video_rate:g} Hz and image sizes " + ", ".join(f"{int(w)}x{int(h)}" for w, h in sizes)
+                + " from " + ", ".join(f.name for f in files))
+        if not rate:  # the videos' rate replaces an assumed one
+            tr, extra = (None if t is None else replace(
+                t, rate=video_rate, metadata={k: v for k, v in t.metadata.items() if k != "rate_assumed"})
+                for t in (tr, extra))
+        tr.metadata["from_videos"] = note
+    if image_size:
+        sizes = [tuple(image_size)] * tr.n_cameras
+    if sizes is not None:
+        tr, extra = (None if t is None else replace(t, image_sizes=[tuple(v) for v in sizes])
                      for t in (tr, extra))
     up = up_axis or FORMAT_UP[output.suffix.lower()]
     triangulation = dict(POSE2SIM) if pose2sim else {}
@@ -192,7 +209,8 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
             "detections from real video cameras: the affine camera model is exact only for distant "
             "cameras; --camera-model pinhole usually fits cameras a few metres away better")
     rec.report["input"] = {k: str(v) for k, v in tr.metadata.items()
-                           if k in ("format", "model", "subject", "rate_assumed", "frames_per_camera")}
+                           if k in ("format", "model", "subject", "rate_assumed", "frames_per_camera",
+                                    "from_videos")}
     motion = rec.motion
     if lowpass is not None or one_euro is not None:
         from ..capture.filters import butterworth

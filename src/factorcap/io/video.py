@@ -1,0 +1,84 @@
+"""Frame rate and image size of the cameras' videos (for detector tracks, which carry neither).
+
+OpenPose JSON and DeepLabCut CSV files have no frame rate and no image size; the videos they were
+detected in have both. :func:`video_info` reads them from a video's header with imageio-ffmpeg
+(the ``view`` extra: ``pip install 'factorcap[view]'``) without decoding any frame.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ._common import check_input
+
+__all__ = ["video_info", "videos_info"]
+
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg")
+
+
+def video_info(path) -> tuple[float, tuple[int, int]]:
+    """``(rate_hz, (width, height))`` of one video file.
+
+    Raises
+    ------
+    InputError
+        The file is missing, is not a video ffmpeg can read, or imageio-ffmpeg is not installed.
+    """
+    path = check_input(path)
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise InputError("reading videos needs imageio-ffmpeg: pip install 'factorcap[view]'",
+                         path) from None
+    try:
+        frames = imageio_ffmpeg.read_frames(str(path))
+        meta = next(frames)
+        frames.close()
+    except (OSError, RuntimeError, StopIteration) as e:
+        raise InputError(f"not a readable video ({str(e).splitlines()[0] if str(e) else 'ffmpeg'})",
+                         path) from None
+    rate = float(meta.get("fps") or 0.0)
+    size = tuple(int(v) for v in meta.get("size") or ())
+    if not rate > 0 or len(size) != 2 or min(size) <= 0:
+        raise InputError(f"the video header gives no frame rate or image size (fps {rate}, size "
+                         f"{size})", path)
+    return rate, size
+
+
+def videos_info(paths, n_cameras: int):
+    """Common frame rate (Hz) and per-camera image sizes (n_cameras, 2) of the cameras' videos.
+
+    Parameters
+    ----------
+    paths : sequence of path-like
+        One video per camera in the tracks' camera order, or one folder holding exactly
+        ``n_cameras`` videos (taken in name order).
+    n_cameras : int
+
+    Returns
+    -------
+    rate : float
+    sizes : ndarray, shape (n_cameras, 2)
+        Width, height in px.
+    files : list of Path
+    """
+    paths = [Path(p) for p in paths]
+    if len(paths) == 1 and paths[0].is_dir():
+        folder = paths[0]
+        paths = sorted(p for p in folder.iterdir() if p.suffix.lower() in VIDEO_SUFFIXES)
+        if len(paths) != n_cameras:
+            raise InputError(f"holds {len(paths)} video(s) for {n_cameras} cameras; give one video "
+                             "per camera", folder)
+    if len(paths) != n_cameras:
+        raise InputError(f"{len(paths)} video(s) given for {n_cameras} cameras; give one per camera, "
+                         "in the cameras' order", paths[0] if paths else ".")
+    info = [video_info(p) for p in paths]
+    rates = np.array([r for r, _ in info])
+    if np.ptp(rates) > 1e-3 * rates.max():
+        worst = paths[int(np.argmax(np.abs(rates - np.median(rates))))]
+        raise InputError(f"the videos have different frame rates ({', '.join(f'{r:g}' for r in rates)} "
+                         "Hz); the cameras must be synchronised at one rate", worst)
+    return float(np.median(rates)), np.array([s for _, s in info], dtype=np.float64), paths
