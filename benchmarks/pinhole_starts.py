@@ -6,8 +6,11 @@ seen by virtual pinhole rigs (1 px noise), this prints, for each start the self-
 the RMSE (mm, after similarity alignment) of the whole motion triangulated with the start's
 cameras BEFORE any bundle adjustment, the final self-calibrated RMSE and the start that won:
 
+Every start comes from :func:`factorcap.capture.candidates.candidate_starts`, the list the
+self-calibration screens, on the same columns:
+
 - ``affine``: the metric weak-perspective factorization (paper Eq. 8) as pinhole cameras, best of
-  its focal multiples (:func:`factorcap.capture.affine_start.affine_start`);
+  its focal multiples and both mirrors (:func:`factorcap.capture.affine_start.affine_start`);
 - ``two-view``: essential matrix of the best camera pair and resection of the others, best pair
   and focal multiple (:func:`factorcap.capture.starts.two_view_start`);
 - ``projective``: Sturm-Triggs projective factorization with Pollefeys' linear self-calibration
@@ -29,13 +32,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from real_motions import MOTION_FILES, load  # noqa: E402
 
 from factorcap.capture import recover  # noqa: E402
-from factorcap.capture.affine_start import affine_start  # noqa: E402
-from factorcap.capture.columns import select_columns  # noqa: E402
+from factorcap.capture.candidates import candidate_starts, focal_limits  # noqa: E402
+from factorcap.capture.columns import affine_residual, select_columns  # noqa: E402
 from factorcap.capture.measurement import measurement_matrix  # noqa: E402
-from factorcap.capture.pinhole import (FOCAL_FACTORS, FOCAL_LIMITS, TWO_VIEW_FACTORS, _pairs,  # noqa: E402
-                                       self_calibrate)
-from factorcap.capture.projective import projective_start  # noqa: E402
-from factorcap.capture.starts import nominal_focal, two_view_start  # noqa: E402
+from factorcap.capture.pinhole import self_calibrate  # noqa: E402
 from factorcap.capture.triangulate import triangulate_columns  # noqa: E402
 from factorcap.evaluate import aligned_error  # noqa: E402
 from factorcap.synth import make_scene  # noqa: E402
@@ -55,9 +55,10 @@ def start_errors(motion, case, seed):
     xy = np.stack([mm.W[:F], mm.W[F:]], axis=-1)
     w = mm.weights
     X_rec = rec.motion.points[mm.frame, mm.point]
-    small = select_columns(w > 0, X_rec, budget=300, seed=1)
-    fr = np.array([[FOCAL_LIMITS[0] * nominal_focal(tr, f), FOCAL_LIMITS[1] * nominal_focal(tr, f)]
-                   for f in range(F)])
+    # the columns and screening subset self_calibrate uses
+    res = affine_residual(rec.cameras, xy, w, X_rec)
+    sub = select_columns(w > 0, X_rec, budget=2000, residual=res)
+    small = select_columns(w[:, sub] > 0, X_rec[sub], budget=300, seed=1, residual=res[sub])
 
     def err(cams):
         X, _, _ = triangulate_columns(cams, xy, w, robust=False)
@@ -66,18 +67,10 @@ def start_errors(motion, case, seed):
         return aligned_error(rec.motion.with_points(pts), sc.truth).rmse
 
     kinds = {"affine": [], "two-view": [], "projective": []}
-    for sgn in (1.0, -1.0):
-        aff = [type(c)(sgn * c.A, c.b, c.name, c.size) for c in rec.cameras]
-        kinds["affine"] += [err(affine_start(aff, tr, sgn * X_rec, k, fr)) for k in FOCAL_FACTORS]
-    for pair in _pairs(w[:, small]):
-        for k in TWO_VIEW_FACTORS:
-            two = two_view_start(tr, xy[:, small], w[:, small], pair, k, fr)
-            if two is not None:
-                kinds["two-view"].append(err(two[0]))
-    sub = select_columns(w > 0, X_rec, budget=2000)
-    proj = projective_start(tr, xy[:, sub], w[:, sub], fr)
-    if proj is not None:
-        kinds["projective"].append(err(proj[0]))
+    kind = {"wea": "affine", "rob": "affine", "two": "two-view", "pro": "projective"}
+    for name, _, _, cams, _ in candidate_starts(rec.cameras, tr, xy[:, sub], w[:, sub], X_rec[sub], small,
+                                                [False, True], focal_limits(tr, F)):
+        kinds[kind[name[:3]]].append(err(cams))
     best = {k: (np.nanmin(v) if len(v) and np.isfinite(v).any() else np.nan) for k, v in kinds.items()}
     cal = self_calibrate(tr, rec)
     return best, aligned_error(cal.motion, sc.truth).rmse, cal.report["pinhole"]["start"]

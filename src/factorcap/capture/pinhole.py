@@ -38,18 +38,15 @@ import numpy as np
 
 from ..errors import FactorcapError
 from ..motion import up_rotation
-from .affine_start import affine_start, pinhole_from_affine
+from .affine_start import pinhole_from_affine
+from .candidates import candidate_starts, focal_limits
 from .bundle import bundle_adjust
 from .columns import affine_residual, select_columns
 from .cameras import PinholeCamera
-from .cameras import affine_from_measurement_rows
-from .measurement import MeasurementMatrix, measurement_matrix
-from .recover import factorize
+from .measurement import measurement_matrix
 from .orient import camera_up, world_frame
-from .projective import projective_start
 from .recover import Recovery
 from .report import build_report
-from .starts import nominal_focal, two_view_start
 from .temporal import temporal_repair
 from .triangulate import reprojection_errors, triangulate_columns, undistort_pixels
 
@@ -80,21 +77,6 @@ def _robust_sigma(cams, xy, w, X):
     return float(1.4826 * np.median(np.abs(r))) if r.size else 1.0
 
 
-FOCAL_FACTORS = (0.35, 0.6, 1.0, 1.7)  # affine starts: focal / image diagonal
-TWO_VIEW_FACTORS = (0.45, 0.8)  # two-view starts
-FOCAL_LIMITS = (0.1, 10.0)  # allowed focal lengths, times the image diagonal
-MAX_PAIRS = 6
-
-
-def _pairs(w):
-    """Camera pairs by the number of columns both see, most first (at most MAX_PAIRS)."""
-    seen = w > 0
-    F = seen.shape[0]
-    pairs = [(i, j) for i in range(F) for j in range(i + 1, F)]
-    pairs.sort(key=lambda p: -int(np.sum(seen[p[0]] & seen[p[1]])))
-    return pairs[:MAX_PAIRS]
-
-
 def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, progress,
                       robust_affine=False, residual=None, extra=None, budget=2000):
     """Screen many starts on a small subset, refine the best, then the full subset BA. A dict.
@@ -111,44 +93,10 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
     """
     loss = "soft_l1" if robust else "linear"
     F = xy.shape[0]
-    focal_range = np.array([[FOCAL_LIMITS[0] * nominal_focal(tracks, f),
-                             FOCAL_LIMITS[1] * nominal_focal(tracks, f)] for f in range(F)])
+    focal_range = focal_limits(tracks, F)
     options = {**options, "focal_range": focal_range}
     small = select_columns(w > 0, X, budget=300, seed=1, residual=residual)
-    starts = []
-    for mirror in mirrors:
-        sgn = -1.0 if mirror else 1.0
-        aff = [type(c)(sgn * c.A, c.b, c.name, c.size) for c in affine]
-        for k in FOCAL_FACTORS:
-            starts.append(("weak-perspective factorization", mirror, k,
-                           affine_start(aff, tracks, sgn * X, k, focal_range), sgn * X[small]))
-    if robust_affine:
-        # the recovery did not reject gross errors: a robust factorization of the subset alone
-        sub = MeasurementMatrix(np.concatenate([xy[..., 0], xy[..., 1]]), np.arange(xy.shape[1]),
-                                np.zeros(xy.shape[1], int), w, xy.shape[1], 1)
-        try:
-            M, t, S, _ = factorize(sub, robust=True)
-        except FactorcapError:
-            M = None
-        if M is not None:
-            sizes = None if tracks.image_sizes is None else tracks.image_sizes
-            Xr = S.T
-            for sgn in (1.0, -1.0):
-                aff = affine_from_measurement_rows(sgn * M, t, tracks.camera_names, sizes)
-                for k in FOCAL_FACTORS[:3]:
-                    starts.append(("robust weak-perspective factorization", None, k,
-                                   affine_start(aff, tracks, sgn * Xr, k, focal_range), sgn * Xr[small]))
-    # all the subset's columns (measured on a 10 m walk: 300 columns give a start up to 1 m off,
-    # a few thousand 0.15 m; the factorization costs one SVD of 3F rows)
-    proj = projective_start(tracks, xy, w, focal_range)
-    if proj is not None:
-        k = float(np.median([c.K[0, 0] / nominal_focal(tracks, f) for f, c in enumerate(proj[0])]))
-        starts.append(("projective factorization (Sturm-Triggs)", None, k, proj[0], proj[1][small]))
-    for pair in _pairs(w[:, small]):
-        for k in TWO_VIEW_FACTORS:
-            two = two_view_start(tracks, xy[:, small], w[:, small], pair, k, focal_range)
-            if two is not None:
-                starts.append(("two-view essential matrix", None, k, two[0], two[1]))
+    starts = candidate_starts(affine, tracks, xy, w, X, small, mirrors, focal_range, robust_affine)
     ba = dict(loss="cauchy" if robust else loss, f_scale=5.0, **options)
     trials = []
     for name, mirror, k, cams0, X0 in starts:

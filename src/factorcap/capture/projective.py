@@ -134,7 +134,7 @@ def projective_factorization(m, iterations: int = 50, tol: float = 1e-9):
     return P, X, lam, residual
 
 
-def _omega_rows(P, nu, prior=1.0 / 9.0):
+def _omega_rows(P, nu):
     """Pollefeys' weighted linear equations in the 10 entries of the dual quadric (upper triangle)."""
     iu = np.triu_indices(4)
 
@@ -148,8 +148,8 @@ def _omega_rows(P, nu, prior=1.0 / 9.0):
     for p, v in zip(P, nu):
         r1, r2, r3 = p
         w = 1.0 / max(abs(v), 1e-12)
-        rows += [w * prior * (coeffs(r1, r1) - coeffs(r3, r3)),
-                 w * prior * (coeffs(r2, r2) - coeffs(r3, r3)),
+        rows += [w / 9.0 * (coeffs(r1, r1) - coeffs(r3, r3)),
+                 w / 9.0 * (coeffs(r2, r2) - coeffs(r3, r3)),
                  w / 0.2 * (coeffs(r1, r1) - coeffs(r2, r2)),
                  w / 0.1 * coeffs(r1, r2), w / 0.1 * coeffs(r1, r3), w / 0.01 * coeffs(r2, r3)]
     return np.array(rows)

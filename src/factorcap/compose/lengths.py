@@ -51,7 +51,10 @@ def keep_pair_lengths(first, second, bridge, context: int = 120, n_pairs: int = 
     first, second : ndarray, shape (n_a, n_points, 3) and (n_b, n_points, 3)
     bridge : ndarray, shape (n, n_points, 3)
     clusters : list of ndarray of int
-        Rigid clusters (:func:`rigid_clusters`) whose points stay where the rigid-body bridge put them.
+        Rigid clusters (:func:`rigid_clusters`); the points of those with three or more stay where
+        the rigid-body bridge put them.
+    rounds : int
+        Smooth corrections (0: the frame-by-frame projection alone).
 
     Returns
     -------
@@ -102,7 +105,7 @@ def keep_pair_lengths(first, second, bridge, context: int = 120, n_pairs: int = 
     if rounds <= 0:
         return project(X)
     basis = _smooth_basis(n)
-    fit = np.linalg.pinv(basis) @ np.eye(n)  # (k, n): least squares in the basis
+    fit = np.linalg.pinv(basis)  # (k, n): least squares in the basis
     for _ in range(rounds):
         D = project(X) - X
         ok = np.isfinite(D)
