@@ -1,6 +1,6 @@
 """Speed of recovery, side by side in one run.
 
-Compares ``factorcap.capture.recover`` with a bare numpy rank-3 step on the same measurement matrix
+Compares ``factorcap.capture.affine.recover`` with a bare numpy rank-3 step on the same measurement matrix
 (centre, thin SVD via the Gram matrix, nothing else), for the paper's case (240 frames, 18 points,
 3 cameras; the paper needed 5 s on a 1.2 GHz Pentium III) and for 100,000 frames x 40 points x 4
 cameras; and, when aniposelib is installed, with its calibrated ``CameraGroup.triangulate`` on the

@@ -23,7 +23,7 @@ from pathlib import Path
 # took 0.3 s instead of 3 ms under load); set OPENBLAS_NUM_THREADS yourself to override
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
+import numpy as np
 from scipy.spatial.transform import Rotation
 
 from factorcap import SimilarityTransform

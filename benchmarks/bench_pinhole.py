@@ -20,8 +20,8 @@ import time
 import numpy as np
 
 from factorcap.capture import recover
-from factorcap.capture.pinhole import self_calibrate
-from factorcap.capture.triangulate import triangulate
+from factorcap.capture.selfcal.pinhole import self_calibrate
+from factorcap.capture.calibrated.triangulate import triangulate
 from factorcap.motion import Motion
 from factorcap.synth import demo_motion, make_scene
 from factorcap.transforms import umeyama

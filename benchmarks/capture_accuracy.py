@@ -13,19 +13,17 @@ Run: ``python benchmarks/capture_accuracy.py [--rigs 50] [--max-frames 1000]``
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from multicam import error_against_reference, load_multicam  # noqa: E402
-from real_motions import MOTION_FILES, load  # noqa: E402
+from factorcap.testing import error_against_reference, load_multicam
+from factorcap.testing import MOTION_FILES, load
 
-from factorcap.capture import recover, triangulate_affine  # noqa: E402
-from factorcap.evaluate import aligned_error, is_mirrored  # noqa: E402
-from factorcap.synth import make_scene  # noqa: E402
+from factorcap.capture import recover, triangulate_affine
+from factorcap.evaluate import aligned_error, is_mirrored
+from factorcap.synth import make_scene
 
 
 def true_camera_ls(scene):

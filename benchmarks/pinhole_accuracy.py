@@ -1,10 +1,10 @@
 """Pinhole self-calibration against the DLT with the TRUE cameras, on every real motion.
 
-For every motion of ``real_motions.MOTION_FILES`` seen by virtual pinhole rigs (f 1000-1500 px,
+For every motion of ``factorcap.testing.MOTION_FILES`` seen by virtual pinhole rigs (f 1000-1500 px,
 1 px noise) the table gives the RMSE after similarity alignment of
 
-- ``affine``: the weak-perspective factorization (:func:`factorcap.capture.recover`);
-- ``self``: pinhole self-calibration (:func:`factorcap.capture.pinhole.self_calibrate`);
+- ``affine``: the weak-perspective factorization (:func:`factorcap.capture.affine.recover`);
+- ``self``: pinhole self-calibration (:func:`factorcap.capture.selfcal.pinhole.self_calibrate`);
 - ``true``: the DLT (+ Gauss-Newton, no rejection) with the TRUE cameras on the CLEAN observations,
 
 and the ratio self / true, for these cases (one column each):
@@ -35,23 +35,21 @@ N frames at the recorded rate instead (a short clip with little motion).
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from real_motions import MOTION_FILES, load  # noqa: E402
+from factorcap.testing import MOTION_FILES, load
 
-from factorcap.capture import recover  # noqa: E402
-from factorcap.capture.pinhole import self_calibrate  # noqa: E402
-from factorcap.capture.triangulate import triangulate  # noqa: E402
-from factorcap.evaluate import aligned_error, is_mirrored  # noqa: E402
-from factorcap.markersets import side_pairs  # noqa: E402
-from factorcap.synth import make_scene  # noqa: E402
-from factorcap.tracks import Tracks  # noqa: E402
+from factorcap.capture import recover
+from factorcap.capture.selfcal.pinhole import self_calibrate
+from factorcap.capture.calibrated.triangulate import triangulate
+from factorcap.evaluate import aligned_error, is_mirrored
+from factorcap.markersets import side_pairs
+from factorcap.synth import make_scene
+from factorcap.tracks import Tracks
 
 CASES = {
     "3c": dict(n_cameras=3),
@@ -164,7 +162,7 @@ def main():
 
 def multicam_rows():
     """The real 4-camera recording against its reference (targets: RMSE <= 30 mm, median <= 20 mm)."""
-    from multicam import CALIBRATION, error_against_reference, load_multicam, load_static
+    from factorcap.testing import CALIBRATION, error_against_reference, load_multicam, load_static
 
     from factorcap.io.calibration import read_calibration
 

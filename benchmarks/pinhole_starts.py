@@ -6,15 +6,15 @@ seen by virtual pinhole rigs (1 px noise), this prints, for each start the self-
 the RMSE (mm, after similarity alignment) of the whole motion triangulated with the start's
 cameras BEFORE any bundle adjustment, the final self-calibrated RMSE and the start that won:
 
-Every start comes from :func:`factorcap.capture.candidates.candidate_starts`, the list the
+Every start comes from :func:`factorcap.capture.selfcal.starts.candidate_starts`, the list the
 self-calibration screens, on the same columns:
 
 - ``affine``: the metric weak-perspective factorization (paper Eq. 8) as pinhole cameras, best of
-  its focal multiples and both mirrors (:func:`factorcap.capture.affine_start.affine_start`);
+  its focal multiples and both mirrors (:func:`factorcap.capture.selfcal.affine_start.affine_start`);
 - ``two-view``: essential matrix of the best camera pair and resection of the others, best pair
-  and focal multiple (:func:`factorcap.capture.starts.two_view_start`);
+  and focal multiple (:func:`factorcap.capture.selfcal.two_view.two_view_start`);
 - ``projective``: Sturm-Triggs projective factorization with Pollefeys' linear self-calibration
-  (:func:`factorcap.capture.projective.projective_start`).
+  (:func:`factorcap.capture.selfcal.projective.projective_start`).
 
 Run: ``python benchmarks/pinhole_starts.py [--max-frames 300]``.
 """
@@ -22,23 +22,21 @@ Run: ``python benchmarks/pinhole_starts.py [--max-frames 300]``.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from real_motions import MOTION_FILES, load  # noqa: E402
+from factorcap.testing import MOTION_FILES, load
 
-from factorcap.capture import recover  # noqa: E402
-from factorcap.capture.candidates import candidate_starts, focal_limits  # noqa: E402
-from factorcap.capture.columns import affine_residual, select_columns  # noqa: E402
-from factorcap.capture.measurement import measurement_matrix  # noqa: E402
-from factorcap.capture.pinhole import self_calibrate  # noqa: E402
-from factorcap.capture.triangulate import triangulate_columns  # noqa: E402
-from factorcap.evaluate import aligned_error  # noqa: E402
-from factorcap.synth import make_scene  # noqa: E402
+from factorcap.capture import recover
+from factorcap.capture.selfcal.starts import candidate_starts, focal_limits
+from factorcap.capture.selfcal.columns import affine_residual, select_columns
+from factorcap.capture.affine.measurement import measurement_matrix
+from factorcap.capture.selfcal.pinhole import self_calibrate
+from factorcap.capture.calibrated.triangulate import triangulate_columns
+from factorcap.evaluate import aligned_error
+from factorcap.synth import make_scene
 
 CASES = {"3c 3-6m": dict(n_cameras=3), "4c 3-6m": dict(n_cameras=4),
          "4c 2.5m": dict(n_cameras=4, distance=(2.5, 2.5)), "3c 2m": dict(n_cameras=3, distance=(2.0, 2.0))}

@@ -39,9 +39,7 @@ def run_capture_demo(output_dir, *, n_cameras: int = 3, seed: int = 7, progress=
     dict
         Paths written and the errors against ground truth (mm).
     """
-    from .capture import recover
-    from .capture.pinhole import self_calibrate
-    from .capture.triangulate import triangulate
+    from .capture import capture
     from .io import write_motion, write_tracks
     from .io.results import cameras_path, write_cameras, write_json
 
@@ -52,8 +50,9 @@ def run_capture_demo(output_dir, *, n_cameras: int = 3, seed: int = 7, progress=
                        distance=(4.0, 6.0), focal=(1200.0, 1500.0))
     tracks_file = write_tracks(scene.tracks, out / "tracks.csv")
     pelvis = np.linalg.norm(truth.points[0, truth.index("LASI")] - truth.points[0, truth.index("RASI")])
-    rec = recover(scene.tracks, "weak-perspective", known_length=("LASI", "RASI", float(pelvis)),
-                  units="m", progress=progress)
+    known = ("LASI", "RASI", float(pelvis))
+    rec = capture(scene.tracks, model="weak-perspective", known_length=known, units="m",
+                  progress=progress)
     err = aligned_error(rec.motion, scene.truth)
     files = {
         "tracks": tracks_file,
@@ -65,10 +64,10 @@ def run_capture_demo(output_dir, *, n_cameras: int = 3, seed: int = 7, progress=
     files["report"] = write_json(rec.report, out / "report.json")
     # the same tracks through the pinhole self-calibration (issue 5): cameras 4-6 m away are not
     # affine, a bundle adjustment started from the factorization fits them
-    pin = self_calibrate(scene.tracks, rec)
+    pin = capture(scene.tracks, model="pinhole", known_length=known, units="m")
     files["pinhole"] = write_motion(pin.motion, out / "recovered_pinhole.c3d", units="mm", up_axis="+Z")
     files["pinhole_cameras"] = write_cameras(pin.cameras, cameras_path(files["pinhole"]), {})
-    calibrated, _ = triangulate(scene.tracks, scene.rig, robust=False)
+    calibrated = capture(scene.tracks, calibration=scene.rig, robust=False).motion
     # height error without alignment: the recovered motion is metric and on the floor by itself
     top_true = np.nanmax(scene.truth.points[..., 1])
     top_rec = np.nanmax(rec.motion.points[..., 1])

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .capture.cameras import AffineCamera, PinholeCamera
+from .cameras import AffineCamera, PinholeCamera
 from .errors import FactorcapError
 from .motion import Motion
 from .tracks import Tracks

@@ -13,7 +13,7 @@ import numpy as np
 
 from .errors import DegenerateError, FactorcapError
 
-__all__ = ["SimilarityTransform", "umeyama"]
+__all__ = ["SimilarityTransform", "umeyama", "rotation_between"]
 
 
 def umeyama(src, dst, weights=None, with_scale: bool = True, allow_reflection: bool = False):
@@ -124,3 +124,21 @@ class SimilarityTransform:
 
     def __matmul__(self, other: "SimilarityTransform") -> "SimilarityTransform":
         return SimilarityTransform(self.params @ other.params)
+
+
+def rotation_between(a, b) -> np.ndarray:
+    """Smallest proper rotation (3, 3) taking direction ``a`` (3,) onto direction ``b`` (3,)."""
+    a = np.asarray(a, float) / np.linalg.norm(a)
+    b = np.asarray(b, float) / np.linalg.norm(b)
+    v = np.cross(a, b)
+    c = float(a @ b)
+    if np.linalg.norm(v) < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        # 180 degrees about any axis perpendicular to a
+        p = np.eye(3)[np.argmin(np.abs(a))]
+        k = np.cross(a, p)
+        k /= np.linalg.norm(k)
+        return 2.0 * np.outer(k, k) - np.eye(3)
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + K + K @ K / (1.0 + c)

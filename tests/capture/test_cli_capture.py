@@ -184,11 +184,8 @@ def test_pinhole_model_and_filter_from_the_command_line(tmp_path, truth_file, ca
 
 
 def test_recover_with_a_shipped_calibration(tmp_path, capsys):
-    import sys
-    from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-    from multicam import CALIBRATION, REFERENCE, TRIAL
+    from factorcap.testing import CALIBRATION, REFERENCE, TRIAL
 
     if not REFERENCE.exists():
         pytest.skip("real data not available")
@@ -268,11 +265,8 @@ def test_extra_tracks_join_the_pinhole_calibration(tmp_path, capsys):
 
 
 def test_detector_tracks_get_model_and_image_size_hints(tmp_path, capsys):
-    import sys
-    from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-    from multicam import REFERENCE, TRIAL
+    from factorcap.testing import REFERENCE, TRIAL
 
     if not REFERENCE.exists():
         pytest.skip("real data not available")
@@ -291,12 +285,9 @@ def test_detector_tracks_get_model_and_image_size_hints(tmp_path, capsys):
 
 
 def test_rate_and_image_sizes_from_the_cameras_videos(tmp_path, capsys):
-    import sys
-    from pathlib import Path
 
     pytest.importorskip("imageio_ffmpeg")
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-    from multicam import REFERENCE, TRIAL
+    from factorcap.testing import REFERENCE, TRIAL
 
     if not REFERENCE.exists():
         pytest.skip("real data not available")

@@ -88,11 +88,8 @@ def test_upgrade_property_any_rig(F, seed):
 def test_refined_upgrade_beats_clipping_when_linear_solution_is_indefinite():
     """3 perspective cameras on a short real clip: the linear L is indefinite in some rigs; the
     PSD-by-construction refinement must give a far better shape than clipping its eigenvalues."""
-    import sys
-    from pathlib import Path
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
-    from real_motions import DATA, load
+    from factorcap.testing import DATA, load
 
     from factorcap.capture import recover
     from factorcap.evaluate import aligned_error

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from factorcap.capture.filters import butterworth, one_euro, valid_runs
+from factorcap.filters import butterworth, one_euro, valid_runs
 from factorcap.errors import FactorcapError
 from factorcap.motion import Motion
 

@@ -1,16 +1,13 @@
 """The real 4-camera recording: raw OpenPose detections against the reference 3-D result."""
 
-import sys
-from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 
-from multicam import REFERENCE, error_against_reference, load_multicam  # noqa: E402
+from factorcap.testing import REFERENCE, error_against_reference, load_multicam
 
-from factorcap import Tracks  # noqa: E402
-from factorcap.capture import recover  # noqa: E402
+from factorcap import Tracks
+from factorcap.capture import recover
 
 pytestmark = pytest.mark.skipif(not REFERENCE.exists(), reason="real data not available")
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from factorcap.capture import recover
-from factorcap.capture.cameras import PinholeCamera
-from factorcap.capture.pinhole import pinhole_from_affine, select_columns, self_calibrate
-from factorcap.capture.triangulate import triangulate
+from factorcap.cameras import PinholeCamera
+from factorcap.capture.selfcal.pinhole import pinhole_from_affine, select_columns, self_calibrate
+from factorcap.capture.calibrated.triangulate import triangulate
 from factorcap.errors import FactorcapError
 from factorcap.io import read_motion
 from factorcap.synth import demo_motion, make_scene, project_motion

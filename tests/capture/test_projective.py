@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from factorcap.capture.measurement import measurement_matrix
-from factorcap.capture.projective import (epipolar_depths, fundamental_matrix, projective_factorization,
+from factorcap.capture.affine.measurement import measurement_matrix
+from factorcap.capture.selfcal.projective import (epipolar_depths, fundamental_matrix, projective_factorization,
                                           projective_start)
 from factorcap.evaluate import aligned_error, is_mirrored
 from factorcap.motion import Motion

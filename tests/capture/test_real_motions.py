@@ -4,20 +4,18 @@ Each motion is decimated to at most 250 frames to keep CI fast; benchmarks/captu
 runs the full-length table.
 """
 
-import sys
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 
-from real_motions import DATA, MOTION_FILES, load  # noqa: E402
+from factorcap.testing import DATA, MOTION_FILES, load
 
-from factorcap.capture import recover  # noqa: E402
-from factorcap.evaluate import aligned_error, is_mirrored  # noqa: E402
-from factorcap.synth import make_scene  # noqa: E402
+from factorcap.capture import recover
+from factorcap.evaluate import aligned_error, is_mirrored
+from factorcap.synth import make_scene
 
-from test_recover import true_camera_ls  # noqa: E402
+from test_recover import true_camera_ls
 
 pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason="real data not available")
 

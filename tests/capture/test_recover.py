@@ -129,7 +129,7 @@ def test_cameras_fitted_on_a_subset_of_columns(monkeypatch, missing):
     # once: as accurate as the fit on all columns, and outliers outside the subset still rejected
     import sys
 
-    rc = sys.modules["factorcap.capture.recover"]  # the module (the package exports the function)
+    rc = sys.modules["factorcap.capture.affine.recover"]  # the module (the package exports the function)
 
     scene = make_scene(demo_motion(), 4, "weak-perspective", noise_px=1.0, missing=missing, seed=8)
     xy = scene.tracks.xy.copy()

@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from factorcap.capture.solve import solve_cameras, solve_points
+from factorcap.capture.affine.solve import solve_cameras, solve_points
 
 
 def _problem(seed, F=4, Q=300, zero=0.2):

@@ -7,9 +7,9 @@ import warnings
 import numpy as np
 import pytest
 
-from factorcap.capture.starts import essential_ransac, resect, two_view_start
-from factorcap.capture.temporal import temporal_repair
-from factorcap.capture.triangulate import triangulate
+from factorcap.capture.selfcal.two_view import essential_ransac, resect, two_view_start
+from factorcap.capture.calibrated.temporal import temporal_repair
+from factorcap.capture.calibrated.triangulate import triangulate
 from factorcap.markersets import side_pairs
 from factorcap.synth import demo_motion, make_scene
 from factorcap.tracks import Tracks
@@ -35,7 +35,7 @@ def test_essential_ransac_relative_pose_with_outliers(rng):
     b[bad] += rng.uniform(-0.2, 0.2, (bad.size, 2))
     E, inl = essential_ransac(a, b, threshold=3.0 / c0.K[0, 0])
     assert inl[bad].sum() <= 2 and inl.sum() >= 0.85 * (len(a) - bad.size)
-    from factorcap.capture.starts import _pose_from_essential
+    from factorcap.capture.selfcal.two_view import _pose_from_essential
 
     R, t = _pose_from_essential(E, a[inl], b[inl])
     R_true = c1.R @ c0.R.T
@@ -57,7 +57,7 @@ def test_essential_ransac_with_pixel_noise(rng, distance):
     b = (c1.project(X) - c1.K[:2, 2] + rng.normal(0, 1.0, (len(X), 2))) / c1.K[0, 0]
     E, inl = essential_ransac(a, b, threshold=3.0 / c0.K[0, 0])
     assert inl.mean() > 0.95
-    from factorcap.capture.starts import _pose_from_essential
+    from factorcap.capture.selfcal.two_view import _pose_from_essential
 
     R, _ = _pose_from_essential(E, a[inl], b[inl])
     assert _deg(R, c1.R @ c0.R.T) < 1.5
@@ -192,7 +192,7 @@ def test_temporal_repair_leaves_clean_motion_alone():
 
 
 def test_temporal_prediction_is_the_median_of_the_present_neighbours(rng):
-    from factorcap.capture.temporal import _temporal_prediction
+    from factorcap.capture.calibrated.temporal import _temporal_prediction
 
     X = rng.normal(0, 1, (60, 5, 3))
     X[rng.random(X.shape) < 0.3] = np.nan

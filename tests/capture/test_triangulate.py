@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from factorcap.capture.cameras import PinholeCamera
-from factorcap.capture.triangulate import triangulate, triangulate_columns, undistort_pixels
+from factorcap.cameras import PinholeCamera
+from factorcap.capture.calibrated.triangulate import triangulate, triangulate_columns, undistort_pixels
 from factorcap.errors import FactorcapError
 from factorcap.synth import demo_motion, make_scene
 from factorcap.tracks import Tracks

@@ -7,7 +7,7 @@ import pytest
 
 from conftest import data_path
 from factorcap import InputError
-from factorcap.capture.cameras import AffineCamera
+from factorcap.cameras import AffineCamera
 from factorcap.io.calibration import (read_affine_cameras, read_calibration, read_toml_metadata,
                                       write_affine_cameras, write_calibration)
 from io_helpers import only_files, sha256

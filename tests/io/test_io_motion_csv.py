@@ -71,7 +71,7 @@ def test_extra_text_columns_are_kept_not_parsed(tmp_path):
 
 @pytest.mark.parametrize("suffix", [".csv", ".c3d"])
 def test_filter_record_round_trip(tmp_path, suffix):
-    from factorcap.capture.filters import butterworth, one_euro
+    from factorcap.filters import butterworth, one_euro
 
     rng = np.random.default_rng(0)
     m = Motion(np.cumsum(rng.normal(0, 1, (200, 3, 3)), axis=0), ["A", "B", "C"], rate=100.0, units="mm")

@@ -1,14 +1,27 @@
-"""Capture: calibration-free 3-D recovery by factorization (paper sections 2-3)."""
+"""Capture: 3-D motion from 2-D tracks of several cameras (paper sections 2-3).
 
-from .cameras import AffineCamera, PinholeCamera
-from .factorization import gram_matrix, rank3_from_gram, upgrade_matrix
-from .measurement import MeasurementMatrix, centre_rows, measurement_matrix
-from .recover import Recovery, factorize, recover, triangulate_affine
+One call for every path, :func:`capture`; the pipelines live in subpackages named after them:
+
+- :mod:`~factorcap.capture.affine`: the paper's factorization (measurement matrix, rank-3 factors,
+  metric upgrade, missing data, orientation);
+- :mod:`~factorcap.capture.selfcal`: pinhole self-calibration (starts, projective factorization,
+  bundle adjustment);
+- :mod:`~factorcap.capture.calibrated`: triangulation with known cameras (DLT, rejection, temporal
+  repair).
+"""
+
+from ..cameras import AffineCamera, PinholeCamera
+from .affine import (MeasurementMatrix, centre_rows, factorize, gram_matrix, measurement_matrix,
+                     rank3_from_gram, recover, solve_points, triangulate_affine, upgrade_matrix)
+from .calibrated import triangulate
+from .pipeline import capture
+from .recovery import Recovery
 from .report import format_report
-from .solve import solve_points
+from .selfcal import self_calibrate
 
 __all__ = [
+    "capture", "Recovery", "format_report", "recover", "self_calibrate", "triangulate",
     "AffineCamera", "PinholeCamera", "MeasurementMatrix", "measurement_matrix", "centre_rows",
-    "gram_matrix", "rank3_from_gram", "upgrade_matrix", "factorize", "recover", "Recovery",
-    "format_report", "solve_points", "triangulate_affine",
+    "gram_matrix", "rank3_from_gram", "upgrade_matrix", "factorize", "solve_points",
+    "triangulate_affine",
 ]

@@ -16,11 +16,30 @@ Schema::
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["build_report", "format_report", "rejected_observations"]
+__all__ = ["build_report", "format_report", "rejected_observations", "ReportCamera", "pinhole_report_cameras"]
 
 MAX_LISTED = 5000  # rejected observations listed one by one (the worst first)
+
+
+@dataclass
+class ReportCamera:
+    """What :func:`build_report` reads from a camera: name, viewing axis, image down, image scale."""
+
+    name: str
+    axis: np.ndarray
+    image_down: np.ndarray
+    scale: float
+
+
+def pinhole_report_cameras(cameras, points) -> list:
+    """:class:`ReportCamera` of pinhole cameras, the scale (px per unit) at the points' centroid."""
+    centroid = np.nanmean(np.asarray(points, float).reshape(-1, 3), axis=0)
+    return [ReportCamera(c.name, c.axis, c.image_down,
+                         float(c.K[0, 0] / max((c.R @ centroid + c.t)[2], 1e-12))) for c in cameras]
 
 
 def _f(x):
@@ -102,20 +121,7 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
                   "n_frames_missing": int(missing[:, p].sum()), "n_rejected": int(rej_point[p])}
                  for p in range(P)]
     unsolved = int(np.sum(used & ~np.isfinite(resid)))
-    warnings = []
-    if not handedness["resolved"]:
-        warnings.append("handedness unresolved: the labels give no left/right and front/back cues; "
-                        "the result may be a mirror image (use --flip to mirror it)")
-    if len(sv) > 3 and sv[2] > 0 and sv[3] / sv[2] > 0.3:
-        warnings.append(f"weak rank-3 structure (sigma4/sigma3 = {sv[3] / sv[2]:.2f}): the affine "
-                        "camera model fits poorly (cameras too close, or wrong correspondences)")
-    worst = max(cams, key=lambda c: c["rank3_rms_px"] or 0)
-    med = np.median([c["rank3_rms_px"] or 0 for c in cams])
-    if worst["rank3_rms_px"] and worst["rank3_rms_px"] > max(3 * med, 5.0):
-        warnings.append(f"camera {worst['name']} fits the affine model poorly "
-                        f"({worst['rank3_rms_px']:.1f} px rank-3 residual): subject too close to it?")
-    if info["upgrade"]["psd_repaired"]:
-        warnings.append("the metric upgrade was not positive definite and was repaired (nearest PSD)")
+    warnings = _warnings(handedness, sv, cams, info)
     return {
         "factorcap_version": __version__,
         "model": model,
@@ -146,6 +152,25 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
         "warnings": warnings,
     }
 
+
+
+def _warnings(handedness, sv, cams, info) -> list:
+    """The report's warnings in words: handedness, rank-3 structure, a poorly fitting camera, PSD repair."""
+    warnings = []
+    if not handedness["resolved"]:
+        warnings.append("handedness unresolved: the labels give no left/right and front/back cues; "
+                        "the result may be a mirror image (use --flip to mirror it)")
+    if len(sv) > 3 and sv[2] > 0 and sv[3] / sv[2] > 0.3:
+        warnings.append(f"weak rank-3 structure (sigma4/sigma3 = {sv[3] / sv[2]:.2f}): the affine "
+                        "camera model fits poorly (cameras too close, or wrong correspondences)")
+    worst = max(cams, key=lambda c: c["rank3_rms_px"] or 0)
+    med = np.median([c["rank3_rms_px"] or 0 for c in cams])
+    if worst["rank3_rms_px"] and worst["rank3_rms_px"] > max(3 * med, 5.0):
+        warnings.append(f"camera {worst['name']} fits the affine model poorly "
+                        f"({worst['rank3_rms_px']:.1f} px rank-3 residual): subject too close to it?")
+    if info["upgrade"]["psd_repaired"]:
+        warnings.append("the metric upgrade was not positive definite and was repaired (nearest PSD)")
+    return warnings
 
 def _num(value, fmt: str) -> str:
     return "n/a" if value is None else format(value, fmt)

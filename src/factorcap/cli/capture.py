@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..errors import FactorcapError, InputError
-from ..io._atomic import output_group
+from ..io import output_group
 from ..io.results import cameras_path, write_cameras, write_json
 
 MOTION_SUFFIXES = (".c3d", ".trc", ".csv")
@@ -40,65 +40,6 @@ def _check_output(path: Path, suffixes=MOTION_SUFFIXES) -> Path:
 
 POSE2SIM = {"confidence_threshold": 0.3, "threshold_px": 15.0, "steps": 0,
             "rejection": "subsets", "temporal": False}
-
-
-def run_recovery(tracks, model, robust, confidence_threshold, flip, known_length, height, units,
-                 up_axis, calibration=None, triangulation=None, extra_tracks=None,
-                 rejection="leave-one-out"):
-    """Library calls behind ``recover`` (also used by ``demo``).
-
-    ``extra_tracks`` (other recordings by the same cameras) and ``rejection`` go to
-    :func:`factorcap.capture.pinhole.self_calibrate` (``model == "pinhole"``).
-    """
-    from ..capture import recover
-
-    if calibration is not None:
-        from ..capture.triangulate import triangulate
-        from ..io.calibration import read_calibration
-
-        cams = read_calibration(calibration)
-        options = dict(triangulation or {})
-        options.setdefault("confidence_threshold", confidence_threshold)
-        motion, report = triangulate(tracks, cams, robust=True if robust is None else robust,
-                                     units=units, **options)
-        from ..capture.recover import Recovery
-
-        return Recovery(motion, cams, report)
-    affine = "weak-perspective" if model == "pinhole" else model
-    update, close = progress_bar("recover")
-    try:
-        rec = recover(tracks, affine, robust=robust, confidence_threshold=confidence_threshold,
-                      flip=flip, known_length=known_length, height=height, units=units,
-                      up_axis="+Y", progress=update)
-        if model == "pinhole":
-            from ..capture.pinhole import self_calibrate
-
-            rec = self_calibrate(tracks, rec, robust=True if robust is None else robust,
-                                 confidence_threshold=confidence_threshold,
-                                 extra_tracks=extra_tracks, rejection=rejection, progress=update)
-    finally:
-        close()
-    if up_axis != "+Y":
-        rec = _to_up(rec, up_axis)
-    return rec
-
-
-def _to_up(rec, up_axis):
-    from ..capture.cameras import AffineCamera, PinholeCamera
-    from ..capture.recover import Recovery
-    from ..motion import up_rotation
-
-    R = up_rotation(rec.motion.up_axis, up_axis)
-    cams = []
-    for c in rec.cameras:
-        if isinstance(c, AffineCamera):
-            cams.append(AffineCamera(c.A @ R.T, c.b, c.name, c.size))
-        elif isinstance(c, PinholeCamera):
-            cams.append(PinholeCamera(c.K, c.R @ R.T, c.t, c.dist, c.name, c.size))
-        else:
-            cams.append(c)
-    report = dict(rec.report, up_axis=up_axis)
-    return Recovery(rec.motion.to_up_axis(up_axis), cams, report)
 
 
 @click.command()
@@ -159,8 +100,7 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
     TRACKS is one native tracks CSV (frame,camera,point,x,y[,confidence]), or one OpenPose JSON
     folder or DeepLabCut CSV per camera.
     """
-    from ..capture import format_report
-    from ..io import read_tracks, write_motion
+    from ..capture import capture
 
     _check_output(output)
     for side in (report_path, report_html):  # checked before any work: nothing half-written
@@ -168,8 +108,44 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
             _check_output(side, ())
     if not 0.0 <= confidence_threshold <= 1.0:
         raise FactorcapError(f"--confidence-threshold must be in [0, 1], got {confidence_threshold}")
+    triangulation = dict(POSE2SIM) if pose2sim else {}
+    if threshold_px is not None:
+        triangulation["threshold_px"] = threshold_px
+    if triangulation and calibration is None:
+        raise FactorcapError("--pose2sim and --threshold-px apply to --calibration only")
+    if rejection and calibration is None and model != "pinhole":
+        raise FactorcapError("--rejection applies to --calibration or --camera-model pinhole only")
     if extra_tracks and (model != "pinhole" or calibration is not None):
         raise FactorcapError("--extra-tracks applies to --camera-model pinhole without --calibration")
+    if rejection and calibration is not None:
+        triangulation["rejection"] = rejection
+    tr, extra = _read_recordings(tracks, extra_tracks, rate, image_size, videos)
+    cams = None
+    if calibration is not None:
+        from ..io.calibration import read_calibration
+
+        cams = read_calibration(calibration)
+    update, close = progress_bar("recover")
+    try:
+        rec = capture(tr, model=model, calibration=cams, robust=robust,
+                      confidence_threshold=confidence_threshold, flip=flip, known_length=known_length,
+                      height=height, units=units, up_axis=up_axis or FORMAT_UP[output.suffix.lower()],
+                      extra_tracks=extra, rejection=rejection or "leave-one-out",
+                      triangulation=triangulation or None, progress=update)
+    finally:
+        close()
+    rec = _filtered(rec, lowpass, one_euro)
+    _write_recovery(rec, output, report_path, report_html, "pinhole" if cams is not None else model)
+    if not quiet:
+        _print_report(rec.report)
+    click.echo(f"wrote {output} ({rec.motion.n_frames} frames, {rec.motion.n_points} points, units "
+               f"{rec.motion.units}, up {rec.motion.up_axis}) and {cameras_path(output)}")
+
+
+def _read_recordings(tracks, extra_tracks, rate, image_size, videos):
+    """The tracks (and the extra recordings), with the rate and image sizes the options or videos give."""
+    from ..io import read_tracks
+
     options = {"rate": rate} if rate else {}
     tr = read_tracks(list(tracks), **options)
     extra = read_tracks(list(extra_tracks), **options) if extra_tracks else None
@@ -190,54 +166,48 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
     if sizes is not None:
         tr, extra = (None if t is None else replace(t, image_sizes=[tuple(v) for v in sizes])
                      for t in (tr, extra))
-    up = up_axis or FORMAT_UP[output.suffix.lower()]
-    triangulation = dict(POSE2SIM) if pose2sim else {}
-    if rejection and calibration is not None:
-        triangulation["rejection"] = rejection
-    if threshold_px is not None:
-        triangulation["threshold_px"] = threshold_px
-    if triangulation and calibration is None:
-        raise FactorcapError("--pose2sim and --threshold-px apply to --calibration only")
-    if rejection and calibration is None and model != "pinhole":
-        raise FactorcapError("--rejection applies to --calibration or --camera-model pinhole only")
-    rec = run_recovery(tr, model, robust, confidence_threshold, flip, known_length, height,
-                       units, up, calibration, triangulation, extra,
-                       rejection or "leave-one-out")
-    if (model != "pinhole" and calibration is None
-            and tr.metadata.get("format") in ("openpose", "deeplabcut")):
-        rec.report.setdefault("warnings", []).append(
-            "detections from real video cameras: the affine camera model is exact only for distant "
-            "cameras; --camera-model pinhole usually fits cameras a few metres away better")
-    rec.report["input"] = {k: str(v) for k, v in tr.metadata.items()
-                           if k in ("format", "model", "subject", "rate_assumed", "frames_per_camera",
-                                    "from_videos")}
-    motion = rec.motion
-    if lowpass is not None or one_euro is not None:
-        from ..capture.filters import butterworth
-        from ..capture.filters import one_euro as one_euro_filter
+    return tr, extra
 
-        if lowpass is not None:
-            motion = butterworth(motion, lowpass)
-        if one_euro is not None:
-            motion = one_euro_filter(motion, *one_euro)
-    if motion.metadata.get("filters"):
-        rec.report["filters"] = motion.metadata["filters"]
-    with output_group():  # the motion, its cameras and reports appear together, or none
-        write_motion(motion, output)
-        cam_file = write_cameras(rec.cameras, cameras_path(output),
-                                 {"units": motion.units, "up_axis": motion.up_axis, "model": model})
+
+def _filtered(rec, lowpass, one_euro):
+    """The recovery with its motion low-pass or one-euro filtered (recorded in metadata and report)."""
+    if lowpass is None and one_euro is None:
+        return rec
+    from dataclasses import replace as _replace
+
+    from ..filters import butterworth
+    from ..filters import one_euro as one_euro_filter
+
+    motion = rec.motion
+    if lowpass is not None:
+        motion = butterworth(motion, lowpass)
+    if one_euro is not None:
+        motion = one_euro_filter(motion, *one_euro)
+    return _replace(rec, motion=motion, report=dict(rec.report, filters=motion.metadata["filters"]))
+
+
+def _write_recovery(rec, output, report_path, report_html, model):
+    """The motion, its cameras and reports: together, or none (atomic writes)."""
+    from ..io import write_motion
+
+    with output_group():
+        write_motion(rec.motion, output)
+        write_cameras(rec.cameras, cameras_path(output),
+                      {"units": rec.motion.units, "up_axis": rec.motion.up_axis, "model": model})
         if report_path:
             write_json(rec.report, report_path)
         if report_html:
             from ..view.report import write_report_html
 
             write_report_html(rec.report, report_html)
-    if not quiet:
-        for key, value in rec.report["input"].items():
-            click.echo(f"input {key.replace('_', ' ')}: {value}")
-        click.echo(format_report(rec.report))
-    click.echo(f"wrote {output} ({motion.n_frames} frames, {motion.n_points} points, units "
-               f"{motion.units}, up {motion.up_axis}) and {cam_file}")
+
+
+def _print_report(report):
+    from ..capture import format_report
+
+    for key, value in report.get("input", {}).items():
+        click.echo(f"input {key.replace('_', ' ')}: {value}")
+    click.echo(format_report(report))
 
 
 @click.command()

@@ -3,7 +3,7 @@ transitions and composition plans.
 
 Public entry point for scripts and ``factorcap demo``::
 
-    from factorcap.compose import connect
+    from . import connect
     composed = connect([stand_up, raise_hand], transition="hermite", length=12)
     composed.motion, composed.segment, composed.provenance()
 """

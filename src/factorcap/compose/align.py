@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import DegenerateError, FactorcapError
 from ..markersets import handedness_score
 from ..motion import Motion
-from ..transforms import SimilarityTransform, umeyama
+from ..transforms import SimilarityTransform, rotation_between, umeyama
 from .rigid import batch_rigid, rigid_pair_scale, rigid_pairs, scale_from_pairs
 
 __all__ = ["robust_similarity", "rigid_pair_scale", "scale_from_pairs", "rigid_pairs", "align_boundary", "Alignment",
@@ -39,24 +39,6 @@ def huber_weights(residuals, delta: float) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         w = np.where(r <= delta, 1.0, delta / r)
     return np.nan_to_num(w, nan=0.0)
-
-
-def rotation_between(a, b) -> np.ndarray:
-    """Smallest proper rotation (3, 3) taking direction ``a`` (3,) onto direction ``b`` (3,)."""
-    a = np.asarray(a, float) / np.linalg.norm(a)
-    b = np.asarray(b, float) / np.linalg.norm(b)
-    v = np.cross(a, b)
-    c = float(a @ b)
-    if np.linalg.norm(v) < 1e-12:
-        if c > 0:
-            return np.eye(3)
-        # 180 degrees about any axis perpendicular to a
-        p = np.eye(3)[np.argmin(np.abs(a))]
-        k = np.cross(a, p)
-        k /= np.linalg.norm(k)
-        return 2.0 * np.outer(k, k) - np.eye(3)
-    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + K + K @ K / (1.0 + c)
 
 
 def _fit_about_axis(src, dst, w, up, scale):

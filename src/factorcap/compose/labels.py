@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FactorcapError, InputError
-from ..io._common import check_input, read_settings, read_text
+from ..io import check_input, read_settings, read_text
 from ..markersets import strip_prefix
 from ..motion import Motion
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..io import write_motion
 from ..io.motion_csv import write_motion_csv
-from ..io._atomic import atomic_text, output_group
+from ..io import atomic_text, output_group
 from .compose import ComposedMotion
 
 __all__ = ["write_composed", "provenance_path"]

@@ -7,6 +7,9 @@ DeepLabCut CSV. Cameras: TOML. Every reader converts to the canonical layouts of
 
 from __future__ import annotations
 
+from ._atomic import atomic_path, atomic_text, output_group
+from ._common import check_input, read_settings, read_text
 from ._registry import read_motion, read_tracks, write_motion, write_tracks
 
-__all__ = ["read_motion", "write_motion", "read_tracks", "write_tracks"]
+__all__ = ["read_motion", "write_motion", "read_tracks", "write_tracks", "atomic_path", "atomic_text",
+           "output_group", "check_input", "read_settings", "read_text"]

@@ -13,7 +13,7 @@ Pinhole cameras (the anipose / FreeMoCap / Pose2Sim layout), one table per camer
 
     [metadata]                               # optional, free-form
 
-``x_cam = R(rotation) @ X_world + translation``, as :class:`~factorcap.capture.cameras.PinholeCamera`
+``x_cam = R(rotation) @ X_world + translation``, as :class:`~factorcap.cameras.PinholeCamera`
 expects (``R``, ``t``). Tables other than ``cam_*`` and ``metadata`` are ignored.
 
 Affine cameras (what the factorization recovers, Eq. 6 of the paper: ``x = A X + b``)::
@@ -45,7 +45,7 @@ import numpy as np
 import tomli_w
 from scipy.spatial.transform import Rotation
 
-from ..capture.cameras import AffineCamera, PinholeCamera
+from ..cameras import AffineCamera, PinholeCamera
 from ..errors import InputError
 from ._atomic import atomic_path
 from ._common import check_input

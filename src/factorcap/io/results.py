@@ -20,7 +20,7 @@ def cameras_path(motion_path) -> Path:
 
 def write_cameras(cameras, path, metadata: dict) -> Path:
     """Write affine cameras (factorcap TOML) or pinhole cameras (anipose/Pose2Sim TOML)."""
-    from ..capture.cameras import AffineCamera
+    from ..cameras import AffineCamera
     from . import calibration
 
     path = Path(path)

@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from ..errors import FactorcapError, InputError
-from ..io._atomic import atomic_text
+from ..io import atomic_text
 from ..motion import Motion
 
 __all__ = ["Library", "Entry"]

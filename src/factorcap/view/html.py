@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io._atomic import atomic_text
+from ..io import atomic_text
 from .scene import DEFAULT_MAX_FRAMES, HUES, Scene, grid_step, prepare_scene
 
 __all__ = ["viewer_html", "write_viewer_html", "scene_html", "quantise"]

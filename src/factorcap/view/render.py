@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io._atomic import atomic_path
+from ..io import atomic_path
 from ..motion import Motion
 from .scene import HUES, grid_step, prepare_scene
 

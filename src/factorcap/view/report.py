@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io._atomic import atomic_text
+from ..io import atomic_text
 
 __all__ = ["verdict", "report_html", "write_report_html"]
 

@@ -100,7 +100,7 @@ def load_segments_file(path) -> dict:
     dict
         Suitable for ``body_model(..., segments=...)``.
     """
-    from ..io._common import read_settings
+    from ..io import read_settings
 
     path = Path(path)
     data = read_settings(path, "segments file")

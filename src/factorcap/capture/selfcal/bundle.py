@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .cameras import PinholeCamera
+from ...cameras import PinholeCamera
 
 __all__ = ["bundle_adjust"]
 

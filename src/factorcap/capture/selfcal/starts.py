@@ -1,10 +1,10 @@
 """The starts of the pinhole self-calibration, before any adjustment.
 
-:func:`candidate_starts` lists every start :mod:`factorcap.capture.pinhole` screens: the metric
+:func:`candidate_starts` lists every start :mod:`factorcap.capture.selfcal.pinhole` screens: the metric
 affine cameras of the factorization at several focal multiples (both mirrors when undecided), a
 robust factorization of the columns alone (when the recovery rejected nothing), the Sturm-Triggs
-projective factorization (:mod:`factorcap.capture.projective`) and two-view starts from the
-best-covered camera pairs (:mod:`factorcap.capture.starts`). ``benchmarks/pinhole_starts.py``
+projective factorization (:mod:`factorcap.capture.selfcal.projective`) and two-view starts from the
+best-covered camera pairs (:mod:`factorcap.capture.selfcal.two_view`). ``benchmarks/pinhole_starts.py``
 measures each of them.
 """
 
@@ -12,13 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import FactorcapError
+from ...errors import FactorcapError
 from .affine_start import affine_start
-from .cameras import affine_from_measurement_rows
-from .measurement import MeasurementMatrix
+from ...cameras import affine_from_measurement_rows
+from ..affine.measurement import MeasurementMatrix
 from .projective import projective_start
-from .recover import factorize
-from .starts import nominal_focal, two_view_start
+from ..affine.recover import factorize
+from .priors import nominal_focal
+from .two_view import two_view_start
 
 __all__ = ["candidate_starts", "focal_limits", "FOCAL_FACTORS", "TWO_VIEW_FACTORS", "FOCAL_LIMITS"]
 

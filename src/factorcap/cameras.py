@@ -3,7 +3,7 @@
 Every camera maps world points of shape (..., 3) to pixels of shape (..., 2) (x right, y down) with
 ``project``. The affine family (orthographic, weak perspective, general affine) is what the
 factorization recovers (Eq. 6): ``x = A X + b`` with ``A`` of shape (2, 3). A pinhole model
-(:mod:`factorcap.capture.pinhole`) slots in beside it with the same ``project`` interface.
+(:mod:`factorcap.capture.selfcal.pinhole`) slots in beside it with the same ``project`` interface.
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import FactorcapError
+from .errors import FactorcapError
 
-__all__ = ["AffineCamera", "PinholeCamera", "affine_from_measurement_rows"]
+__all__ = ["AffineCamera", "PinholeCamera", "affine_from_measurement_rows", "measurement_rows_from_affine"]
 
 
 @dataclass
@@ -64,6 +64,17 @@ class AffineCamera:
     def image_down(self) -> np.ndarray:
         """The world direction of the image's y axis (down in the image), unit vector (3,)."""
         return self.A[1] / np.linalg.norm(self.A[1])
+
+    def in_world(self, scale: float = 1.0, rotation=None, offset=None) -> "AffineCamera":
+        """The same camera for the points moved to ``X' = scale * rotation @ X + offset``.
+
+        ``x = A X + b = A' X' + b'`` with ``A' = A R^T / scale`` and ``b' = b - A' offset``: every
+        image is unchanged.
+        """
+        R = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
+        c = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
+        A = self.A @ R.T / scale
+        return AffineCamera(A, self.b - A @ c, self.name, self.size)
 
 
 @dataclass
@@ -141,6 +152,17 @@ class PinholeCamera:
         """World direction of the image y axis, unit vector (3,)."""
         return self.R[1].copy()
 
+    def in_world(self, scale: float = 1.0, rotation=None, offset=None) -> "PinholeCamera":
+        """The same camera for the points moved to ``X' = scale * rotation @ X + offset``.
+
+        ``R_c X + t = (R_c R^T X' + scale t - R_c R^T offset) / scale``: the rotation becomes
+        ``R_c R^T`` and the translation ``scale t - R_c R^T offset``; the images are unchanged.
+        """
+        G = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
+        c = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
+        R = self.R @ G.T
+        return PinholeCamera(self.K, R, scale * self.t - R @ c, self.dist, self.name, self.size)
+
 
 def affine_from_measurement_rows(M, t, names=None, sizes=None) -> list[AffineCamera]:
     """Cameras from the motion matrix ``M`` (2F x 3, rows ordered as in Eq. 8) and offsets ``t`` (2F,).
@@ -156,3 +178,14 @@ def affine_from_measurement_rows(M, t, names=None, sizes=None) -> list[AffineCam
         size = None if sizes is None else tuple(float(v) for v in sizes[f])
         cams.append(AffineCamera(M[[f, F + f]], t[[f, F + f]], names[f], size))
     return cams
+
+
+def measurement_rows_from_affine(cameras) -> tuple[np.ndarray, np.ndarray]:
+    """The motion matrix ``M`` (2F x 3) and offsets ``t`` (2F,) of affine cameras (Eq. 8 row order).
+
+    The inverse of :func:`affine_from_measurement_rows`: rows ``0..F-1`` are the cameras' x rows,
+    rows ``F..2F-1`` their y rows.
+    """
+    A = np.stack([cam.A for cam in cameras])  # (F, 2, 3)
+    b = np.stack([cam.b for cam in cameras])  # (F, 2)
+    return np.vstack([A[:, 0], A[:, 1]]), np.concatenate([b[:, 0], b[:, 1]])

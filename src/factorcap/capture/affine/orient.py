@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import FactorcapError
-from ..markersets import body_axes, handedness_score
+from ...errors import FactorcapError
+from ...markersets import body_axes, handedness_score
+from ...transforms import rotation_between
 
 __all__ = ["camera_up", "resolve_handedness", "world_frame", "scale_from_length", "scale_from_height"]
 
@@ -59,20 +60,6 @@ def resolve_handedness(labels, points, up=None):
     return score < 0, score, True
 
 
-def _rotation_to(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Proper rotation taking unit vector ``a`` to unit vector ``b`` (Rodrigues)."""
-    v = np.cross(a, b)
-    c = float(a @ b)
-    if c < -1 + 1e-12:
-        axis = np.cross(a, [1.0, 0, 0])
-        if np.linalg.norm(axis) < 1e-6:
-            axis = np.cross(a, [0, 1.0, 0])
-        axis /= np.linalg.norm(axis)
-        return 2 * np.outer(axis, axis) - np.eye(3)
-    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + vx + vx @ vx / (1 + c)
-
-
 def world_frame(labels, points, up: np.ndarray, cam_axes: np.ndarray):
     """Rotation and translation that make ``points`` upright (+Y up), facing +X, on the floor.
 
@@ -94,7 +81,7 @@ def world_frame(labels, points, up: np.ndarray, cam_axes: np.ndarray):
     heading_from : str
         ``"body"`` or ``"cameras"``.
     """
-    R_up = _rotation_to(up / np.linalg.norm(up), np.array([0.0, 1.0, 0.0]))
+    R_up = rotation_between(up / np.linalg.norm(up), np.array([0.0, 1.0, 0.0]))
     first = next((f for f in range(points.shape[0]) if np.isfinite(points[f]).all(axis=1).any()), 0)
     head = points[first:first + 50] @ R_up.T  # the heading is taken at the start
     fwd = body_axes(labels, head)["forward"]

@@ -4,63 +4,50 @@ The factorization (paper section 2) is exact only for distant cameras. Here its 
 (weak perspective, ``A_f = s_f [i_f; j_f]``, Eq. 8) start a perspective bundle adjustment:
 
 1. **Start.** Pinhole cameras from the affine ones at several focal multiples
-   (:func:`factorcap.capture.affine_start.affine_start`: a focal length fixes the depth of the
+   (:func:`factorcap.capture.selfcal.affine_start.affine_start`: a focal length fixes the depth of the
    centroid, ``Z_f = focal / s_f``), two-view starts from the essential matrix of the
-   best-covered camera pairs (:func:`factorcap.capture.starts.two_view_start`), and the
+   best-covered camera pairs (:func:`factorcap.capture.selfcal.two_view.two_view_start`), and the
    Sturm-Triggs projective factorization with a linear self-calibration
-   (:func:`factorcap.capture.projective.projective_start`); each gets a short robust bundle
+   (:func:`factorcap.capture.selfcal.projective.projective_start`); each gets a short robust bundle
    adjustment on a small subset and the best few are continued (``benchmarks/pinhole_starts.py``
    measures every start before adjustment: the affine one suffices for a subject in place, a
    subject crossing the rig needs a perspective one).
 2. **Bundle adjustment** on a well-spread subset of columns (a few thousand at most,
-   :func:`factorcap.capture.columns.select_columns`): per camera a rotation vector, a position and a
+   :func:`factorcap.capture.selfcal.columns.select_columns`): per camera a rotation vector, a position and a
    focal length (optionally shared), optionally the principal point and radial distortion k1, k2;
    every 3-D point of the subset. Robust loss, the final round scaled by the residuals; the normal
    equations are solved through the Schur complement of the point blocks
-   (:func:`factorcap.capture.bundle.bundle_adjust`), so the cost is that of the few camera
+   (:func:`factorcap.capture.selfcal.bundle.bundle_adjust`), so the cost is that of the few camera
    parameters plus 3 x 3 blocks.
 3. **Mirror.** ``(M, S)`` and ``(-M, -S)`` fit an affine camera equally, but from the wrong mirror no
    finite pinhole fits (near and far are swapped). When the body did not decide the mirror, both are
    adjusted and the better fit is kept.
 4. **Every column** is then triangulated with the refined cameras
-   (:func:`factorcap.capture.triangulate.triangulate_columns`), so the cost stays linear in Q.
+   (:func:`factorcap.capture.calibrated.triangulate.triangulate_columns`), so the cost stays linear in Q.
 5. **Gauge.** Perspective fixes the shape only up to a similarity: the result is placed as the
-   recovery was (upright +Y, facing +X, floor at 0; :func:`factorcap.capture.orient.world_frame`) and
+   recovery was (upright +Y, facing +X, floor at 0; :func:`factorcap.capture.affine.orient.world_frame`) and
    scaled to the recovery's scale (units stay those of the recovery).
 """
 
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import FactorcapError
-from ..motion import up_rotation
+from ...errors import FactorcapError
 from .affine_start import pinhole_from_affine
-from .candidates import candidate_starts, focal_limits
+from .starts import candidate_starts, focal_limits
 from .bundle import bundle_adjust
 from .columns import affine_residual, select_columns
-from .cameras import PinholeCamera
-from .measurement import measurement_matrix
-from .orient import camera_up, world_frame
-from .recover import Recovery
-from .report import build_report
-from .temporal import temporal_repair
-from .triangulate import reprojection_errors, triangulate_columns, undistort_pixels
+from ..affine.measurement import measurement_matrix
+from ..affine.orient import camera_up, world_frame
+from ..recovery import Recovery
+from ..report import build_report, pinhole_report_cameras
+from ..calibrated.temporal import temporal_repair
+from ..calibrated.triangulate import reprojection_errors, triangulate_columns, undistort_pixels
 
 __all__ = ["self_calibrate", "pinhole_from_affine", "select_columns"]
-
-
-@dataclass
-class _ReportCamera:
-    """What :func:`factorcap.capture.report.build_report` reads from a camera."""
-
-    name: str
-    axis: np.ndarray
-    image_down: np.ndarray
-    scale: float
 
 
 def _spread(X, at_most: int = 200_000):
@@ -82,9 +69,9 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
     """Screen many starts on a small subset, refine the best, then the full subset BA. A dict.
 
     Starts: the metric affine cameras (both mirrors when undecided) at several focal lengths,
-    two-view starts (:func:`factorcap.capture.starts.two_view_start`) from every well-covered
+    two-view starts (:func:`factorcap.capture.selfcal.two_view.two_view_start`) from every well-covered
     camera pair at two focal lengths, and the projective factorization of the columns every
-    camera saw (:func:`factorcap.capture.projective.projective_start`). Each gets a short robust
+    camera saw (:func:`factorcap.capture.selfcal.projective.projective_start`). Each gets a short robust
     (Cauchy) bundle adjustment on a small subset of columns; the three cheapest are continued,
     and the best one is refined on the full subset with the robust loss scaled by the residuals.
     ``extra`` (xy (F, N, 2), weights (F, N)): columns of other recordings by the same cameras,
@@ -182,7 +169,7 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     tracks : Tracks
         The (F, T, P, 2) tracks ``recovery`` was made from.
     recovery : Recovery
-        From :func:`factorcap.capture.recover`: its metric affine cameras start the bundle
+        From :func:`factorcap.capture.affine.recover`: its metric affine cameras start the bundle
         adjustment and its frame, up axis and scale are kept.
     shared_focal : bool
         One focal length for all cameras.
@@ -193,7 +180,7 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     robust : bool
         Robust (soft L1) loss and rejection of observations inconsistent with the other cameras.
     confidence_threshold : float
-        As in :func:`factorcap.capture.recover`.
+        As in :func:`factorcap.capture.affine.recover`.
     budget : int
         Columns (a point at a frame) used by the bundle adjustment; all columns are triangulated.
     extra_tracks : Tracks or sequence of Tracks, optional
@@ -204,7 +191,7 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
         those of ``tracks`` do.
     rejection : {"leave-one-out", "subsets", "subsets-max"}
         How the final triangulation of every column drops inconsistent cameras (with ``robust``;
-        see :func:`factorcap.capture.triangulate.triangulate_columns`).
+        see :func:`factorcap.capture.calibrated.triangulate.triangulate_columns`).
     progress : callable(i, n), optional
 
     Returns
@@ -244,6 +231,19 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                             robust_affine=robust and not recovery.report.get("robust", False),
                             residual=None if res is None else res[sub], extra=extra, budget=budget)
     cams = fit["cameras"]
+    pts, err, rej = _triangulate_all(cams, tr, mm, xy, w, robust, rejection)
+    base = recovery.to_up_axis("+Y")
+    motion, out_cams, heading_from = _place(cams, pts, list(tracks.point_labels), base.motion)
+    report = _report(tracks, base, mm, out_cams, err, rej, w, motion, handed, fit, heading_from,
+                     sub.size, options, rejection)
+    return Recovery(motion, out_cams, report).to_up_axis(recovery.motion.up_axis)
+
+
+def _triangulate_all(cams, tr, mm, xy, w, robust, rejection):
+    """Every column triangulated with the final cameras, then temporally repaired (with ``robust``).
+
+    Returns points (T, P, 3), reprojection errors (F, Q) px and rejected observations (F, Q).
+    """
     X, err, rej = triangulate_columns(cams, xy, w, robust=robust, rejection=rejection)
     pts = np.full((mm.n_frames, mm.n_points, 3), np.nan)
     pts[mm.frame, mm.point] = X
@@ -256,30 +256,25 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
         X = pts[mm.frame, mm.point]
         und = np.stack([undistort_pixels(xy[f, fix], c) for f, c in enumerate(cams)])
         err[:, fix] = reprojection_errors(np.stack([c.P for c in cams]), und, X[fix])
-    # gauge: the recovery's placement, and its scale
-    labels = list(tracks.point_labels)
+    return pts, err, rej
+
+
+def _place(cams, pts, labels, reference):
+    """The gauge: upright, facing +X, on the floor (as the affine recovery), at ``reference``'s scale.
+
+    ``reference`` is the affine recovery's motion in a +Y-up frame. Returns the motion, the cameras in
+    its frame and what the heading was taken from.
+    """
     Rc = np.stack([c.R for c in cams])
     up = camera_up(np.vstack([Rc[:, 0], Rc[:, 1]]))
     Rw, cw, heading_from = world_frame(labels, pts, up, Rc[:, 2])
     placed = pts @ Rw.T + cw
-    ref = recovery.motion.points
-    if recovery.motion.up_axis != "+Y":
-        ref = ref @ up_rotation(recovery.motion.up_axis, "+Y").T
-    k = _spread(ref.reshape(-1, 3)) / _spread(placed.reshape(-1, 3))
+    k = _spread(reference.points.reshape(-1, 3)) / _spread(placed.reshape(-1, 3))
     k = k if np.isfinite(k) and k > 0 else 1.0
-    pts = placed * k
-    Ru = up_rotation("+Y", recovery.motion.up_axis)
-    pts = pts @ Ru.T
-    G = Ru @ Rw  # X_final = k G X + k Ru cw
-    out_cams = []
-    for c in cams:
-        R = c.R @ G.T
-        out_cams.append(PinholeCamera(c.K, R, k * c.t - R @ (k * Ru @ cw), c.dist, c.name, c.size))
-    motion = recovery.motion.with_points(pts)
+    out_cams = [c.in_world(k, Rw, k * cw) for c in cams]  # X_final = k (Rw X + cw)
+    motion = reference.with_points(placed * k)
     motion.metadata["camera_model"] = "pinhole"
-    report = _report(tracks, recovery, mm, out_cams, err, rej, w, motion, handed, fit, heading_from,
-                     sub.size, options, rejection)
-    return Recovery(motion, out_cams, report)
+    return motion, out_cams, heading_from
 
 
 def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, heading_from, n_sub, options,
@@ -288,9 +283,7 @@ def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, headin
     sv = np.array([np.nan if v is None else v for v in old.get("singular_values", [0, 0, 0])], float)
     rank3 = np.array([np.nan if c.get("rank3_rms_px") is None else c["rank3_rms_px"]
                       for c in old.get("cameras", [{}] * len(cams))], float)
-    centroid = np.nanmean(motion.points.reshape(-1, 3), axis=0)
-    rc = [_ReportCamera(c.name, c.axis, c.image_down,
-                        float(c.K[0, 0] / max((c.R @ centroid + c.t)[2], 1e-12))) for c in cams]
+    rc = pinhole_report_cameras(cams, motion.points)
     info = {"singular_values": np.nan_to_num(sv), "rank3_rms_px": rank3,
             "weights": np.where(rej, 0.0, w), "rejected": rej,
             "upgrade": copy.deepcopy(old.get("upgrade", {})),

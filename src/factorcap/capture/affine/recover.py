@@ -12,47 +12,27 @@ The pipeline (paper section 2, and Tan & Ishikawa 2001):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
-from ..errors import FactorcapError
-from ..motion import Motion
-from ..tracks import Tracks
-from .cameras import AffineCamera, affine_from_measurement_rows
+from ...errors import FactorcapError
+from ...motion import Motion
+from ...tracks import Tracks
+from ...cameras import affine_from_measurement_rows, measurement_rows_from_affine
 from .factorization import AFFINE_MODELS, gram_matrix, rank3_from_gram, upgrade_matrix
 from .measurement import MeasurementMatrix, centre_rows, measurement_matrix
 from .orient import (camera_up, resolve_handedness, scale_from_height, scale_from_length,
                      world_frame)
-from .report import build_report
+from ..recovery import Recovery
+from ..report import build_report
 from .solve import leave_one_out_errors, residuals, robust_weights, solve_cameras, solve_points
 
 __all__ = ["Recovery", "recover", "factorize", "triangulate_affine"]
 
 
-@dataclass
-class Recovery:
-    """Result of :func:`recover`.
-
-    Attributes
-    ----------
-    motion : Motion
-        (n_frames, n_points, 3); units ``"unknown"`` unless a known length or height was given.
-    cameras : list of AffineCamera
-        In the motion's frame and units: ``camera.project(motion.points)`` reproduces the tracks.
-    report : dict
-        JSON-serialisable quality report (see :func:`factorcap.capture.report.build_report`).
-    """
-
-    motion: Motion
-    cameras: list
-    report: dict = field(default_factory=dict)
-
-
 FIT_COLUMNS = 100_000  # columns the cameras of the missing-data and robust path are fitted on
 
 
-def _initial_factors(mm: MeasurementMatrix, robust: bool = False, rounds: int = 3):
+def initial_factors(mm: MeasurementMatrix, robust: bool = False, rounds: int = 3):
     """Affine factors from the columns every camera saw (Eqs. 4-7).
 
     With ``robust``, columns whose rank-3 residual is far above the others' (a gross detection error
@@ -101,7 +81,7 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
     model : {"orthographic", "weak-perspective"}
     robust : bool
         Reject observations inconsistent with the other cameras (see
-        :func:`factorcap.capture.solve.robust_weights`).
+        :func:`factorcap.capture.affine.solve.robust_weights`).
     iterations : int
         Maximum alternations between points and cameras in the missing-data path.
 
@@ -123,7 +103,7 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
             f"{F} camera(s) given: a metric reconstruction needs at least 3 (with 2, the shape is "
             "known only up to a one-parameter bas-relief family); add a camera"
         )
-    M_hat, t, U3, sq, sv, rank3_rms, complete = _initial_factors(mm, robust)
+    M_hat, t, U3, sq, sv, rank3_rms, complete = initial_factors(mm, robust)
     base = mm.weights
     uniform = complete.all() and np.all(base == 1.0)
     rejected = np.zeros_like(base, dtype=bool)
@@ -221,8 +201,7 @@ def triangulate_affine(tracks: Tracks, cameras: list, template: Motion | None = 
     if len(cameras) != tracks.n_cameras:
         raise FactorcapError(f"{len(cameras)} cameras given for tracks of {tracks.n_cameras} cameras")
     mm = measurement_matrix(tracks)
-    M = np.vstack([np.stack([c.A[0] for c in cameras]), np.stack([c.A[1] for c in cameras])])
-    t = np.concatenate([[c.b[0] for c in cameras], [c.b[1] for c in cameras]])
+    M, t = measurement_rows_from_affine(cameras)
     pts = _to_grid(mm, solve_points(mm.W, t, M, mm.weights))
     if template is not None:
         return template.with_points(pts)
@@ -296,27 +275,18 @@ def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool | N
         k = scale_from_height(pts, float(height))
         out_units = units
     pts = pts * k
-    # cameras in the final frame: x = A X + b with X = (R X0 + c) k  =>  A' = A R^T / k, b' = b - A' (k c)
-    M_w = M @ R.T / k
-    t_w = t - M_w @ (k * c)
-    cams = affine_from_measurement_rows(M_w, t_w, tracks.camera_names,
-                                        None if tracks.image_sizes is None else tracks.image_sizes)
+    # cameras in the final frame: x = A X + b with X' = k (R X + c)
+    cams = [cam.in_world(k, R, k * c) for cam in affine_from_measurement_rows(
+        M, t, tracks.camera_names, None if tracks.image_sizes is None else tracks.image_sizes)]
     motion = Motion(pts, labels, rate=tracks.rate, units=out_units, up_axis="+Y",
                     metadata={"source": tracks.metadata.get("source", ""), "recovered_by": "factorcap",
                               "camera_model": model})
-    if up_axis != "+Y":
-        from ..motion import up_rotation
-
-        Ru = up_rotation("+Y", up_axis)
-        motion = motion.to_up_axis(up_axis)
-        cams = [AffineCamera(cam.A @ Ru.T, cam.b, cam.name, cam.size) for cam in cams]
     S_final = _to_columns(mm, motion.points)
-    M_final = np.vstack([np.stack([cam.A[0] for cam in cams]), np.stack([cam.A[1] for cam in cams])])
-    t_final = np.concatenate([[cam.b[0] for cam in cams], [cam.b[1] for cam in cams]])
+    M_final, t_final = measurement_rows_from_affine(cams)
     resid = residuals(mm.W, t_final, M_final, S_final)
     handed = {"resolved": bool(resolved or flip), "score": score, "flipped": bool(flip),
               "mirror_corrected": bool(mirror),
               "method": "body (left/right, front/back cues)" if resolved else "unresolved"}
     report = build_report(tracks, mm, cams, info, resid, motion, model, handed, heading_from)
     report["robust"] = bool(robust)
-    return Recovery(motion, cams, report)
+    return Recovery(motion, cams, report).to_up_axis(up_axis)

@@ -1,11 +1,11 @@
 """Calibrated triangulation: every column at once, weighted, NaN-aware and robust to bad detections.
 
-Given pinhole cameras (:class:`factorcap.capture.cameras.PinholeCamera`), each 3-D point (a column of
+Given pinhole cameras (:class:`factorcap.cameras.PinholeCamera`), each 3-D point (a column of
 the measurement matrix, Eq. 2) is independent of the others, so all columns are solved together in
 batches:
 
 1-3. undistortion, linear DLT and a few Gauss-Newton steps, batched over the columns
-   (:mod:`factorcap.capture.dlt`);
+   (:mod:`factorcap.capture.calibrated.dlt`);
 4. optional outlier rejection, as calibrated tools do: in each column the camera whose reprojection
    error exceeds a threshold the most is dropped and the column re-triangulated, until every camera
    agrees or only two remain.
@@ -21,12 +21,12 @@ from itertools import combinations
 
 import numpy as np
 
-from ..errors import FactorcapError
-from ..motion import Motion
-from ..tracks import Tracks
-from .dlt import _solve, _stack, reprojection_errors, undistort_pixels
-from .report import rejected_observations
-from .solve import outlier_thresholds
+from ...errors import FactorcapError
+from ...motion import Motion
+from ...tracks import Tracks
+from .dlt import projection_matrices, reprojection_errors, solve_columns, undistort_pixels
+from ..report import rejected_observations
+from ..kernels import outlier_thresholds
 
 __all__ = ["triangulate", "triangulate_columns", "undistort_pixels",
            "reprojection_errors", "outlier_thresholds", "camera_up_axis"]
@@ -63,7 +63,7 @@ def _best_drop(P, xy, w, active, thr, steps):
             continue
         act = active[:, cand].copy()
         act[c] = False
-        Xc = _solve(P, xy[:, cand], np.where(act, w[:, cand], 0.0), steps)
+        Xc = solve_columns(P, xy[:, cand], np.where(act, w[:, cand], 0.0), steps)
         ec = reprojection_errors(P, xy[:, cand], Xc)
         score = np.max(_ratio(ec, thr, act), axis=0)
         score[~np.isfinite(Xc).all(axis=1)] = np.inf
@@ -95,7 +95,7 @@ def _subset_search(P, xy, w, active, thr, steps, score="mean"):
             cand = np.flatnonzero(~done & active[m].all(axis=0))
             if cand.size == 0:
                 continue
-            Xc = _solve(P, xy[:, cand], np.where(m[:, None], w[:, cand], 0.0), steps)
+            Xc = solve_columns(P, xy[:, cand], np.where(m[:, None], w[:, cand], 0.0), steps)
             ec = reprojection_errors(P, xy[:, cand], Xc)
             rel = np.where(np.isfinite(ec[m]), ec[m] / thr[m, None], np.inf)
             sc = rel.mean(axis=0) if score == "mean" else rel.max(axis=0)
@@ -164,13 +164,13 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
         if w.shape != (F, N):
             raise FactorcapError(f"weights must have shape ({F}, {N}), got {w.shape}")
     und = np.stack([undistort_pixels(xy[f], cameras[f]) for f in range(F)])
-    P = _stack(cameras)
+    P = projection_matrices(cameras)
     X = np.full((N, 3), np.nan)
     err = np.full((F, N), np.nan)
 
     def part(a):
         s = slice(a, min(a + chunk, N))
-        X[s] = _solve(P, und[:, s], w[:, s], steps)
+        X[s] = solve_columns(P, und[:, s], w[:, s], steps)
         err[:, s] = reprojection_errors(P, und[:, s], X[s])
 
     starts = range(0, N, chunk)
@@ -226,7 +226,8 @@ def camera_up_axis(cameras) -> str:
     return ("+" if up[i] > 0 else "-") + "XYZ"[i]
 
 
-def triangulate(tracks: Tracks, cameras, *, robust: bool = True, confidence_threshold: float = 0.0,
+def triangulate_observations(tracks: Tracks, cameras, *, robust: bool = True,
+                             confidence_threshold: float = 0.0,
                 threshold_px=None, units: str = "m", up_axis: str | None = None, steps: int = 3,
                 rejection: str = "leave-one-out", temporal: bool = True):
     """3-D motion from 2-D tracks and calibrated pinhole cameras (the calibrated path).
@@ -260,9 +261,11 @@ def triangulate(tracks: Tracks, cameras, *, robust: bool = True, confidence_thre
     -------
     motion : Motion
         (T, P, 3) in the cameras' world frame; NaN where fewer than two cameras agree.
-    report : dict
-        ``reprojection_rms_px``, per camera ``reprojection_rms_px``, ``n_observations``,
-        ``n_rejected``, and ``observations`` counts (JSON-serialisable).
+    errors : ndarray, shape (F, T * P)
+        Reprojection error of every observation (px; NaN = unobserved or unsolved), column
+        ``t * P + p``.
+    rejected : ndarray of bool, shape (F, T * P)
+        Observations rejected as inconsistent with the other cameras.
     """
     F = tracks.n_cameras
     if len(cameras) != F:
@@ -287,13 +290,28 @@ def triangulate(tracks: Tracks, cameras, *, robust: bool = True, confidence_thre
         X = Xg.reshape(T * P, 3)
         fixed = fixed.reshape(T * P)
         rej[:, fixed] = dropped.reshape(F, T * P)[:, fixed]
-        err = reprojection_errors(_stack(cameras), np.stack([undistort_pixels(xy[f], cameras[f])
+        err = reprojection_errors(projection_matrices(cameras), np.stack([undistort_pixels(xy[f], cameras[f])
                                                              for f in range(F)]), X)
     up = up_axis or camera_up_axis(cameras)
     motion = Motion(X.reshape(T, P, 3), list(tr.point_labels), rate=tr.rate, units=units, up_axis=up,
                     metadata={"source": tr.metadata.get("source", ""), "recovered_by": "factorcap",
                               "camera_model": "pinhole (calibrated)"})
-    return motion, triangulation_report(tr, cameras, err, rej, X)
+    return motion, err, rej
+
+
+def triangulate(tracks: Tracks, cameras, **options):
+    """:func:`triangulate_observations` with its report (:func:`triangulation_report`).
+
+    Returns
+    -------
+    motion : Motion
+    report : dict
+        ``reprojection_rms_px``, per camera ``reprojection_rms_px``, ``n_observations``,
+        ``n_rejected``, and ``observations`` counts (JSON-serialisable).
+    """
+    motion, err, rej = triangulate_observations(tracks, cameras, **options)
+    tr = tracks.with_confidence_threshold(options.get("confidence_threshold", 0.0))
+    return motion, triangulation_report(tr, cameras, err, rej, motion.points.reshape(-1, 3))
 
 
 def triangulation_report(tracks, cameras, err, rejected, X) -> dict:

@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["undistort_pixels", "reprojection_errors"]
+from ..kernels import SYM3_PAIRS, solve_sym3
+
+__all__ = ["undistort_pixels", "reprojection_errors", "projection_matrices", "solve_columns"]
 
 
-def _stack(cameras):
+def projection_matrices(cameras):
     P = np.stack([c.P for c in cameras])  # (F, 3, 4)
     return P
 
@@ -47,40 +49,22 @@ def undistort_pixels(xy, camera, iterations: int = 8) -> np.ndarray:
     return np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], axis=-1)
 
 
-_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
-
-
-def _solve_sym3(n, b):
-    """Solve batched symmetric 3 x 3 systems by Cramer's rule.
-
-    ``n`` is a dict {(i, j): (N,)} of the upper triangle, ``b`` (N, 3). Returns x (N, 3) and det (N,).
-    """
-    a, bb, c = n[0, 0], n[0, 1], n[0, 2]
-    d, e, f = n[1, 1], n[1, 2], n[2, 2]
-    c00, c01, c02 = d * f - e * e, c * e - bb * f, bb * e - c * d
-    c11, c12, c22 = a * f - c * c, bb * c - a * e, a * d - bb * bb
-    det = a * c00 + bb * c01 + c * c02
-    ds = np.where(np.abs(det) > 0, det, 1.0)
-    x0 = (c00 * b[:, 0] + c01 * b[:, 1] + c02 * b[:, 2]) / ds
-    x1 = (c01 * b[:, 0] + c11 * b[:, 1] + c12 * b[:, 2]) / ds
-    x2 = (c02 * b[:, 0] + c12 * b[:, 1] + c22 * b[:, 2]) / ds
-    return np.stack([x0, x1, x2], axis=1), det
 
 
 def _dlt(P, xy, w):
     """Inhomogeneous weighted DLT. P (F,3,4), xy (F,N,2) finite, w (F,N) -> X (N,3), ok (N,)."""
     F, N = w.shape
-    n = {k: np.zeros(N) for k in _PAIRS}
+    n = {k: np.zeros(N) for k in SYM3_PAIRS}
     b = np.zeros((N, 3))
     for f in range(F):
         for a in range(2):
             r = xy[f, :, a, None] * P[f, 2] - P[f, a]  # (N, 4)
             # rows w (x P3 - P1), unnormalised, as Pose2Sim and aniposelib build them
             wr = w[f] * w[f]
-            for i, j in _PAIRS:
+            for i, j in SYM3_PAIRS:
                 n[i, j] += wr * r[:, i] * r[:, j]
             b -= (wr * r[:, 3])[:, None] * r[:, :3]
-    X, det = _solve_sym3(n, b)
+    X, det = solve_sym3(n, b)
     scale = (n[0, 0] + n[1, 1] + n[2, 2]) ** 3
     ok = np.abs(det) > 1e-12 * np.where(scale > 0, scale, 1.0)
     return X, ok
@@ -115,7 +99,7 @@ def _gauss_newton(P, xy, w, X, steps):
     wm = [np.where(w[f] > 0, w[f], 0.0) for f in range(F)]
     x = [np.ascontiguousarray(X[:, i]) for i in range(3)]
     for _ in range(steps):
-        n = {k: np.zeros(N) for k in _PAIRS}
+        n = {k: np.zeros(N) for k in SYM3_PAIRS}
         g = [np.zeros(N) for _ in range(3)]
         for f in range(F):
             Pf = P[f]
@@ -126,14 +110,14 @@ def _gauss_newton(P, xy, w, X, steps):
                 e = u - obs[f][a]
                 J = [(Pf[a, i] - u * Pf[2, i]) * iz for i in range(3)]
                 wJ = [wm[f] * Ji for Ji in J]
-                for i, j in _PAIRS:
+                for i, j in SYM3_PAIRS:
                     n[i, j] += wJ[i] * J[j]
                 for i in range(3):
                     g[i] += wJ[i] * e
         tr = n[0, 0] + n[1, 1] + n[2, 2]
         for i in range(3):
             n[i, i] = n[i, i] + 1e-9 * tr + 1e-300
-        dX, _ = _solve_sym3(n, np.stack(g, axis=1))
+        dX, _ = solve_sym3(n, np.stack(g, axis=1))
         dX = np.where(np.isfinite(dX), dX, 0.0)
         x = [x[i] - dX[:, i] for i in range(3)]
     return np.stack(x, axis=1)
@@ -155,7 +139,7 @@ def reprojection_errors(P, xy, X) -> np.ndarray:
     return r
 
 
-def _solve(P, xy, w, steps, min_cameras=2):
+def solve_columns(P, xy, w, steps, min_cameras=2):
     n_cam = (w > 0).sum(axis=0)
     X, ok = (_dlt_homogeneous if steps == 0 else _dlt)(P, np.nan_to_num(xy), w)
     X = _gauss_newton(P, np.nan_to_num(xy), w, X, steps)

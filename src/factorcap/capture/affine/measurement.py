@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import DegenerateError, FactorcapError
-from ..tracks import Tracks
+from ...errors import DegenerateError, FactorcapError
+from ...tracks import Tracks
 
 __all__ = ["MeasurementMatrix", "measurement_matrix", "centre_rows"]
 

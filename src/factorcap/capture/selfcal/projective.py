@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cameras import PinholeCamera
-from .starts import image_centre, nominal_focal
-from .triangulate import triangulate_columns
+from ...cameras import PinholeCamera
+from .priors import image_centre, nominal_focal
+from ..calibrated.triangulate import triangulate_columns
 
 __all__ = ["fundamental_matrix", "epipolar_depths", "projective_factorization", "self_calibrate_linear",
            "projective_start"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .dlt import _PAIRS, _solve_sym3
+from ..kernels import SYM3_PAIRS, outlier_thresholds, solve_sym3
 
 __all__ = ["solve_points", "solve_cameras", "residuals", "leave_one_out_errors", "outlier_thresholds",
            "robust_weights"]
@@ -61,7 +61,7 @@ def solve_points(W, t, M, weights, min_cameras: int = 2, cond_max: float = 1e8):
     A = (w.T @ C.reshape(F, 9)).reshape(-1, 3, 3)
     Wx, Wy = (Wc[:F, idx], Wc[F:, idx]) if idx.size < Q else (Wc[:F], Wc[F:])
     rhs = (w * Wx).T @ M[:F] + (w * Wy).T @ M[F:]
-    X, det = _solve_sym3({(i, j): A[:, i, j] for i, j in _PAIRS}, rhs)
+    X, det = solve_sym3({(i, j): A[:, i, j] for i, j in SYM3_PAIRS}, rhs)
     X = X.T
     tr = A[:, 0, 0] + A[:, 1, 1] + A[:, 2, 2]
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -151,20 +151,6 @@ def leave_one_out_errors(W, t, M, weights):
         with np.errstate(invalid="ignore"):
             rest[f, cols] = np.sqrt(np.nanmean(r ** 2, axis=0))
     return out, rest
-
-
-def outlier_thresholds(r, w, k: float = 4.0, floor_px: float = 4.0) -> np.ndarray:
-    """Per-camera rejection threshold (F,): ``max(median + k * 1.4826 MAD, floor_px)`` of its errors."""
-    F = r.shape[0]
-    thr = np.full(F, np.inf)
-    for f in range(F):
-        rf = r[f][np.isfinite(r[f]) & (w[f] > 0)]
-        if rf.size >= 10:
-            med = np.median(rf)
-            thr[f] = max(med + k * 1.4826 * np.median(np.abs(rf - med)), floor_px)
-        elif rf.size:
-            thr[f] = max(floor_px, 3 * np.median(rf))
-    return thr
 
 
 def robust_weights(r, rest, base, k: float = 6.0, floor_px: float = 20.0):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import DegenerateError, FactorcapError
+from ...errors import DegenerateError, FactorcapError
 
 __all__ = ["rank3_from_gram", "gram_matrix", "upgrade_matrix", "AFFINE_MODELS"]
 

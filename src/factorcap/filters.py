@@ -16,8 +16,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
-from ..errors import FactorcapError
-from ..motion import Motion
+from .errors import FactorcapError
+from .motion import Motion
 
 __all__ = ["butterworth", "one_euro", "valid_runs"]
 

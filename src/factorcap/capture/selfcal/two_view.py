@@ -12,7 +12,7 @@ started from two views instead:
    focal length from the DLT's row norms is often wild when the body is small against its
    distance), refined by Cauchy-weighted reweighting (gross errors get little weight).
 
-Every pair and a few focal multiples give candidate starts; :mod:`factorcap.capture.pinhole` keeps
+Every pair and a few focal multiples give candidate starts; :mod:`factorcap.capture.selfcal.pinhole` keeps
 the one whose short bundle adjustment fits best. Two views fix a perspective shape only up to a
 similarity, so these starts carry no mirror ambiguity.
 """
@@ -23,30 +23,11 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
-from .cameras import PinholeCamera
-from .triangulate import triangulate_columns
+from ...cameras import PinholeCamera
+from ..calibrated.triangulate import triangulate_columns
+from .priors import image_centre, nominal_focal
 
-__all__ = ["two_view_start", "essential_ransac", "resect", "image_centre", "nominal_focal"]
-
-
-def image_centre(tracks, f) -> np.ndarray:
-    """Principal point guess (2,) of camera ``f``: the image centre, else the median observation."""
-    if tracks.image_sizes is not None and np.isfinite(tracks.image_sizes[f]).all():
-        return np.asarray(tracks.image_sizes[f], float) / 2.0
-    xy = tracks.xy[f].reshape(-1, 2)
-    return np.nanmedian(xy, axis=0) if np.isfinite(xy).any() else np.zeros(2)
-
-
-def nominal_focal(tracks, f) -> float:
-    """Scale of camera ``f`` (px) that focal multiples refer to: the image diagonal.
-
-    Without an image size, twice the diagonal of the 1-99 % extent of the observations.
-    """
-    if tracks.image_sizes is not None and np.isfinite(tracks.image_sizes[f]).all():
-        return float(np.hypot(*tracks.image_sizes[f]))
-    xy = tracks.xy[f].reshape(-1, 2)
-    span = np.nanpercentile(xy, 99, axis=0) - np.nanpercentile(xy, 1, axis=0)
-    return float(2.0 * np.hypot(*span))
+__all__ = ["two_view_start", "essential_ransac", "resect"]
 
 
 def _rows(a, b):

@@ -14,8 +14,8 @@ from itertools import combinations
 
 import numpy as np
 
-from .dlt import _solve, _stack, reprojection_errors, undistort_pixels
-from .solve import outlier_thresholds
+from .dlt import projection_matrices, reprojection_errors, solve_columns, undistort_pixels
+from ..kernels import outlier_thresholds
 
 __all__ = ["temporal_repair"]
 
@@ -110,16 +110,9 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, search: float
     t, p = flagged[:, 0], flagged[:, 1]
     cols = xy[:, t, p]  # (F, N, 2)
     und = np.stack([undistort_pixels(cols[f], cameras[f]) for f in range(F)])
-    Pm = _stack(cameras)
+    Pm = projection_matrices(cameras)
     wc = w[:, t, p]
-    if threshold_px is None:
-        flat = xy.reshape(F, -1, 2)
-        pick = np.random.default_rng(0).choice(flat.shape[1], min(flat.shape[1], 50_000), replace=False)
-        Xs = X.reshape(-1, 3)[pick]
-        und_s = np.stack([undistort_pixels(flat[f, pick], cameras[f]) for f in range(F)])
-        thr = outlier_thresholds(reprojection_errors(Pm, und_s, Xs), w.reshape(F, -1)[:, pick])
-    else:
-        thr = np.broadcast_to(np.asarray(threshold_px, dtype=np.float64), (F,))
+    thr = _agreement_thresholds(cameras, xy, w, X, Pm, threshold_px)
     active = wc > 0
     # every camera agrees with the point as it is: a fast limb, not a wrong detection (a subset
     # search would only find a pair that agrees by chance nearer the prediction); two cameras
@@ -127,11 +120,46 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, search: float
     e_now = reprojection_errors(Pm, und, X[t, p])
     trusted = (active.sum(axis=0) >= 3) & np.all(~active | (np.nan_to_num(e_now, nan=np.inf)
                                                              < thr[:, None]), axis=0)
-    best = np.where(trusted, -np.inf, d[t, p] / 2.0)
     trust = np.zeros((T, P), dtype=bool)
     trust[t, p] = trusted
-    choice = np.full((len(t), 3), np.nan)
-    keep = np.zeros((F, len(t)), dtype=bool)
+    choice, keep = _best_subsets(Pm, und, wc, thr, pred[t, p], np.where(trusted, -np.inf, d[t, p] / 2.0),
+                                 steps)
+    fixed = np.isfinite(choice).all(axis=1)
+    X[t[fixed], p[fixed]] = choice[fixed]
+    used_not[:, t[fixed], p[fixed]] = active[:, fixed] & ~keep[:, fixed]
+    none[t[fixed], p[fixed]] = True
+    limit = jump * max(scale, 1e-12)
+    left = ~fixed & (np.linalg.norm(X[t, p] - pred[t, p], axis=1) > limit)
+    _exchange_back(X, pred, t[left], p[left], none, trust)
+    if drop is not None:
+        far = _far_off_track(X, pred, t, p, none, trusted, max(drop * limit, 0.0))
+        X[t[far], p[far]] = np.nan
+        used_not[:, t[far], p[far]] = active[:, far]
+        none[t[far], p[far]] = True
+    return X, used_not, none
+
+
+def _agreement_thresholds(cameras, xy, w, X, Pm, threshold_px):
+    """Per-camera agreement threshold (F,) px: given, or from the errors of a sample of columns."""
+    F = xy.shape[0]
+    if threshold_px is not None:
+        return np.broadcast_to(np.asarray(threshold_px, dtype=np.float64), (F,))
+    flat = xy.reshape(F, -1, 2)
+    pick = np.random.default_rng(0).choice(flat.shape[1], min(flat.shape[1], 50_000), replace=False)
+    und_s = np.stack([undistort_pixels(flat[f, pick], cameras[f]) for f in range(F)])
+    return outlier_thresholds(reprojection_errors(Pm, und_s, X.reshape(-1, 3)[pick]),
+                              w.reshape(F, -1)[:, pick])
+
+
+def _best_subsets(Pm, und, wc, thr, pred, best, steps):
+    """For each flagged column, the largest camera subset that agrees (the nearest to ``pred`` among
+    equals) and brings the point nearer than ``best``. Returns points (N, 3) (NaN = none found) and
+    the subsets used (F, N)."""
+    F, N = wc.shape
+    active = wc > 0
+    best = best.copy()
+    choice = np.full((N, 3), np.nan)
+    keep = np.zeros((F, N), dtype=bool)
     for k in range(F, 1, -1):  # the largest agreeing subset; among those the nearest
         settled = np.isfinite(choice).all(axis=1)
         for subset in combinations(range(F), k):
@@ -140,23 +168,21 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, search: float
             cand = np.flatnonzero(active[m].all(axis=0) & ~settled)
             if cand.size == 0:
                 continue
-            Xc = _solve(Pm, und[:, cand], np.where(m[:, None], wc[:, cand], 0.0), steps)
+            Xc = solve_columns(Pm, und[:, cand], np.where(m[:, None], wc[:, cand], 0.0), steps)
             ec = reprojection_errors(Pm, und[:, cand], Xc)
             agree = np.all(np.where(m[:, None], ec / thr[:, None], 0.0) < 1.0, axis=0)
-            dist = np.linalg.norm(Xc - pred[t[cand], p[cand]], axis=1)
+            dist = np.linalg.norm(Xc - pred[cand], axis=1)
             better = agree & (dist < best[cand])
             idx = cand[better]
             best[idx], choice[idx] = dist[better], Xc[better]
             keep[:, idx] = m[:, None]
-    fixed = np.isfinite(choice).all(axis=1)
-    X[t[fixed], p[fixed]] = choice[fixed]
-    used_not[:, t[fixed], p[fixed]] = active[:, fixed] & ~keep[:, fixed]
-    none[t[fixed], p[fixed]] = True
-    # exchanged points: most cameras swapped two points (no subset can help), then each point sits
-    # on the other's track; exchange them back
-    limit = jump * max(scale, 1e-12)
-    left = ~fixed & (np.linalg.norm(X[t, p] - pred[t, p], axis=1) > limit)
-    for tt, pp in zip(t[left], p[left]):
+    return choice, keep
+
+
+def _exchange_back(X, pred, ts, ps, none, trust):
+    """Exchange back points that most cameras swapped (no subset can help): each then sits on the
+    other's track. ``X`` and ``none`` are updated in place."""
+    for tt, pp in zip(ts, ps):
         # the partner: the point whose track this one sits on and which sits on this one's track
         gap = np.maximum(np.linalg.norm(X[tt, pp] - pred[tt], axis=1),
                          np.linalg.norm(X[tt] - pred[tt, pp], axis=1))
@@ -171,17 +197,16 @@ def temporal_repair(cameras, xy, weights, X, *, jump: float = 8.0, search: float
             continue
         X[tt, [pp, q]] = X[tt, [q, pp]]
         none[tt, [pp, q]] = True
-    if drop is not None:
-        # still far off the track with nothing to repair it (e.g. seen by two cameras, one wrong
-        # along the epipolar line, so no residual shows it): no answer rather than a wrong one
-        # (and farther than a tenth of the body's size: a still body has a tiny median step)
-        with warnings.catch_warnings():  # frames with no point
-            warnings.simplefilter("ignore", RuntimeWarning)
-            centred = X - np.nanmean(X, axis=1, keepdims=True)
-            size = np.nanmedian(np.sqrt(np.nanmean(np.sum(centred ** 2, axis=-1), axis=1)))
-        far = ~none[t, p] & ~trusted & (np.linalg.norm(X[t, p] - pred[t, p], axis=1)
-                             > max(drop * limit, 0.1 * np.nan_to_num(size)))
-        X[t[far], p[far]] = np.nan
-        used_not[:, t[far], p[far]] = active[:, far]
-        none[t[far], p[far]] = True
-    return X, used_not, none
+
+
+def _far_off_track(X, pred, t, p, none, trusted, limit):
+    """Flagged points (bool (N,)) still farther than ``limit`` and a tenth of the body's size from
+    their track with nothing to repair them (e.g. seen by two cameras, one wrong along the epipolar
+    line, so no residual shows it): no answer rather than a wrong one (a still body has a tiny
+    median step, hence the body-size floor)."""
+    with warnings.catch_warnings():  # frames with no point
+        warnings.simplefilter("ignore", RuntimeWarning)
+        centred = X - np.nanmean(X, axis=1, keepdims=True)
+        size = np.nanmedian(np.sqrt(np.nanmean(np.sum(centred ** 2, axis=-1), axis=1)))
+    return ~none[t, p] & ~trusted & (np.linalg.norm(X[t, p] - pred[t, p], axis=1)
+                                      > max(limit, 0.1 * np.nan_to_num(size)))

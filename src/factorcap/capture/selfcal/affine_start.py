@@ -3,7 +3,7 @@
 The metric affine camera of the factorization (weak perspective, ``A_f = s_f [i_f; j_f]``, paper
 Eq. 8) has rotation rows ``i_f, j_f`` (orthonormalised; ``k_f = i_f x j_f``) and a scale
 ``s_f = focal / depth``: a focal length fixes the depth of the centroid, ``Z_f = focal / s_f``, and
-the image offset gives the rest of the translation. :mod:`factorcap.capture.pinhole` tries several
+the image offset gives the rest of the translation. :mod:`factorcap.capture.selfcal.pinhole` tries several
 focal multiples and keeps the one whose bundle adjustment fits best.
 """
 
@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cameras import PinholeCamera
-from .starts import image_centre, nominal_focal
+from ...cameras import PinholeCamera
+from .priors import image_centre, nominal_focal
 
 __all__ = ["pinhole_from_affine", "affine_start"]
 
@@ -61,7 +61,7 @@ def affine_start(affine, tracks, X, focal_factor, focal_range):
     X : ndarray, shape (Q, 3)
         The affine recovery's points (their centroid is where both models agree).
     focal_factor : float
-        Focal length as a multiple of the nominal one (:func:`factorcap.capture.starts.nominal_focal`).
+        Focal length as a multiple of the nominal one (:func:`factorcap.capture.selfcal.two_view.nominal_focal`).
     focal_range : ndarray, shape (F, 2)
         Allowed focal lengths (px) per camera.
     """

@@ -1,0 +1,137 @@
+"""One capture call: tracks in, a :class:`Recovery` out, whichever path the cameras take.
+
+:func:`capture` chains the stages that ``factorcap recover`` (and the demo, and scripts) run:
+
+1. the affine factorization of the paper (:func:`factorcap.capture.affine.recover`, section 2);
+2. with ``model="pinhole"``, the pinhole self-calibration started from it
+   (:func:`factorcap.capture.selfcal.self_calibrate`);
+3. or, with known cameras (``calibration``), calibrated triangulation
+   (:func:`factorcap.capture.calibrated.triangulate`), its report in the same schema;
+4. the result turned to the requested up axis (:meth:`Recovery.to_up_axis`).
+
+Library functions take arrays and objects; reading files is the CLI's (or ``factorcap.io``'s) job.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import FactorcapError
+from ..tracks import Tracks
+from .affine import measurement_matrix, recover
+from .affine.recover import initial_factors
+from .calibrated import triangulate_observations
+from .recovery import Recovery
+from .report import build_report, pinhole_report_cameras
+
+__all__ = ["capture", "CAMERA_MODELS", "DETECTOR_FORMATS"]
+
+CAMERA_MODELS = ("weak-perspective", "orthographic", "pinhole")
+DETECTOR_FORMATS = ("openpose", "deeplabcut")  # tracks of real video cameras, from a 2-D detector
+_INPUT_KEYS = ("format", "model", "subject", "rate_assumed", "frames_per_camera", "from_videos")
+
+
+def capture(tracks: Tracks, *, model: str = "weak-perspective", calibration=None,
+            robust: bool | None = None, confidence_threshold: float = 0.0, flip: bool = False,
+            known_length=None, height=None, units: str = "m", up_axis: str = "+Y",
+            extra_tracks=None, rejection: str = "leave-one-out", triangulation: dict | None = None,
+            progress=None) -> Recovery:
+    """Recover a 3-D motion from 2-D tracks of F >= 3 cameras (F >= 2 with a calibration).
+
+    Parameters
+    ----------
+    tracks : Tracks
+        (F, T, P, 2) pixels, x right, y down, NaN = unobserved; confidences weight observations.
+    model : {"weak-perspective", "orthographic", "pinhole"}
+        Camera model of the self-calibration (ignored with ``calibration``: refused if not the
+        default).
+    calibration : list of PinholeCamera, optional
+        Known cameras, in the order of ``tracks`` (see :func:`factorcap.io.read_calibration`): the
+        calibrated path, in the calibration's world frame and units.
+    robust, confidence_threshold, flip, known_length, height, units
+        As in :func:`factorcap.capture.affine.recover`.
+    up_axis : {"+Y", "+Z"}
+        Up axis of the result; the motion and the cameras are turned together.
+    extra_tracks : Tracks or list of Tracks, optional
+        With ``model="pinhole"``: other recordings by the same cameras for the bundle adjustment.
+    rejection : {"leave-one-out", "subsets", "subsets-max"}
+        How the final triangulation drops inconsistent cameras (pinhole and calibrated paths).
+    triangulation : dict, optional
+        With ``calibration``: further options of :func:`factorcap.capture.calibrated.triangulate`
+        (``threshold_px``, ``steps``, ``temporal``, ``confidence_threshold``).
+    progress : callable(i, n), optional
+
+    Returns
+    -------
+    Recovery
+        Its report follows one schema for every path (:func:`factorcap.capture.report.build_report`),
+        with the input's description under ``"input"``.
+    """
+    if model not in CAMERA_MODELS:
+        raise FactorcapError(f"camera model must be one of {', '.join(CAMERA_MODELS)}, got {model!r}")
+    if calibration is not None:
+        ignored = [name for name, given in (("flip", flip), ("known_length", known_length),
+                                            ("height", height), ("extra_tracks", extra_tracks),
+                                            ("model", model != "weak-perspective")) if given]
+        if ignored:
+            raise FactorcapError(f"{', '.join(ignored)} cannot be used with a calibration (the "
+                                 "calibration fixes the cameras, the frame and the scale); leave "
+                                 f"{'it' if len(ignored) == 1 else 'them'} out")
+        rec = _calibrated(tracks, calibration, robust, confidence_threshold, units, rejection,
+                          triangulation or {})
+    else:
+        if triangulation:
+            raise FactorcapError("triangulation options apply to a calibration only")
+        if extra_tracks is not None and model != "pinhole":
+            raise FactorcapError("extra tracks apply to the pinhole model only")
+        rec = _self_calibrated(tracks, model, robust, confidence_threshold, flip, known_length, height,
+                               units, extra_tracks, rejection, progress)
+    rec.report["input"] = {k: str(v) for k, v in tracks.metadata.items() if k in _INPUT_KEYS}
+    return rec.to_up_axis(up_axis)
+
+
+def _self_calibrated(tracks, model, robust, confidence_threshold, flip, known_length, height, units,
+                     extra_tracks, rejection, progress) -> Recovery:
+    """The affine recovery (section 2), then with ``model="pinhole"`` the self-calibration."""
+    affine = "weak-perspective" if model == "pinhole" else model
+    rec = recover(tracks, affine, robust=robust, confidence_threshold=confidence_threshold, flip=flip,
+                  known_length=known_length, height=height, units=units, up_axis="+Y",
+                  progress=progress)
+    if model == "pinhole":
+        from .selfcal import self_calibrate
+
+        rec = self_calibrate(tracks, rec, robust=True if robust is None else robust,
+                             confidence_threshold=confidence_threshold, extra_tracks=extra_tracks,
+                             rejection=rejection, progress=progress)
+    elif tracks.metadata.get("format") in DETECTOR_FORMATS:
+        rec.report.setdefault("warnings", []).append(
+            "detections from real video cameras: the affine camera model is exact only for distant "
+            "cameras; --camera-model pinhole usually fits cameras a few metres away better")
+    return rec
+
+
+def _calibrated(tracks, cameras, robust, confidence_threshold, units, rejection, options) -> Recovery:
+    """Calibrated triangulation, reported in the schema of every other path."""
+    options = dict(options)
+    options.setdefault("confidence_threshold", confidence_threshold)
+    options.setdefault("rejection", rejection)
+    motion, err_grid, rej_grid = triangulate_observations(
+        tracks, cameras, robust=True if robust is None else robust, units=units, **options)
+    tr = tracks.with_confidence_threshold(options["confidence_threshold"])
+    mm = measurement_matrix(tr, min_cameras=2)
+    cols = mm.frame * tr.n_points + mm.point  # grid columns of the measurement matrix's columns
+    err, rej = err_grid[:, cols], rej_grid[:, cols]
+    try:
+        _, _, _, _, sv, rank3, _ = initial_factors(mm)
+    except FactorcapError:  # too few columns seen by every camera: no affine diagnostics
+        sv, rank3 = np.zeros(0), np.full(mm.n_cameras, np.nan)
+    info = {"singular_values": sv, "rank3_rms_px": rank3, "weights": np.where(rej, 0.0, mm.weights),
+            "rejected": rej, "upgrade": {"psd_repaired": False}, "n_complete_columns": int(mm.complete.sum())}
+    handed = {"resolved": True, "score": None, "flipped": False, "mirror_corrected": False,
+              "method": "calibration (a calibrated world is not mirrored)"}
+    report = build_report(tracks, mm, pinhole_report_cameras(cameras, motion.points), info, err, motion,
+                          "pinhole (calibrated)", handed, "calibration")
+    report["warnings"] = [w for w in report["warnings"] if "affine" not in w]
+    report["calibrated"] = {k: options[k] for k in ("rejection", "threshold_px", "steps", "temporal")
+                            if k in options}
+    return Recovery(motion, list(cameras), report)
