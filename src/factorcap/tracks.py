@@ -77,6 +77,9 @@ class Tracks:
                 raise FactorcapError(
                     f"image_sizes must have shape ({n_cam}, 2), got {sizes.shape}"
                 )
+            if (sizes <= 0).any():  # NaN (unknown for one camera) is allowed
+                raise FactorcapError(f"image sizes must be positive (width, height) in px, got "
+                                     f"{sizes.tolist()}")
             self.image_sizes = sizes
         if self.confidence is not None:
             conf = np.asarray(self.confidence, dtype=np.float64)

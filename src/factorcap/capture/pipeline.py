@@ -24,14 +24,17 @@ from .calibrated import triangulate_observations
 from .recovery import Recovery
 from .report import build_report, pinhole_report_cameras
 
-__all__ = ["capture", "CAMERA_MODELS", "DETECTOR_FORMATS"]
+__all__ = ["capture", "choose_model", "CAMERA_MODELS", "DETECTOR_FORMATS"]
 
-CAMERA_MODELS = ("weak-perspective", "orthographic", "pinhole")
+CAMERA_MODELS = ("auto", "weak-perspective", "orthographic", "pinhole")
+# auto: the pinhole model is kept when the affine model's misfit exceeds the noise floor, i.e. when
+# the affine residual is above sqrt(2) times the pinhole one (sigma_a^2 > 2 sigma_p^2)
+AUTO_RATIO = float(np.sqrt(2.0))
 DETECTOR_FORMATS = ("openpose", "deeplabcut")  # tracks of real video cameras, from a 2-D detector
 _INPUT_KEYS = ("format", "model", "subject", "rate_assumed", "frames_per_camera", "from_videos")
 
 
-def capture(tracks: Tracks, *, model: str = "weak-perspective", calibration=None,
+def capture(tracks: Tracks, *, model: str = "auto", calibration=None,
             robust: bool | None = None, confidence_threshold: float = 0.0, flip: bool = False,
             known_length=None, height=None, units: str = "m", up_axis: str = "+Y",
             extra_tracks=None, rejection: str = "leave-one-out", triangulation: dict | None = None,
@@ -42,9 +45,12 @@ def capture(tracks: Tracks, *, model: str = "weak-perspective", calibration=None
     ----------
     tracks : Tracks
         (F, T, P, 2) pixels, x right, y down, NaN = unobserved; confidences weight observations.
-    model : {"weak-perspective", "orthographic", "pinhole"}
-        Camera model of the self-calibration (ignored with ``calibration``: refused if not the
-        default).
+    model : {"auto", "weak-perspective", "orthographic", "pinhole"}
+        Camera model of the self-calibration. ``"auto"`` (default) fits both the weak-perspective
+        factorization and the pinhole self-calibration and keeps the pinhole result when the
+        affine model's misfit is above the noise floor (:func:`choose_model`); the decision and its
+        figures are in the report's ``model_choice``. With ``calibration`` only ``"auto"`` is
+        accepted (the calibration is the camera model).
     calibration : list of PinholeCamera, optional
         Known cameras, in the order of ``tracks`` (see :func:`factorcap.io.read_calibration`): the
         calibrated path, in the calibration's world frame and units.
@@ -67,12 +73,13 @@ def capture(tracks: Tracks, *, model: str = "weak-perspective", calibration=None
         Its report follows one schema for every path (:func:`factorcap.capture.report.build_report`),
         with the input's description under ``"input"``.
     """
+    _check_values(known_length, height)
     if model not in CAMERA_MODELS:
         raise FactorcapError(f"camera model must be one of {', '.join(CAMERA_MODELS)}, got {model!r}")
     if calibration is not None:
         ignored = [name for name, given in (("flip", flip), ("known_length", known_length),
                                             ("height", height), ("extra_tracks", extra_tracks),
-                                            ("model", model != "weak-perspective")) if given]
+                                            ("model", model != "auto")) if given]
         if ignored:
             raise FactorcapError(f"{', '.join(ignored)} cannot be used with a calibration (the "
                                  "calibration fixes the cameras, the frame and the scale); leave "
@@ -82,8 +89,8 @@ def capture(tracks: Tracks, *, model: str = "weak-perspective", calibration=None
     else:
         if triangulation:
             raise FactorcapError("triangulation options apply to a calibration only")
-        if extra_tracks is not None and model != "pinhole":
-            raise FactorcapError("extra tracks apply to the pinhole model only")
+        if extra_tracks is not None and model not in ("pinhole", "auto"):
+            raise FactorcapError("extra tracks apply to the pinhole (or auto) model only")
         rec = _self_calibrated(tracks, model, robust, confidence_threshold, flip, known_length, height,
                                units, extra_tracks, rejection, progress)
     rec.report["input"] = {k: str(v) for k, v in tracks.metadata.items() if k in _INPUT_KEYS}
@@ -92,22 +99,107 @@ def capture(tracks: Tracks, *, model: str = "weak-perspective", calibration=None
 
 def _self_calibrated(tracks, model, robust, confidence_threshold, flip, known_length, height, units,
                      extra_tracks, rejection, progress) -> Recovery:
-    """The affine recovery (section 2), then with ``model="pinhole"`` the self-calibration."""
-    affine = "weak-perspective" if model == "pinhole" else model
+    """The affine recovery (section 2), then with ``model`` pinhole or auto the self-calibration."""
+    affine = "weak-perspective" if model in ("pinhole", "auto") else model
     rec = recover(tracks, affine, robust=robust, confidence_threshold=confidence_threshold, flip=flip,
                   known_length=known_length, height=height, units=units, up_axis="+Y",
                   progress=progress)
-    if model == "pinhole":
-        from .selfcal import self_calibrate
+    if model not in ("pinhole", "auto"):
+        if tracks.metadata.get("format") in DETECTOR_FORMATS:
+            rec.report.setdefault("warnings", []).append(
+                "detections from real video cameras: the affine camera model is exact only for "
+                "distant cameras; --camera-model auto or pinhole usually fits cameras a few metres "
+                "away better")
+        return rec
+    from .selfcal import self_calibrate
 
-        rec = self_calibrate(tracks, rec, robust=True if robust is None else robust,
+    try:
+        pin = self_calibrate(tracks, rec, robust=True if robust is None else robust,
                              confidence_threshold=confidence_threshold, extra_tracks=extra_tracks,
                              rejection=rejection, progress=progress)
-    elif tracks.metadata.get("format") in DETECTOR_FORMATS:
-        rec.report.setdefault("warnings", []).append(
-            "detections from real video cameras: the affine camera model is exact only for distant "
-            "cameras; --camera-model pinhole usually fits cameras a few metres away better")
-    return rec
+    except FactorcapError as e:
+        if model == "pinhole":
+            raise
+        rec.report["model_choice"] = {"chosen": "weak-perspective",
+                                      "reason": f"the pinhole self-calibration failed: {e}"}
+        return rec
+    pin = _metric(pin, known_length, height)
+    if model == "pinhole":
+        return pin
+    return choose_model(tracks.with_confidence_threshold(confidence_threshold), rec, pin)
+
+
+def _robust_rms(rec: Recovery, tracks: Tracks) -> float:
+    """RMS reprojection error (px) of every observation, each clipped at 5 times the median."""
+    pts = rec.motion.points
+    errs = []
+    for f, cam in enumerate(rec.cameras):
+        proj = cam.project(pts.reshape(-1, 3)).reshape(pts.shape[:2] + (2,))
+        e = np.linalg.norm(proj - tracks.xy[f], axis=-1)
+        errs.append(e[np.isfinite(e)])
+    e = np.concatenate(errs)
+    if e.size == 0:
+        return float("nan")
+    return float(np.sqrt(np.mean(np.minimum(e, 5.0 * np.median(e)) ** 2)))
+
+
+def choose_model(tracks: Tracks, affine: Recovery, pinhole: Recovery) -> Recovery:
+    """Keep the pinhole recovery where perspective is identified, else the affine one.
+
+    The pinhole residual estimates the noise floor of the detections (a pinhole camera is the
+    physical model); the affine residual is that floor plus the affine model's misfit. Perspective
+    is identified when the misfit exceeds the noise, ``rms_affine > sqrt(2) rms_pinhole``; for
+    distant cameras or a tiny subject the affine result is kept (its 3-D is then as good, and the
+    pinhole's focal lengths and depths are ill-determined). Both residuals are robust RMS (each
+    error clipped at 5 medians), over every observation of ``tracks``.
+    """
+    ra, rp = _robust_rms(affine, tracks), _robust_rms(pinhole, tracks)
+    pick_pinhole = bool(np.isfinite(rp) and rp > 0 and ra > AUTO_RATIO * rp)
+    chosen = pinhole if pick_pinhole else affine
+    chosen.report["model_choice"] = {
+        "chosen": "pinhole" if pick_pinhole else "weak-perspective",
+        "affine_rms_px": round(ra, 4), "pinhole_rms_px": round(rp, 4),
+        "ratio": round(ra / rp, 4) if rp > 0 else None, "threshold": round(AUTO_RATIO, 4),
+        "reason": ("the affine residual exceeds the noise floor (the pinhole residual) by more than "
+                   "sqrt(2): perspective is seen" if pick_pinhole else
+                   "the affine residual is at the noise floor: perspective is not identified"),
+    }
+    return chosen
+
+
+def _metric(rec: Recovery, known_length, height) -> Recovery:
+    """The recovery scaled so that the known length (or height) holds exactly in its own points.
+
+    The self-calibration keeps the affine recovery's scale only in the mean; a length measured on
+    the re-triangulated points would be off by the difference of the two shapes.
+    """
+    if known_length is None and height is None:
+        return rec
+    from .affine.orient import scale_from_height, scale_from_length
+
+    labels = list(rec.motion.labels)
+    if known_length is not None:
+        a, b, length = known_length
+        k = scale_from_length(labels, rec.motion.points, a, b, float(length))
+    else:
+        k = scale_from_height(rec.motion.points, float(height))
+    cams = [c.in_world(k) for c in rec.cameras]
+    return Recovery(rec.motion.with_points(rec.motion.points * k), cams, rec.report)
+
+
+def _check_values(known_length, height):
+    """Refuse nonsense scales instead of using them (a negative height mirrors the person)."""
+    if known_length is not None:
+        a, b, length = known_length
+        if not np.isfinite(float(length)) or float(length) <= 0:
+            raise FactorcapError(f"the known length between {a} and {b} must be a positive number, "
+                                 f"got {length}")
+        if a == b:
+            raise FactorcapError(f"the known length needs two different labels, got {a} twice")
+    if height is not None and (not np.isfinite(float(height)) or float(height) <= 0):
+        raise FactorcapError(f"the height must be a positive number, got {height}")
+    if known_length is not None and height is not None:
+        raise FactorcapError("give either a known length or a height, not both")
 
 
 def _calibrated(tracks, cameras, robust, confidence_threshold, units, rejection, options) -> Recovery:

@@ -182,6 +182,11 @@ def format_report(report: dict) -> str:
     g = report.get
     lines = [f"model {g('model', '?')}, {g('n_cameras', '?')} cameras, {g('n_frames', '?')} frames, "
              f"{g('n_points', '?')} points, units {g('units', '?')}, up {g('up_axis', '?')}"]
+    mc = g("model_choice")
+    if mc:
+        figures = (f" (affine {mc['affine_rms_px']:.2f} px vs pinhole {mc['pinhole_rms_px']:.2f} px, "
+                   f"ratio {mc['ratio']:.2f}, threshold {mc['threshold']:.2f})" if mc.get("ratio") else "")
+        lines.append(f"camera model auto: {mc['chosen']}{figures}; {mc['reason']}")
     if g("singular_values"):
         lines.append("singular values: " + ", ".join(f"{v:.4g}" for v in g("singular_values")[:6]
                                                      if v is not None))

@@ -18,7 +18,7 @@ __all__ = ["main", "cli"]
 
 _COMMAND_MODULES = ("capture", "formats", "compose", "view")
 # optional dependencies -> the extra that installs them
-_OPTIONAL = {"matplotlib": "view", "imageio": "view", "imageio_ffmpeg": "view", "aniposelib": "bench"}
+_OPTIONAL = {"matplotlib": "view", "imageio": "view", "aniposelib": "bench"}
 
 
 class _Group(click.Group):

@@ -46,9 +46,10 @@ POSE2SIM = {"confidence_threshold": 0.3, "threshold_px": 15.0, "steps": 0,
 @click.argument("tracks", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
               help="Motion file to write (.c3d, .trc or .csv).")
-@click.option("--camera-model", "model", default="weak-perspective", show_default=True,
-              type=click.Choice(["weak-perspective", "orthographic", "pinhole"]),
-              help="Camera model of the reconstruction.")
+@click.option("--camera-model", "model", default="auto", show_default=True,
+              type=click.Choice(["auto", "weak-perspective", "orthographic", "pinhole"]),
+              help="Camera model of the reconstruction; auto fits the affine and the pinhole model "
+                   "and keeps the pinhole one where perspective is seen (the report says why).")
 @click.option("--calibration", type=click.Path(exists=True, dir_okay=False, path_type=Path),
               help="Use a known calibration (anipose/Pose2Sim TOML) instead of self-calibration.")
 @click.option("--rejection", type=click.Choice(["leave-one-out", "subsets", "subsets-max"]),
@@ -59,7 +60,7 @@ POSE2SIM = {"confidence_threshold": 0.3, "threshold_px": 15.0, "steps": 0,
                    "(e.g. a static trial), given like TRACKS (repeat the option once per camera "
                    "file or folder, in the same camera order); its detections join the bundle "
                    "adjustment, not the output.")
-@click.option("--threshold-px", type=float, default=None,
+@click.option("--threshold-px", type=click.FloatRange(min=0, min_open=True), default=None,
               help="With --calibration: reprojection threshold for rejecting a camera (px).")
 @click.option("--pose2sim", is_flag=True,
               help="With --calibration: Pose2Sim's triangulation (confidence >= 0.3, subsets under "
@@ -77,12 +78,13 @@ POSE2SIM = {"confidence_threshold": 0.3, "threshold_px": 15.0, "steps": 0,
 @click.option("--robust/--no-robust", default=None,
               help="Reject observations inconsistent with the other cameras [default: on for "
                    "detector output with confidences, off for marker tracks].")
-@click.option("--lowpass", type=float, default=None, metavar="HZ",
+@click.option("--lowpass", type=click.FloatRange(min=0, min_open=True), default=None, metavar="HZ",
               help="Butterworth low-pass the 3-D result at this cut-off (recorded in the metadata).")
 @click.option("--one-euro", nargs=2, type=float, default=None, metavar="MIN_CUTOFF_HZ BETA",
               help="One-euro filter the 3-D result (recorded in the metadata).")
-@click.option("--rate", type=float, default=None, help="Frame rate in Hz (for inputs that have none).")
-@click.option("--image-size", nargs=2, type=int, default=None, metavar="WIDTH HEIGHT",
+@click.option("--rate", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Frame rate in Hz (for inputs that have none).")
+@click.option("--image-size", nargs=2, type=click.IntRange(min=1), default=None, metavar="WIDTH HEIGHT",
               help="Image size of every camera in px (OpenPose and DeepLabCut files have none; the "
                    "pinhole model puts the principal point at the image centre).")
 @click.option("--videos", multiple=True, type=click.Path(path_type=Path),
@@ -113,10 +115,10 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
         triangulation["threshold_px"] = threshold_px
     if triangulation and calibration is None:
         raise FactorcapError("--pose2sim and --threshold-px apply to --calibration only")
-    if rejection and calibration is None and model != "pinhole":
-        raise FactorcapError("--rejection applies to --calibration or --camera-model pinhole only")
-    if extra_tracks and (model != "pinhole" or calibration is not None):
-        raise FactorcapError("--extra-tracks applies to --camera-model pinhole without --calibration")
+    if rejection and calibration is None and model not in ("pinhole", "auto"):
+        raise FactorcapError("--rejection applies to --calibration or the pinhole (or auto) model only")
+    if extra_tracks and (model not in ("pinhole", "auto") or calibration is not None):
+        raise FactorcapError("--extra-tracks applies to the pinhole (or auto) model without --calibration")
     if rejection and calibration is not None:
         triangulation["rejection"] = rejection
     tr, extra = _read_recordings(tracks, extra_tracks, rate, image_size, videos)
@@ -135,7 +137,7 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
     finally:
         close()
     rec = _filtered(rec, lowpass, one_euro)
-    _write_recovery(rec, output, report_path, report_html, "pinhole" if cams is not None else model)
+    _write_recovery(rec, output, report_path, report_html, rec.report.get("model", model))
     if not quiet:
         _print_report(rec.report)
     click.echo(f"wrote {output} ({rec.motion.n_frames} frames, {rec.motion.n_points} points, units "

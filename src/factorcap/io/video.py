@@ -31,7 +31,7 @@ def video_info(path) -> tuple[float, tuple[int, int]]:
     try:
         import imageio_ffmpeg
     except ImportError:
-        raise InputError("reading videos needs imageio-ffmpeg: pip install 'factorcap[view]'",
+        raise InputError("reading videos needs imageio-ffmpeg (a core dependency): pip install imageio-ffmpeg",
                          path) from None
     try:
         frames = imageio_ffmpeg.read_frames(str(path))
@@ -66,6 +66,9 @@ def videos_info(paths, n_cameras: int):
     files : list of Path
     """
     paths = [Path(p) for p in paths]
+    for p in paths:
+        if not p.exists():
+            raise InputError("no such video file or folder", p)
     if len(paths) == 1 and paths[0].is_dir():
         folder = paths[0]
         paths = sorted(p for p in folder.iterdir() if p.suffix.lower() in VIDEO_SUFFIXES)

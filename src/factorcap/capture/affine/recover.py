@@ -208,6 +208,28 @@ def triangulate_affine(tracks: Tracks, cameras: list, template: Motion | None = 
     return Motion(pts, tracks.point_labels, rate=tracks.rate)
 
 
+PLANAR_RATIO = 1.5  # third singular value within this factor of the noise floor: no depth seen
+
+
+def _check_depth(sv) -> None:
+    """Refuse a (near-)planar scene: the third singular value of W~ at the level of the noise.
+
+    The noise floor is the median of the singular values beyond the third (rank 3 leaves only
+    noise and model misfit there). A body has depth; points in a plane give a rank-2 W~, and the
+    factorization would make up a depth from the noise (a shape thousands of units deep).
+    """
+    sv = np.asarray(sv, dtype=np.float64)
+    if sv.size < 5:
+        return
+    floor = float(np.median(sv[3:]))
+    if floor > 0 and sv[2] < PLANAR_RATIO * floor:
+        raise FactorcapError(
+            f"the points seen lie (nearly) in one plane: the third singular value of the measurement "
+            f"matrix ({sv[2]:.4g}) is at the level of the noise ({floor:.4g}, the median of the "
+            "singular values after it), so no depth can be recovered; film a body (points off one "
+            "plane), or check that the cameras see the same points")
+
+
 def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool | None = None,
             confidence_threshold: float = 0.0, flip: bool = False, known_length=None,
             height=None, units: str = "m", up_axis: str = "+Y", progress=None) -> Recovery:
@@ -251,6 +273,7 @@ def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool | N
         robust = tracks.confidence is not None
     mm = measurement_matrix(tr, min_cameras=2)
     M, t, S, info = factorize(mm, model, robust=robust, progress=progress)
+    _check_depth(info["singular_values"])
     F = mm.n_cameras
     pts = _to_grid(mm, S)
     labels = list(tracks.point_labels)
