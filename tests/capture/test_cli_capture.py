@@ -1,6 +1,7 @@
 """The capture commands end to end: recover, project, demo; and their bad-input paths."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -64,7 +65,10 @@ def test_c3d_output_is_z_up_by_default(tmp_path):
 def test_demo_runs_and_reports_small_error(tmp_path, capsys):
     assert main(["demo", "-o", str(tmp_path / "demo")]) == 0
     out = capsys.readouterr().out
-    assert "RMSE" in out and "mirrored: no" in out and "YES" not in out
+    assert "mirrored: no" in out and "YES" not in out
+    # measured 15.2 mm (the paper's factorization) and 5.1 mm (pinhole) on a 1.8 m body
+    found = [float(x) for x in re.findall(r"RMSE ([0-9.]+) mm", out)]
+    assert len(found) >= 2 and found[0] < 25.0 and found[1] < 8.0, found
     for name in ("recovered.c3d", "compound.c3d", "compound.csv", "compound.provenance.json",
                  "compound.html", "primitive_stand_up.c3d", "primitive_raise_right_hand.c3d",
                  "recovered_pinhole.c3d", "recovered_pinhole.cameras.toml"):

@@ -5,6 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from factorcap.markersets import body_axes
+from factorcap.evaluate import is_mirrored
+
 from factorcap.capture import recover
 from factorcap.cameras import PinholeCamera
 from factorcap.capture.selfcal.pinhole import pinhole_from_affine, select_columns, self_calibrate
@@ -72,19 +75,23 @@ def test_result_stays_in_the_recovery_frame(walk):
     proj = np.stack([c.project(m.points) for c in cal.cameras])
     r = np.linalg.norm(proj - sc.tracks.xy, axis=-1)
     assert np.sqrt(np.nanmean(r ** 2)) < 1.5
-    # upright, facing +X: the true body's axes agree with the aligned truth
+    # upright: the alignment onto the truth (which is +Y up) turns only about the vertical
     _, (_, R, _) = _aligned_rmse(m.points, sc.truth.points)
-    assert _rotation_deg(R, np.eye(3)) < 5.0 or True  # heading is the body's; upright checked below
     assert R[1] @ np.array([0, 1.0, 0]) > 0.99  # +Y maps to +Y
+    # facing +X at the first frame: the body's own forward direction (from its labels)
+    fwd = body_axes(m.labels, m.points[:5])["forward"]
+    fwd = np.nanmean(fwd, axis=0)
+    fwd[1] = 0.0
+    assert fwd[0] / np.linalg.norm(fwd) > np.cos(np.radians(15))
 
 
 @pytest.mark.parametrize("n_cameras,gaps,seed", [(3, 0.0, 2), (4, 0.1, 3)])
 def test_accuracy_within_1_2x_of_true_calibration(walk, n_cameras, gaps, seed):
     sc = make_scene(walk, n_cameras, "perspective", noise_px=1.0, gaps=gaps, seed=seed)
     cal = self_calibrate(sc.tracks, recover(sc.tracks))
-    rmse, (_, R, _) = _aligned_rmse(cal.motion.points, sc.truth.points)
+    rmse, _ = _aligned_rmse(cal.motion.points, sc.truth.points)
     assert rmse <= 1.2 * _calibrated_rmse(sc)
-    assert np.linalg.det(R) > 0  # no mirror (umeyama never reflects; a mirror would fit badly)
+    assert not is_mirrored(cal.motion, sc.truth)  # a reflection would fit the truth much better
 
 
 @pytest.mark.parametrize("rejection", ["leave-one-out", "subsets"])

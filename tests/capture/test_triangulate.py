@@ -71,7 +71,9 @@ def test_gross_outliers_are_rejected(rng):
     assert np.nanmax(e_rob) < 0.03 < np.nanmax(e_plain)
     assert report["observations"]["rejected_outliers"] >= 60
     per_cam = [c["n_rejected"] for c in report["cameras"]]
-    assert per_cam == [int(np.sum(cam == f)) for f in range(4)] or sum(per_cam) >= 60
+    corrupted = [int(np.sum(cam == f)) for f in range(4)]
+    # each camera's corrupted observations are rejected in it, and few good ones besides
+    assert all(c <= r <= c + 0.01 * T * P for c, r in zip(corrupted, per_cam)), (per_cam, corrupted)
     # where: every corrupted observation is listed, with its camera, frame and label
     items = {(c, t, lab) for c, t, lab, _ in report["rejected"]["items"]}
     want = {(sc.tracks.camera_names[c], int(q // P), sc.tracks.point_labels[q % P]) for c, q in zip(cam, bad)}

@@ -124,8 +124,9 @@ def scale_from_length(labels, points, label_a: str, label_b: str, length: float)
 def scale_from_height(points: np.ndarray, height: float) -> float:
     """Factor that makes the tallest extent of the marker set (95th percentile over frames of the
     per-frame top-to-floor height, +Y up, floor at 0) equal ``height``."""
-    top = np.nanmax(points[..., 1], axis=1)
-    top = top[np.isfinite(top)]
+    y = points[..., 1]
+    seen = np.isfinite(y).any(axis=1)
+    top = np.nanmax(y[seen], axis=1) if seen.any() else np.zeros(0)
     if top.size == 0:
         raise FactorcapError("no frame has recovered points; cannot scale by height")
     return float(height / np.percentile(top, 95))
