@@ -304,9 +304,13 @@ def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, headin
         report["warnings"].append("image size unknown: the principal point was put at the median "
                                   "detection; give the image size (--image-size W H) for a better fit")
     before = {c.get("name"): c.get("reprojection_rms_px") for c in old.get("cameras", [])}
-    for entry, c in zip(report["cameras"], cams):
+    for f_idx, (entry, c) in enumerate(zip(report["cameras"], cams)):
         entry["focal_px"] = round(float(c.K[0, 0]), 3)
         entry["principal_point_px"] = [round(float(c.K[0, 2]), 3), round(float(c.K[1, 2]), 3)]
+        known = tracks.image_sizes is not None and np.isfinite(tracks.image_sizes[f_idx]).all()
+        entry["principal_point_from"] = ("refined" if options.get("free_principal_point") else
+                                         "image size (its centre)" if known else
+                                         "assumed: the median detection (image size unknown)")
         entry["distortion_k1k2"] = [round(float(c.dist[0]), 6), round(float(c.dist[1]), 6)]
         entry["centre"] = [round(float(v), 6) for v in c.center]
         entry["reprojection_rms_px_before"] = before.get(c.name)
