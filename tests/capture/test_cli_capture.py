@@ -277,9 +277,10 @@ def test_detector_tracks_get_model_and_image_size_hints(tmp_path, capsys):
     folders = [str(p) for p in sorted((TRIAL / "pose").glob("cam0*_json"))]
     out = tmp_path / "r.trc"
     report = tmp_path / "r.json"
-    assert main(["recover", *folders, "--rate", "60", "-o", str(out), "--report", str(report)]) == 0
-    assert "--camera-model pinhole usually fits" in capsys.readouterr().out
-    assert any("--camera-model pinhole" in w for w in json.loads(report.read_text())["warnings"])
+    assert main(["recover", *folders, "--rate", "60", "-o", str(out), "--report", str(report),
+                 "--camera-model", "weak-perspective"]) == 0
+    assert "--camera-model auto or pinhole usually fits" in capsys.readouterr().out
+    assert any("auto or pinhole" in w for w in json.loads(report.read_text())["warnings"])
     assert main(["recover", *folders, "--rate", "60", "-o", str(out), "--camera-model", "pinhole"]) == 0
     printed = capsys.readouterr().out
     assert "image size unknown" in printed and "--camera-model pinhole usually" not in printed
