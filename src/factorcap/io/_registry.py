@@ -1,8 +1,9 @@
 """Format registry: readers and writers chosen by file extension (modules imported lazily).
 
 Motions
-    ``.c3d`` (read, write; :mod:`.c3d`), ``.trc`` (read, write; :mod:`.trc`), ``.bvh`` (read;
-    :mod:`.bvh`), ``.csv`` (read, write; :mod:`.motion_csv`).
+    ``.c3d`` (read, write; :mod:`.c3d`), ``.trc`` (read, write; :mod:`.trc`), ``.bvh`` (read,
+    write a skeleton; :mod:`.bvh`, :mod:`.bvh_write`), ``.csv`` (read, write; :mod:`.motion_csv`),
+    ``.glb`` (write: glTF 2.0 binary, body and animation; :mod:`.gltf`).
 Tracks
     a folder of OpenPose JSON files per camera (:mod:`.openpose`), a DeepLabCut CSV per camera
     (:mod:`.deeplabcut`), or the native long CSV ``frame,camera,point,x,y[,confidence]``
@@ -26,7 +27,9 @@ __all__ = ["read_motion", "write_motion", "read_tracks", "write_tracks", "MOTION
 MOTION_READERS = {".c3d": ("c3d", "read_c3d"), ".trc": ("trc", "read_trc"),
                   ".bvh": ("bvh", "read_bvh"), ".csv": ("motion_csv", "read_motion_csv")}
 MOTION_WRITERS = {".c3d": ("c3d", "write_c3d"), ".trc": ("trc", "write_trc"),
-                  ".csv": ("motion_csv", "write_motion_csv")}
+                  ".csv": ("motion_csv", "write_motion_csv"), ".bvh": ("bvh_write", "write_bvh"),
+                  ".glb": ("gltf", "write_glb")}
+_FIXED_AXES = {".bvh", ".glb"}  # these writers choose their own units and up axis (+Y)
 TRACK_WRITERS = {".csv": ("tracks_csv", "write_tracks_csv")}
 
 
@@ -66,11 +69,13 @@ def write_motion(motion: Motion, path, *, units: str | None = None,
     ----------
     motion : Motion
     path : path-like
-        ``.c3d``, ``.trc`` or ``.csv``.
+        ``.c3d``, ``.trc``, ``.csv``, ``.bvh`` or ``.glb``.
     units : {"m", "cm", "mm"}, optional
-        Convert to these units first (:meth:`Motion.to_units`); default: as they are.
+        Convert to these units first (:meth:`Motion.to_units`); default: as they are. BVH is
+        written in these units (default cm); glTF always in metres.
     up_axis : str, optional
-        Rotate to this up axis first (:meth:`Motion.to_up_axis`, a proper rotation).
+        Rotate to this up axis first (:meth:`Motion.to_up_axis`, a proper rotation). BVH and
+        glTF are always +Y up.
 
     Returns
     -------
@@ -79,6 +84,11 @@ def write_motion(motion: Motion, path, *, units: str | None = None,
     """
     path = Path(path)
     writer = _function(MOTION_WRITERS, path, "motion output")
+    if path.suffix.lower() in _FIXED_AXES:
+        if up_axis not in (None, "+Y"):
+            raise InputError(f"{path.suffix} files are +Y up; drop the up-axis option", path)
+        return writer(motion, path, **({"units": units} if units and path.suffix.lower() == ".bvh"
+                                        else {}))
     if units is not None and units != motion.units:
         motion = motion.to_units(units)
     if up_axis is not None and up_axis != motion.up_axis:

@@ -15,8 +15,11 @@ Conventions
 - ``Rot_j`` is the product of the elementary rotations in the order the ``CHANNELS`` line lists
   them (``Zrotation Xrotation Yrotation`` gives ``Rz @ Rx @ Ry``, intrinsic), angles in degrees;
 - ``End Site`` blocks become points labelled ``<parent>_End`` at ``T_parent @ OFFSET``;
-- BVH has no unit field: ``units`` defaults to ``"cm"`` (Bandai, and most mocap exports) and can
-  be given; the up axis is +Y;
+- BVH has no unit field and no up axis: both are guessed (:mod:`.bvh_guess`) from the skeleton's
+  size (a person is about 1.7 m tall: mm, cm, m, inches and the CMU conversions' 1/0.45 inch are
+  told apart) and from which joints are above which (head and neck above the feet); a guess is
+  recorded in ``metadata["units_guessed"]``/``["up_guessed"]`` and as a warning, and ``units`` /
+  ``up_axis`` override it. Inches and CMU units are converted to cm;
 - the rate is ``1 / Frame Time``, rounded to the nearest integer Hz when within 0.01 Hz of it
   (``0.0333333`` gives 30 Hz).
 """
@@ -30,10 +33,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..errors import InputError
-from ..motion import UNITS, Motion
+from ..motion import Motion
 from ._common import read_text
 
-__all__ = ["read_bvh", "bvh_skeleton"]
+__all__ = ["read_bvh", "bvh_skeleton", "write_bvh"]
 
 
 @dataclass
@@ -114,25 +117,33 @@ def bvh_skeleton(text: str, path) -> tuple[list[_Joint], list[str]]:
     return joints, motion.strip().splitlines()
 
 
-def read_bvh(path, *, units: str = "cm") -> Motion:
+def read_bvh(path, *, units: str | None = None, up_axis: str | None = None) -> Motion:
     """Read a BVH file and compute the world position of every joint and end site.
 
     Parameters
     ----------
     path : path-like
-    units : {"cm", "m", "mm", "unknown"}
-        Units of the file's offsets and positions (BVH does not say; default cm).
+    units : {"cm", "m", "mm", "in", "unknown"}, optional
+        Units of the file's offsets and positions (BVH does not say); guessed when None. Inches
+        are converted to cm.
+    up_axis : {"+Y", "+Z", "-Y", "-Z", "+X", "-X"}, optional
+        The file's up axis (the BVH convention is +Y); guessed when None.
 
     Returns
     -------
     Motion
-        ``points`` (n_frames, n_joints + n_end_sites, 3) in ``units``, +Y up; labels are the
+        ``points`` (n_frames, n_joints + n_end_sites, 3) in the file's axes; labels are the
         joint names and ``<parent>_End``; metadata holds ``source``, ``format``, ``parents``
-        (index of each point's parent, -1 for a root) and ``end_sites``.
+        (index of each point's parent, -1 for a root), ``end_sites``, and the file's own skeleton
+        (``bvh_offsets``, ``bvh_channels``, in the motion's units) that :func:`write_bvh` keeps.
     """
+    from .bvh_guess import INPUT_UNITS, guess_up_axis, guess_units
+
     path = Path(path)
-    if units not in UNITS:
-        raise InputError(f"units must be one of {', '.join(UNITS)}, got {units!r}", path)
+    if units is not None and units not in INPUT_UNITS:
+        raise InputError(f"units must be one of {', '.join(INPUT_UNITS)}, got {units!r}", path)
+    if up_axis is not None and up_axis not in ("+X", "+Y", "+Z", "-X", "-Y", "-Z"):
+        raise InputError(f"up axis must be one of +X +Y +Z -X -Y -Z, got {up_axis!r}", path)
     joints, lines = bvh_skeleton(read_text(path), path)
     if len(lines) < 2 or not lines[0].startswith("Frames:") or not lines[1].startswith("Frame Time:"):
         raise InputError("BVH MOTION section must start with 'Frames:' and 'Frame Time:'", path)
@@ -141,6 +152,9 @@ def read_bvh(path, *, units: str = "cm") -> Motion:
         dt = float(lines[1].split(":")[1])
     except ValueError:
         raise InputError("BVH 'Frames:' or 'Frame Time:' is not a number", path) from None
+    if n_frames < 1:
+        raise InputError(f"BVH file holds no motion ('Frames: {n_frames}'); export at least one "
+                         "frame", path)
     if not dt > 0:
         raise InputError(f"BVH Frame Time must be positive, got {dt}", path)
     n_channels = sum(len(j.channels) for j in joints)
@@ -185,11 +199,38 @@ def read_bvh(path, *, units: str = "cm") -> Motion:
     rate = 1.0 / dt
     if abs(rate - round(rate)) < 0.01:
         rate = float(round(rate))
-    meta = {"source": str(path), "format": "bvh", "parents": [j.parent for j in joints],
-            "end_sites": [j.name for j in joints if j.end_site],
-            "units_assumed": units == "cm"}
+    names = [j.name for j in joints]
+    parents = [j.parent for j in joints]
+    offsets = np.array([j.offset for j in joints])
+    meta = {"source": str(path), "format": "bvh", "parents": parents,
+            "end_sites": [j.name for j in joints if j.end_site]}
+    warnings = []
+    if units is None:
+        units, scale, note = guess_units(pos, parents)
+        meta["units_guessed"] = note
+        if (units, scale) != ("cm", 1.0):
+            warnings.append(f"BVH units guessed: {note}; give the units if wrong")
+    else:
+        units, scale = ("cm", 2.54) if units == "in" else (units, 1.0)
+    pos, offsets = pos * scale, offsets * scale
+    if up_axis is None:
+        up_axis, note = guess_up_axis(pos, names)
+        meta["up_guessed"] = note
+        if up_axis != "+Y":
+            warnings.append(f"BVH up axis guessed: {note}; give the up axis if wrong")
+    if warnings:
+        meta["warnings"] = warnings
+    meta["bvh_names"] = names
+    meta["bvh_offsets"] = offsets.tolist()
+    meta["bvh_channels"] = [list(j.channels) for j in joints]
     try:
-        return Motion(pos, [j.name for j in joints], rate=rate, units=units, up_axis="+Y",
-                      metadata=meta)
+        return Motion(pos, names, rate=rate, units=units, up_axis=up_axis, metadata=meta)
     except ValueError as e:
         raise InputError(str(e), path) from None
+
+
+def write_bvh(motion: Motion, path, *, units: str = "cm") -> Path:
+    """Write ``motion`` as a BVH file (atomic); see :mod:`.bvh_write`."""
+    from .bvh_write import write_bvh as _write
+
+    return _write(motion, path, units=units)
