@@ -119,6 +119,12 @@ def run_compose_demo(output_dir, *, seed: int = 11) -> dict:
     composed = connect(prims, "hermite", None, names=names, up_only=True)
     files["compound"], files["provenance"] = write_composed(composed, out / "compound.c3d")
     files["compound_csv"], _ = write_composed(composed, out / "compound.csv")
+    # 3-D human models out: a fitted skeleton as BVH, the body on it as glTF (needs pygltflib)
+    files["compound_bvh"], _ = write_composed(composed, out / "compound.bvh")
+    import importlib.util
+
+    if importlib.util.find_spec("pygltflib") is not None:
+        files["compound_glb"], _ = write_composed(composed, out / "compound.glb")
     # accuracy: primitive frames against the truth frames they came from, after one alignment
     starts = [a for a, _ in phases.values()]
     seg_prim = {}

@@ -40,7 +40,7 @@ def _label_map(path):
 @click.command("connect")
 @click.argument("motions", nargs=-1, required=True, type=click.Path(dir_okay=False, path_type=Path))
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False, path_type=Path),
-              help="Output motion (.c3d .trc .csv); a .provenance.json side file is written beside it.")
+              help="Output motion (.c3d .trc .csv .bvh .glb); a .provenance.json side file is written beside it.")
 @click.option("--transition", type=click.Choice(["auto", "quintic", "hermite", "linear", "crossfade", "none"]),
               default="auto", show_default=True,
               help="How consecutive motions are joined (auto: the blend of bridges that best rebuilds held-out frames).")
@@ -72,7 +72,7 @@ def connect_cmd(motions, output, transition, length, mapping, resample, up_only)
 @click.command("compose")
 @click.argument("plan", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False, path_type=Path),
-              help="Output motion (.c3d .trc .csv); a .provenance.json side file is written beside it.")
+              help="Output motion (.c3d .trc .csv .bvh .glb); a .provenance.json side file is written beside it.")
 @click.option("--library", "lib", default=None, help=_LIB_HELP)
 @click.option("--map", "mapping", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Label mapping file (.toml .json .csv: old -> new).")

@@ -46,8 +46,11 @@ def demo_cmd(output_dir, n_cameras, seed):
                f"velocity-matched transition; primitive frames vs ground truth after one similarity: "
                f"RMSE {comp['rmse_mm']:.1f} mm; mirrored: {'YES' if comp['mirrored'] else 'no'}; peak "
                f"speed at the seam {comp['seam_speed_ratio']:.2f}x the motion's own peak.")
-    for kind in ("compound", "compound_csv", "provenance", "viewer"):
-        click.echo(f"   {kind:12s} {comp['files'][kind]}")
+    for kind in ("compound", "compound_csv", "compound_bvh", "compound_glb", "provenance", "viewer"):
+        if kind in comp["files"]:
+            click.echo(f"   {kind:12s} {comp['files'][kind]}")
+    if "compound_glb" not in comp["files"]:
+        click.echo("   compound.glb not written: pip install 'factorcap[gltf]'")
     click.echo(f"   look at it: open {comp['files']['viewer']} in a browser, or "
                f"factorcap render {comp['files']['compound']} -o compound.mp4 (needs "
                "pip install 'factorcap[view]')")

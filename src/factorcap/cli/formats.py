@@ -19,16 +19,40 @@ __all__ = ["register"]
               help="Convert to these units (default: keep the input's).")
 @click.option("--up", "up_axis", type=click.Choice(["+Y", "+Z"]), default=None,
               help="Rotate so that this axis points up (default: keep the input's).")
-def convert(src: Path, dst: Path, units: str | None, up_axis: str | None):
-    """Convert motion SRC (.c3d .trc .bvh .csv) to DST (.c3d .trc .csv)."""
+@click.option("--input-units", type=click.Choice(["mm", "cm", "m", "in"]), default=None,
+              help="Units of SRC when the file does not say (BVH; default: guessed from the "
+                   "skeleton's size).")
+@click.option("--input-up", type=click.Choice(["+X", "+Y", "+Z", "-X", "-Y", "-Z"]), default=None,
+              help="Up axis of SRC when the file does not say (BVH; default: guessed from where "
+                   "the head and feet are).")
+def convert(src: Path, dst: Path, units: str | None, up_axis: str | None,
+            input_units: str | None, input_up: str | None):
+    """Convert motion SRC (.c3d .trc .bvh .csv) to DST (.c3d .trc .csv .bvh .glb).
+
+    BVH out: a skeleton (the input BVH's own, or one fitted to the markers), Y-up, cm unless
+    --units says, rotations Z X Y in degrees. GLB out: glTF 2.0, the body as boxes on the joints,
+    Y-up, metres.
+    """
     if src.resolve() == dst.resolve():
         raise InputError("output would overwrite the input; choose another name", dst)
-    motion = read_motion(src)
+    options = {k: v for k, v in (("units", input_units), ("up_axis", input_up)) if v is not None}
+    if options and src.suffix.lower() != ".bvh":
+        raise InputError("--input-units/--input-up apply to BVH inputs only (the other formats "
+                         "state their units and axes)", src)
+    motion = read_motion(src, **options)
+    for warning in motion.metadata.get("warnings", []):
+        click.echo(f"factorcap: warning: {src}: {warning}", err=True)
     out = write_motion(motion, dst, units=units, up_axis=up_axis)
+    kind = dst.suffix.lower()
     n_missing = int(motion.missing.sum())
+    if kind in (".bvh", ".glb"):
+        out_units, out_up = ("m" if kind == ".glb" else units or "cm"), "+Y"
+        note = (f", {n_missing} missing samples bridged over time" if n_missing else "")
+    else:
+        out_units, out_up = units or motion.units, up_axis or motion.up_axis
+        note = f", {n_missing} missing samples kept as missing" if n_missing else ""
     click.echo(f"{out}: {motion.n_frames} frames x {motion.n_points} points, "
-               f"{motion.rate:g} Hz, units={units or motion.units}, up={up_axis or motion.up_axis}"
-               + (f", {n_missing} missing samples kept as missing" if n_missing else ""))
+               f"{motion.rate:g} Hz, units={out_units}, up={out_up}" + note)
 
 
 def register(group: click.Group) -> None:

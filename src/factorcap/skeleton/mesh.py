@@ -35,13 +35,19 @@ def segment_boxes(skeleton, min_width: float | None = None) -> list[tuple[int, n
     total = float(np.linalg.norm(off, axis=1).sum()) or 1.0
     min_w = 0.02 * total if min_width is None else float(min_width)
     out = []
-    for c, p in enumerate(skeleton.parents):
+    parents = list(skeleton.parents)
+    for c, p in enumerate(parents):
         length = float(np.linalg.norm(off[c]))
         if p < 0 or length <= 1e-9 * total:
             continue
         name = skeleton.names[p]
         frac = next((v for k, v in _WIDTH.items() if name.startswith(k)), 0.25)
         out.append((p, *_box(off[c], max(frac * length, min_w))))
+        if c not in parents and not skeleton.end_sites[c]:
+            # a leaf joint with no end site (a head without a head-top marker): a cube on it
+            size = max(0.5 * length, min_w)
+            verts, tris = _box(off[c] / length * size, size)
+            out.append((c, verts - (0.5 * size) * off[c] / length, tris))
     return out
 
 
