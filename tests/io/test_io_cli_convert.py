@@ -59,8 +59,8 @@ def test_convert_truncated_c3d_and_bad_output(tmp_path):
     (tmp_path / "half.c3d").write_bytes(raw[: len(raw) // 2])
     r = _run("convert", tmp_path / "half.c3d", tmp_path / "o.trc")
     assert r.exit_code == 2 and "half.c3d: truncated C3D file" in r.output
-    r = _run("convert", data_path("walking/c3dorg_sample01_Eb015pi_gait.c3d"), tmp_path / "o.bvh")
-    assert r.exit_code == 2 and "unknown motion output extension '.bvh'" in r.output
+    r = _run("convert", data_path("walking/c3dorg_sample01_Eb015pi_gait.c3d"), tmp_path / "o.fbx")
+    assert r.exit_code == 2 and "unknown motion output extension '.fbx'" in r.output
     r = _run("convert", tmp_path / "half.c3d", tmp_path / "half.c3d")
     assert r.exit_code == 2 and "would overwrite the input" in r.output
     assert only_files(tmp_path) == ["half.c3d"]

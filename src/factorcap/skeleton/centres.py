@@ -150,7 +150,7 @@ def joint_centres(labels, points, units: str) -> tuple[dict, dict, dict]:
         return points[:, i]
 
     def put(name, value, rule):
-        if value is not None:
+        if value is not None and np.isfinite(value).all():  # a marker never seen: no joint
             c[name], rules[name] = value, rule
 
     for s in "LR":
