@@ -156,3 +156,25 @@ def test_continuous_euler_through_180_degrees():
     assert np.abs(np.diff(e, axis=0)).max() < 3.0  # scipy alone jumps by 360 deg at +-180
     assert np.abs(np.diff(Rotation.from_matrix(R).as_euler("ZXY", degrees=True), axis=0)).max() > 300
     np.testing.assert_allclose(Rotation.from_euler("ZXY", e, degrees=True).as_matrix(), R, atol=1e-9)
+
+
+_COCO = {"LHip": "left_hip", "RHip": "right_hip", "LKnee": "left_knee", "RKnee": "right_knee",
+         "LAnkle": "left_ankle", "RAnkle": "right_ankle", "LShoulder": "left_shoulder",
+         "RShoulder": "right_shoulder", "LElbow": "left_elbow", "RElbow": "right_elbow",
+         "LWrist": "left_wrist", "RWrist": "right_wrist", "LBigToe": "left_foot_index",
+         "RBigToe": "right_foot_index"}
+
+
+def test_coco_and_blazepose_names_without_neck_or_mid_hip():
+    truth = _ground_truth(n=60)
+    keep = [truth.index(k) for k in _COCO]
+    m = Motion(truth.points[:, keep], list(_COCO.values()), rate=truth.rate, units="m")
+    sk = fit_skeleton(m)
+    assert {"Hips", "LowerLeg_L", "Foot_R_End", "Neck", "LowerArm_R", "Hand_L"} <= set(sk.names)
+    assert sk.info["rules"]["Neck"] == "shoulders' midpoint"
+    P = sk.positions()
+    # the shoulders' midpoint is not rigid on the pelvis here, so the fit is close, not exact
+    for name, label in (("LowerLeg_L", "left_knee"), ("Foot_R_End", "right_foot_index"),
+                        ("Hand_L", "left_wrist")):
+        err = np.linalg.norm(P[:, sk.names.index(name)] - m.points[:, m.index(label)], axis=1)
+        assert err.max() < 0.05, (name, err.max())

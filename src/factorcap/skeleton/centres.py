@@ -78,7 +78,7 @@ _KEYPOINT = {"knee": ("knee", "lowerleg"), "ankle": ("ankle", "foot"),
              "shoulder": ("upperarm", "shoulder"), "hip": ("hip", "upperleg")}
 _ACROMION = ("sho", "shoulder", "acromium", "acromion", "acro", "acrotip")
 _FINGER = ("fin", "finger", "hm1", "index", "handend", "hl5")
-_TOE = ("toe", "bigtoe", "toetip", "fm1", "ft1", "met", "toes", "footend")
+_TOE = ("toe", "bigtoe", "toetip", "fm1", "ft1", "met", "toes", "footindex", "footend")
 # skin markers that ride on each joint's segment (role regexes), used to fix the segment's twist
 _SEGMENT_MARKERS = {
     "Hips": r"^(asi|asis|fwt|ias|psi|psis|bwt|ips|sacrum|vsacral|s2)$",
@@ -150,7 +150,7 @@ def joint_centres(labels, points, units: str) -> tuple[dict, dict, dict]:
         return points[:, i]
 
     def put(name, value, rule):
-        if value is not None and np.isfinite(value).all():  # a marker never seen: no joint
+        if value is not None and np.isfinite(value).any():  # a marker never seen: no joint
             c[name], rules[name] = value, rule
 
     for s in "LR":

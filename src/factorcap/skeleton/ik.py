@@ -24,7 +24,7 @@ __all__ = ["kabsch", "swing", "mean_rotation", "solve_joint"]
 _EPS = 1e-12
 
 
-def kabsch(rest, observed, weights=None) -> np.ndarray:
+def kabsch(rest, observed, weights=None, *, singular: bool = False):
     """Rotations that best map ``rest`` onto ``observed`` in the weighted least-squares sense.
 
     Parameters
@@ -34,6 +34,8 @@ def kabsch(rest, observed, weights=None) -> np.ndarray:
     observed : ndarray, shape (n, k, 3)
         The same vectors measured in the outer frame; NaN rows count with weight 0.
     weights : ndarray, shape (n, k) or (k,), optional
+    singular : bool
+        Also return the singular values of the correlation matrix, shape (n, 3).
 
     Returns
     -------
@@ -46,18 +48,23 @@ def kabsch(rest, observed, weights=None) -> np.ndarray:
     w = np.ones((n, k)) if weights is None else np.broadcast_to(weights, (n, k)).astype(float)
     bad = ~np.isfinite(obs).all(axis=2)
     w = np.where(bad, 0.0, w)
-    obs = np.where(bad[..., None], 0.0, obs)
-    rest = np.broadcast_to(np.asarray(rest, float), obs.shape)
-    H = np.einsum("nk,nki,nkj->nij", w, obs, rest)  # sum w * obs rest^T
-    U, _, Vt = np.linalg.svd(H)
-    d = np.sign(np.linalg.det(U @ Vt))
-    d[d == 0] = 1.0
-    D = np.zeros((n, 3, 3))
-    D[:, 0, 0] = D[:, 1, 1] = 1.0
-    D[:, 2, 2] = d
-    R = U @ D @ Vt
+    obs = np.where(bad[..., None], 0.0, obs) * w[..., None]
+    rest = np.asarray(rest, float)
+    H = np.swapaxes(obs, 1, 2) @ (rest if rest.ndim == 3 else rest[None])  # sum w obs rest^T
+    U, sv, Vt = np.linalg.svd(H)
+    R = U @ Vt
+    neg = _det3(R) < 0  # a reflection: flip the axis of the smallest singular value
+    if neg.any():
+        U[neg, :, 2] *= -1.0
+        R[neg] = U[neg] @ Vt[neg]
     R[w.sum(axis=1) <= 0] = np.eye(3)
-    return R
+    return (R, sv) if singular else R
+
+
+def _det3(M):
+    return (M[:, 0, 0] * (M[:, 1, 1] * M[:, 2, 2] - M[:, 1, 2] * M[:, 2, 1])
+            - M[:, 0, 1] * (M[:, 1, 0] * M[:, 2, 2] - M[:, 1, 2] * M[:, 2, 0])
+            + M[:, 0, 2] * (M[:, 1, 0] * M[:, 2, 1] - M[:, 1, 1] * M[:, 2, 0]))
 
 
 def swing(rest, observed) -> np.ndarray:
@@ -105,7 +112,7 @@ def mean_rotation(R) -> np.ndarray:
     return kabsch(np.eye(3), M.T[None])[0]
 
 
-def solve_joint(parent_world, vectors, lengths=None, rest=None, n_iter: int = 3):
+def solve_joint(parent_world, vectors, lengths=None, rest=None, n_iter: int = 2):
     """Local rotations of one joint and the rest offsets of its targets.
 
     Parameters
@@ -131,7 +138,7 @@ def solve_joint(parent_world, vectors, lengths=None, rest=None, n_iter: int = 3)
         Rest offsets of the targets in the joint's frame.
     """
     n, k = vectors.shape[:2]
-    Y = np.einsum("nji,nkj->nki", parent_world, vectors)  # in the parent's frame
+    Y = vectors @ parent_world  # in the parent's frame: W^T v for each target
     valid = np.isfinite(Y).all(axis=2)
     estimate = rest is None
     if estimate:
@@ -148,37 +155,44 @@ def solve_joint(parent_world, vectors, lengths=None, rest=None, n_iter: int = 3)
     w = (valid & usable).astype(float)
     if lengths is not None:  # bones count more than skin markers
         w = w * np.where(np.isfinite(np.asarray(lengths, float)), 4.0, 1.0)
-    if estimate:  # start from the best-seen frame: a mean over a turning joint would collapse
-        f = int(np.argmax(w.sum(axis=1)))
-        start = np.where(valid[f][:, None], Y[f], rest)
-        L = kabsch(_fix_lengths(start, lengths), Y, w)
-    else:
-        L = kabsch(rest, Y, w)
-    for _ in range(n_iter if estimate else 0):
-        back = np.einsum("nji,nkj->nki", L, Y)
-        new = _fix_lengths(_mean_vectors(back, valid), lengths)
-        M = mean_rotation(L)
-        rest = new @ M.T  # gauge: mean local rotation = identity
-        L = kabsch(rest, Y, w)
+    if estimate:
+        rest = _procrustes(Y, w, valid, rest, lengths, n_iter)
+    L, sv = kabsch(rest, Y, w, singular=True)
     # a frame where fewer than two targets are seen keeps the swing of the one it has
     few = (w > 0).sum(axis=1) < 2
     if few.any():
         L[few] = _swing_one(rest, Y[few], valid[few] & usable)
     if estimate and n > 2:
-        L = _smooth(L, _conditioning(rest, Y, w))
+        L = _smooth(L, _conditioning(sv))
     return L, rest
 
 
-def _conditioning(rest, Y, w) -> np.ndarray:
+def _procrustes(Y, w, valid, rest, lengths, n_iter, max_frames: int = 200):
+    """Rest offsets that the frames agree on best (generalized Procrustes on a frame subsample).
+
+    Starts from the best-seen frame (a mean over a joint that turns a lot would collapse), then
+    aligns, averages and re-normalises the bone lengths ``n_iter`` times; the result is turned so
+    that the mean local rotation is the identity (the rest pose is the motion's average pose).
+    """
+    step = max(1, len(Y) // max_frames)
+    Ys, ws, vs = Y[::step], w[::step], valid[::step]
+    f = int(np.argmax(ws.sum(axis=1)))
+    rest = _fix_lengths(np.where(vs[f][:, None], Ys[f], rest), lengths)
+    for _ in range(max(1, n_iter)):
+        L = kabsch(rest, Ys, ws)
+        back = np.einsum("nji,nkj->nki", L, Ys)
+        rest = _fix_lengths(_mean_vectors(back, vs), lengths) @ mean_rotation(L).T
+    return rest
+
+
+def _conditioning(sv) -> np.ndarray:
     """Per-frame weight in [0, 1] of a Kabsch solution: 0 when the targets are nearly collinear.
 
     With targets close to one line (a skin marker passing over the bone's axis) the twist about
     that line is set by noise; the ratio of the two largest singular values of the correlation
     matrix measures it (1 for a well spread set, 0 for collinear).
     """
-    H = np.einsum("nk,nki,kj->nij", w, np.nan_to_num(Y), rest)
-    s = np.linalg.svd(H, compute_uv=False)
-    ratio = s[:, 1] / np.maximum(s[:, 0], _EPS)
+    ratio = sv[:, 1] / np.maximum(sv[:, 0], _EPS)
     return np.clip(ratio / 0.15, 0.0, 1.0) ** 2
 
 
