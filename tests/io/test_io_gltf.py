@@ -109,3 +109,14 @@ def test_khronos_validator_reports_no_error(rel, tmp_path):
     issues = json.loads(r.stdout)
     assert issues["numErrors"] == 0, issues["messages"][:5]
     assert issues["numWarnings"] == 0, issues["messages"][:5]
+
+
+def test_glb_and_bvh_refuse_other_units_or_axes(tmp_path):
+    from factorcap import InputError
+
+    m = read_motion(data_path("cmu_hdm05/cmu_85_02_jumptwist.c3d")).frames(0, 5)
+    with pytest.raises(InputError, match=r"x\.glb: glTF files are in metres"):
+        write_motion(m, tmp_path / "x.glb", units="mm")
+    with pytest.raises(InputError, match=r"x\.bvh: \.bvh files are \+Y up"):
+        write_motion(m, tmp_path / "x.bvh", up_axis="+Z")
+    assert not list(tmp_path.iterdir())

@@ -87,6 +87,8 @@ def write_motion(motion: Motion, path, *, units: str | None = None,
     if path.suffix.lower() in _FIXED_AXES:
         if up_axis not in (None, "+Y"):
             raise InputError(f"{path.suffix} files are +Y up; drop the up-axis option", path)
+        if path.suffix.lower() == ".glb" and units not in (None, "m"):
+            raise InputError("glTF files are in metres; drop the units option", path)
         return writer(motion, path, **({"units": units} if units and path.suffix.lower() == ".bvh"
                                         else {}))
     if units is not None and units != motion.units:
