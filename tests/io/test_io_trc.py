@@ -123,6 +123,7 @@ def test_unknown_extension_names_supported(tmp_path):
     with pytest.raises(InputError, match=r"m\.xyz: unknown motion extension '\.xyz'; supported: \.bvh, \.c3d, \.csv, \.trc"):
         read_motion(p)
     m = Motion(np.zeros((2, 1, 3)), ["a"], rate=10)
-    with pytest.raises(InputError, match=r"unknown motion output extension '\.bvh'; supported: \.c3d, \.csv, \.trc"):
-        write_motion(m, tmp_path / "o.bvh")
+    with pytest.raises(InputError, match=r"unknown motion output extension '\.fbx'; supported: "
+                       r"\.bvh, \.c3d, \.csv, \.glb, \.trc"):
+        write_motion(m, tmp_path / "o.fbx")
     assert only_files(tmp_path) == ["m.xyz"]
