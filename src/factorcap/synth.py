@@ -208,7 +208,7 @@ def virtual_rig(n_cameras: int = 3, model: str = "weak-perspective", *, target=(
 
 
 def project_motion(motion: Motion, rig: list, *, noise_px: float = 1.0, missing: float = 0.0,
-                   gaps: float = 0.0, seed=None) -> Tracks:
+                   gaps: float = 0.0, seed=None, offsets=None, rates=None) -> Tracks:
     """2-D tracks of ``motion`` seen by the cameras of ``rig``.
 
     Parameters
@@ -223,6 +223,12 @@ def project_motion(motion: Motion, rig: list, *, noise_px: float = 1.0, missing:
     gaps : float
         Fraction of observations removed as occlusion gaps (runs of 0.1-0.5 s per camera and point).
     seed : int or numpy Generator
+    offsets : array-like, shape (n_cameras,), optional
+        Unsynchronised cameras: camera f's frame 0 shows the motion at ``offsets[f]`` seconds.
+    rates : array-like, shape (n_cameras,), optional
+        Camera f's frame rate over the motion's (1.001: 0.1 % faster); its frame k shows the motion
+        at ``offsets[f] + k / (rates[f] * motion.rate)`` seconds. Instants outside the motion are NaN;
+        the motion is interpolated between its frames (:func:`factorcap.capture.sync.sample_at`).
 
     Returns
     -------
@@ -233,7 +239,8 @@ def project_motion(motion: Motion, rig: list, *, noise_px: float = 1.0, missing:
         raise FactorcapError(f"missing and gaps must be fractions in [0, 1), got {missing}, {gaps}")
     rng = np.random.default_rng(seed)
     m = _metric_y_up(motion)
-    xy = np.stack([cam.project(m.points) for cam in rig])
+    xy = np.stack([cam.project(_camera_points(m, f, len(rig), offsets, rates))
+                   for f, cam in enumerate(rig)])
     xy = xy + rng.normal(0.0, noise_px, xy.shape) if noise_px > 0 else xy
     sizes = np.array([cam.size if cam.size else (np.nan, np.nan) for cam in rig], float)
     for f, (w, h) in enumerate(sizes):
@@ -247,6 +254,22 @@ def project_motion(motion: Motion, rig: list, *, noise_px: float = 1.0, missing:
     return Tracks(xy, [cam.name for cam in rig], list(m.labels), rate=m.rate, image_sizes=sizes,
                   metadata={"source": "factorcap.synth.project_motion", "noise_px": noise_px,
                             "missing": missing, "gaps": gaps})
+
+
+def _camera_points(m: Motion, f: int, n_cameras: int, offsets, rates) -> np.ndarray:
+    """The motion's points at camera f's frame instants (the motion itself when synchronised)."""
+    if offsets is None and rates is None:
+        return m.points
+    from .capture.sync import sample_at
+
+    off = np.zeros(n_cameras) if offsets is None else np.asarray(offsets, dtype=np.float64)
+    rat = np.ones(n_cameras) if rates is None else np.asarray(rates, dtype=np.float64)
+    if off.shape != (n_cameras,) or rat.shape != (n_cameras,):
+        raise FactorcapError(f"give one offset and one rate per camera ({n_cameras})")
+    if not (np.isfinite(off).all() and np.isfinite(rat).all() and (rat > 0).all()):
+        raise FactorcapError("camera offsets must be finite and rates positive")
+    times = off[f] * m.rate + np.arange(m.n_frames) / rat[f]
+    return sample_at(m.points, times)
 
 
 def _add_gaps(xy, fraction, rate, rng):
@@ -283,11 +306,12 @@ class Scene:
 
 def make_scene(motion: Motion, n_cameras: int = 3, model: str = "weak-perspective", *,
                noise_px: float = 1.0, missing: float = 0.0, gaps: float = 0.0, seed=None,
-               **rig_options) -> Scene:
+               offsets=None, rates=None, **rig_options) -> Scene:
     """A rig aimed at the centre of ``motion`` and the tracks it sees (see :func:`virtual_rig`).
 
     Cameras stand at the drawn distance from the centre of the motion, pushed back when needed to
     stay at least 1.5 m from every place the subject goes (a walk of 10 m needs cameras further away).
+    ``offsets`` (s) and ``rates`` (ratios) make unsynchronised cameras (see :func:`project_motion`).
     """
     rng = np.random.default_rng(seed)
     truth = _metric_y_up(motion)
@@ -297,5 +321,6 @@ def make_scene(motion: Motion, n_cameras: int = 3, model: str = "weak-perspectiv
     reach = float(np.percentile(np.hypot(flat[:, 0] - centre[0], flat[:, 2] - centre[2]), 99.5))
     rig_options.setdefault("min_distance", reach + 1.5)
     rig = virtual_rig(n_cameras, model, target=centre, seed=rng, **rig_options)
-    tracks = project_motion(truth, rig, noise_px=noise_px, missing=missing, gaps=gaps, seed=rng)
+    tracks = project_motion(truth, rig, noise_px=noise_px, missing=missing, gaps=gaps, seed=rng,
+                            offsets=offsets, rates=rates)
     return Scene(truth, rig, tracks, {"model": model, "noise_px": noise_px, "missing": missing})

@@ -1,0 +1,7 @@
+"""Unsynchronised cameras: per-camera time offsets (and rate drift) from the 2-D tracks alone."""
+
+from .estimate import SYNC_MODES, SyncEstimate, check_sync_input, estimate_offsets, synchronise
+from .resample import common_interval, resample_tracks, sample_at
+
+__all__ = ["SYNC_MODES", "SyncEstimate", "estimate_offsets", "synchronise", "check_sync_input",
+           "resample_tracks", "common_interval", "sample_at"]

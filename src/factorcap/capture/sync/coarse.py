@@ -1,0 +1,160 @@
+"""Coarse offsets: integer lags of each camera against the reference camera.
+
+Two signals are compared for every lag up to ``max_offset``:
+
+- the speeds of the keypoints (the summed image speed per frame, normalised by the size of the
+  subject in the image), cross-correlated over lags like Pose2Sim's synchronisation: cheap, but
+  the image speed of a point depends on the viewing direction, so its peak may be a few frames off;
+- the two-camera rank-3 test: the 4 rows (x, y of both cameras) of the measurement matrix of two
+  affine cameras that saw the same instants have rank 3 (paper Eq. 6), and lose it when one camera
+  is shifted in time. Its smallest eigenvalue over the trace is scored at the lags around the best
+  speed peaks and on a coarse grid of all lags.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["keypoint_speeds", "speed_correlation", "pair_residual", "coarse_lag"]
+
+
+def keypoint_speeds(xy: np.ndarray) -> np.ndarray:
+    """Image speed of a camera's keypoints per frame, over the subject's size.
+
+    Parameters
+    ----------
+    xy : ndarray, shape (T, P, 2)
+        One camera's tracks (px).
+
+    Returns
+    -------
+    ndarray, shape (T,)
+        Mean over points of ``|xy[t + 1] - xy[t]|`` divided by the median spread of the points
+        (unitless); NaN where no point was seen at both frames. The last frame repeats the one before.
+    """
+    step = np.linalg.norm(np.diff(xy, axis=0), axis=2)  # (T-1, P)
+    spread = np.nanmedian(np.nanstd(xy, axis=1).sum(axis=1)) if np.isfinite(xy).any() else np.nan
+    with np.errstate(invalid="ignore"):
+        valid = np.isfinite(step)
+        n = valid.sum(axis=1)
+        s = np.where(n > 0, np.where(valid, step, 0.0).sum(axis=1) / np.maximum(n, 1), np.nan)
+    s = s / spread if spread and np.isfinite(spread) and spread > 0 else s
+    return np.append(s, s[-1:]) if s.size else s
+
+
+def speed_correlation(s0: np.ndarray, sf: np.ndarray, lags: np.ndarray, min_overlap: int):
+    """Pearson correlation of two speed series for every integer lag (NaN-aware).
+
+    ``lag`` pairs the reference frame ``t`` with the other camera's frame ``t - lag`` (the other
+    camera started ``lag`` frames later). Lags leaving fewer than ``min_overlap`` valid pairs score NaN.
+    """
+    out = np.full(lags.size, np.nan)
+    T0, Tf = s0.size, sf.size
+    for i, lag in enumerate(lags):
+        a0, a1 = max(0, lag), min(T0, Tf + lag)
+        if a1 - a0 < min_overlap:
+            continue
+        a, b = s0[a0:a1], sf[a0 - lag:a1 - lag]
+        ok = np.isfinite(a) & np.isfinite(b)
+        if ok.sum() < min_overlap:
+            continue
+        a, b = a[ok] - a[ok].mean(), b[ok] - b[ok].mean()
+        den = np.sqrt((a * a).sum() * (b * b).sum())
+        out[i] = (a * b).sum() / den if den > 0 else np.nan
+    return out
+
+
+def pair_residual(x0: np.ndarray, xf: np.ndarray, lag: int, min_overlap: int, frames=None):
+    """The two-camera rank-3 residual at an integer lag.
+
+    Parameters
+    ----------
+    x0, xf : ndarray, shape (T, P, 2)
+        Reference and other camera's tracks (px).
+    lag : int
+        The other camera's frame ``t - lag`` is paired with the reference frame ``t``.
+    frames : ndarray of int, optional
+        Reference frames to use (a subsample for the coarse grid); default all.
+
+    Returns
+    -------
+    (score, ratio3) : (float, float)
+        Smallest eigenvalue of the 4 x 4 covariance of the paired observations over its trace (0 for
+        an exact affine pair), and the third over the trace (near 0 when the two cameras saw the same
+        image: identical or affinely related tracks). NaN when fewer than ``min_overlap`` frames pair.
+    """
+    T0, Tf = x0.shape[0], xf.shape[0]
+    a0, a1 = max(0, lag), min(T0, Tf + lag)
+    if a1 - a0 < min_overlap:
+        return np.nan, np.nan
+    t = np.arange(a0, a1) if frames is None else frames[(frames >= a0) & (frames < a1)]
+    X = np.concatenate([x0[t], xf[t - lag]], axis=2).reshape(-1, 4)
+    X = X[np.isfinite(X).all(axis=1)]
+    if X.shape[0] < 4 * 8:
+        return np.nan, np.nan
+    X = X - X.mean(axis=0)
+    ev = np.linalg.eigvalsh(X.T @ X)
+    tr = ev.sum()
+    return (ev[0] / tr, ev[1] / tr) if tr > 0 else (np.nan, np.nan)
+
+
+def coarse_lag(x0: np.ndarray, xf: np.ndarray, max_lag: int, min_overlap: int,
+               n_peaks: int = 5, grid_columns: int = 3000, seed: int = 0):
+    """The integer lag of one camera against the reference, and how distinct it is.
+
+    Candidates: the ``n_peaks`` best speed-correlation peaks and the ``n_peaks`` best lags of the
+    rank-3 residual on a subsample of frames; the rank-3 residual on every frame then decides among
+    each candidate and its neighbours (+-2).
+
+    Returns
+    -------
+    dict
+        ``lag`` (int), ``score`` (residual at it), ``second`` (best residual more than 3 frames
+        away, NaN if none), ``ratio3`` (see :func:`pair_residual`), ``speed_lag`` (the speed
+        correlation's own best), ``lags`` / ``scores`` (the coarse curve), ``edge`` (the best lag is
+        at the end of the searched range).
+    """
+    lags = np.arange(-max_lag, max_lag + 1)
+    corr = speed_correlation(keypoint_speeds(x0), keypoint_speeds(xf), lags, min_overlap)
+    rng = np.random.default_rng(seed)
+    P = x0.shape[1]
+    n_frames = max(8, grid_columns // max(P, 1))
+    sub = np.sort(rng.choice(x0.shape[0], min(n_frames, x0.shape[0]), replace=False))
+    step = max(1, (2 * max_lag + 1) // 120)
+    grid = lags[::step]
+    coarse = np.array([pair_residual(x0, xf, int(g), min_overlap, sub)[0] for g in grid])
+    cands = set()
+    if np.isfinite(corr).any():
+        cands |= {int(lags[i]) for i in _peaks(corr, n_peaks, largest=True)}
+    if np.isfinite(coarse).any():
+        cands |= {int(grid[i]) for i in _peaks(coarse, n_peaks, largest=False)}
+    scores = {}
+    for c in cands:
+        for lag in range(c - max(2, step), c + max(2, step) + 1):
+            if -max_lag <= lag <= max_lag and lag not in scores:
+                scores[lag] = pair_residual(x0, xf, lag, min_overlap)
+    scores = {k: v for k, v in scores.items() if np.isfinite(v[0])}
+    if not scores:
+        return None
+    best = min(scores, key=lambda k: scores[k][0])
+    far = [v[0] for k, v in scores.items() if abs(k - best) > 3]
+    far += [v for g, v in zip(grid, coarse) if abs(g - best) > 3 and np.isfinite(v)]
+    speed_lag = int(lags[np.nanargmax(corr)]) if np.isfinite(corr).any() else None
+    return {"lag": int(best), "score": scores[best][0], "ratio3": scores[best][1],
+            "second": min(far) if far else np.nan, "speed_lag": speed_lag, "lags": grid,
+            "scores": coarse, "edge": abs(best) >= max_lag - 1 and max_lag > 3}
+
+
+def _peaks(curve: np.ndarray, n: int, largest: bool) -> list[int]:
+    """Indices of the ``n`` best local extrema of ``curve`` (NaN ignored), at least 3 apart."""
+    c = np.where(np.isfinite(curve), curve, -np.inf if largest else np.inf)
+    order = np.argsort(-c if largest else c)
+    picked: list[int] = []
+    for i in order:
+        if not np.isfinite(c[i]):
+            break
+        if all(abs(i - j) > 3 for j in picked):
+            picked.append(int(i))
+        if len(picked) == n:
+            break
+    return picked

@@ -1,0 +1,214 @@
+"""Per-camera time offsets (and rate ratios) from the 2-D tracks alone, and applying them.
+
+:func:`estimate_offsets` finds, for every camera, the reference-clock instant of its frame 0 (the
+first camera is the reference): an integer lag from :func:`~.coarse.coarse_lag`, then a joint
+fractional refinement on the rank-3 residual (:func:`~.refine.refine_offsets`). :func:`synchronise`
+applies them (:func:`~.resample.resample_tracks`): frames outside the interval every camera covers
+are dropped and the output starts at the first common instant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from itertools import combinations
+
+import numpy as np
+
+from ...errors import FactorcapError
+from ...tracks import Tracks
+from .coarse import coarse_lag
+from .refine import refine_offsets
+from .resample import resample_tracks
+
+__all__ = ["SyncEstimate", "SYNC_MODES", "estimate_offsets", "synchronise", "check_sync_input"]
+
+SYNC_MODES = ("off", "auto", "drift")
+MAX_SIGMA_FRAMES = 0.5  # an offset less certain than this is "too little motion to tell"
+DISTINCT = 0.8  # the best lag's residual must be below this fraction of the best one > 3 frames away
+SAME_VIEW = 1e-7  # third eigenvalue over trace below this: the two cameras saw the same image
+WINDOW_S = 1.0  # time windows of the refinement, each with its own affine cameras (s)
+MIN_WINDOW_FRAMES = 20
+
+
+@dataclass
+class SyncEstimate:
+    """Time offsets of the cameras against the first one.
+
+    Attributes
+    ----------
+    camera_names : list of str
+    rate : float
+        Reference camera's frame rate (Hz).
+    offsets_frames : ndarray, shape (F,)
+        Reference-clock instant of each camera's frame 0, in reference frames (+: started later).
+    uncertainty_frames : ndarray, shape (F,)
+        One standard deviation (NaN where the offset could not be told).
+    rate_ratios, rate_uncertainty : ndarray, shape (F,)
+        Each camera's frame rate over the reference's (1 unless ``drift``), and its uncertainty.
+    determined : ndarray of bool, shape (F,)
+        False where the recording gave too little motion to tell; that offset is left at 0.
+    warnings : list of str
+    mode : {"auto", "drift"}
+    """
+
+    camera_names: list
+    rate: float
+    offsets_frames: np.ndarray
+    uncertainty_frames: np.ndarray
+    rate_ratios: np.ndarray
+    rate_uncertainty: np.ndarray
+    determined: np.ndarray
+    mode: str = "auto"
+    warnings: list = field(default_factory=list)
+    rms_px: float = float("nan")
+
+    @property
+    def offsets_s(self) -> np.ndarray:
+        return self.offsets_frames / self.rate
+
+    def to_report(self) -> dict:
+        """JSON-ready summary (NaN as None), one entry per camera."""
+        def num(v):
+            return None if not np.isfinite(v) else float(v)
+
+        cams = [{"name": n, "offset_frames": num(o), "offset_s": num(o / self.rate),
+                 "uncertainty_frames": num(u), "uncertainty_s": num(u / self.rate),
+                 "rate_ratio": num(r), "rate_ratio_uncertainty": num(ru), "determined": bool(d)}
+                for n, o, u, r, ru, d in zip(self.camera_names, self.offsets_frames,
+                                             self.uncertainty_frames, self.rate_ratios,
+                                             self.rate_uncertainty, self.determined)]
+        return {"mode": self.mode, "reference": self.camera_names[0], "rate_hz": self.rate,
+                "cameras": cams, "rank3_rms_px": num(self.rms_px), "warnings": list(self.warnings)}
+
+
+def _scale(xy: np.ndarray) -> float:
+    finite = xy[np.isfinite(xy[..., 0])]
+    return float(np.ptp(finite, axis=0).max()) if finite.size else 0.0
+
+
+def check_sync_input(tracks: Tracks) -> np.ndarray:
+    """Refuse tracks no offset can be told from; return which cameras move, shape (F,).
+
+    Raises
+    ------
+    FactorcapError
+        A camera whose tracks never move while others do (a frozen image), or two cameras with
+        identical tracks (the same video given twice).
+    """
+    xy, names = tracks.xy, tracks.camera_names
+    F = tracks.n_cameras
+    scale = max(_scale(xy), 1e-12)
+    moving = np.zeros(F, dtype=bool)
+    for f in range(F):
+        with np.errstate(invalid="ignore"):
+            sd = np.nanstd(xy[f], axis=0)
+        moving[f] = np.isfinite(sd).any() and np.nanmax(sd) > 1e-9 * scale
+    if moving.any() and not moving.all():
+        frozen = ", ".join(repr(names[f]) for f in np.flatnonzero(~moving))
+        raise FactorcapError(
+            f"camera {frozen}: its tracks do not move while the other cameras' do (a frozen image?); "
+            "no time offset can be told from it: remove that camera or use --sync off")
+    for a, b in combinations(range(F), 2):
+        both = np.isfinite(xy[a, ..., 0]) & np.isfinite(xy[b, ..., 0])
+        if both.sum() > 0.5 * max(np.isfinite(xy[a, ..., 0]).sum(), 1) and np.allclose(
+                xy[a][both], xy[b][both], rtol=0, atol=1e-9 * scale):
+            raise FactorcapError(
+                f"cameras {names[a]!r} and {names[b]!r} have identical tracks (the same video or "
+                "file given twice?); give each camera's own tracks")
+    return moving
+
+
+def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
+    xy, names = tracks.xy, tracks.camera_names
+    F, T = xy.shape[:2]
+    min_overlap = max(8, T // 2)
+    max_lag = int(np.ceil(max_offset * tracks.rate))
+    max_lag = max(1, min(max_lag, T - min_overlap))
+    lags, told = np.zeros(F - 1), np.ones(F, dtype=bool)
+    for f in range(1, F):
+        c = coarse_lag(xy[0], xy[f], max_lag, min_overlap)
+        if c is None:
+            raise FactorcapError(
+                f"camera {names[f]!r}: no lag within +-{max_offset:g} s leaves {min_overlap} frames "
+                f"seen by both it and {names[0]!r}; check that the cameras filmed the same take")
+        if c["ratio3"] < SAME_VIEW:
+            raise FactorcapError(
+                f"cameras {names[0]!r} and {names[f]!r} saw the same image ({c['lag']:+d} frames "
+                "apart: identical or affinely related tracks, the same video given twice?); give "
+                "each camera's own tracks")
+        if c["edge"]:
+            raise FactorcapError(
+                f"camera {names[f]!r}: the best offset found is at the end of the searched range "
+                f"({c['lag']:+d} frames, --max-offset {max_offset:g} s): its offset is larger than "
+                "the search range or the overlap of the recordings; raise --max-offset or trim the "
+                "recordings so that they overlap")
+        if np.isfinite(c["second"]) and c["score"] > DISTINCT * c["second"]:
+            told[f] = False
+            warnings.append(
+                f"camera {names[f]!r}: too little motion to tell its time offset (the rank-3 residual "
+                f"is nearly as low {abs(c['lag'] - 0)} frames away); left at 0 -- record a clear movement "
+                "or give the offset")
+        lags[f - 1] = c["lag"] if told[f] else 0.0
+    return lags, told
+
+
+def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float = 3.0) -> SyncEstimate:
+    """Each camera's time offset against the first camera, from the tracks alone.
+
+    Parameters
+    ----------
+    tracks : Tracks
+        (F, T, P, 2), F >= 2, every camera's frames at its own (constant) rate.
+    drift : bool
+        Also fit each camera's rate ratio (e.g. 30 against 29.97 Hz).
+    max_offset : float
+        Largest offset searched (s).
+
+    Returns
+    -------
+    SyncEstimate
+    """
+    if tracks.n_cameras < 2:
+        raise FactorcapError("time offsets need at least 2 cameras")
+    if not (np.isfinite(max_offset) and max_offset > 0):
+        raise FactorcapError(f"--max-offset must be a positive number of seconds, got {max_offset}")
+    F = tracks.n_cameras
+    moving = check_sync_input(tracks)
+    warnings: list[str] = []
+    if not moving.any():
+        warnings.append("no camera's tracks move: too little motion to tell time offsets; "
+                        "the cameras are taken as synchronised")
+        z = np.zeros(F)
+        return SyncEstimate(list(tracks.camera_names), tracks.rate, z, np.full(F, np.nan),
+                            np.ones(F), z.copy(), np.zeros(F, dtype=bool),
+                            "drift" if drift else "auto", warnings)
+    lags, told = _coarse_all(tracks, max_offset, warnings)
+    window = max(MIN_WINDOW_FRAMES, int(round(WINDOW_S * tracks.rate)))
+    r = refine_offsets(tracks.xy, lags, drift=drift, window_frames=window)
+    offsets, sd = r["offsets"], r["sigma_offsets"]
+    for f in range(1, F):
+        if told[f] and not sd[f] <= MAX_SIGMA_FRAMES:
+            told[f] = False
+            warnings.append(f"camera {tracks.camera_names[f]!r}: too little motion to tell its time "
+                            f"offset (uncertainty {sd[f]:.2f} frames); left at 0")
+    ratios = np.where(told, r["ratios"], 1.0)
+    return SyncEstimate(list(tracks.camera_names), tracks.rate, np.where(told, offsets, 0.0),
+                        np.where(told, sd, np.nan), ratios, np.where(told, r["sigma_ratios"], np.nan),
+                        told, "drift" if drift else "auto", warnings, r["rms_px"])
+
+
+def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0):
+    """Estimate the offsets (``sync`` "auto", or "drift" with rate ratios) and apply them.
+
+    Returns
+    -------
+    (Tracks, SyncEstimate or None)
+        The tracks at the common instants (see :func:`~.resample.resample_tracks`), unchanged with
+        ``sync="off"`` (and then None).
+    """
+    if sync not in SYNC_MODES:
+        raise FactorcapError(f"sync must be one of {', '.join(SYNC_MODES)}, got {sync!r}")
+    if sync == "off":
+        return tracks, None
+    est = estimate_offsets(tracks, drift=sync == "drift", max_offset=max_offset)
+    return resample_tracks(tracks, est.offsets_frames, est.rate_ratios), est
