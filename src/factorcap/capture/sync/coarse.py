@@ -13,6 +13,8 @@ Two signals are compared for every lag up to ``max_offset``:
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 __all__ = ["keypoint_speeds", "speed_correlation", "pair_residual", "coarse_lag"]
@@ -33,7 +35,9 @@ def keypoint_speeds(xy: np.ndarray) -> np.ndarray:
         (unitless); NaN where no point was seen at both frames. The last frame repeats the one before.
     """
     step = np.linalg.norm(np.diff(xy, axis=0), axis=2)  # (T-1, P)
-    spread = np.nanmedian(np.nanstd(xy, axis=1).sum(axis=1)) if np.isfinite(xy).any() else np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # points seen once or never
+        spread = np.nanmedian(np.nanstd(xy, axis=1).sum(axis=1)) if np.isfinite(xy).any() else np.nan
     with np.errstate(invalid="ignore"):
         valid = np.isfinite(step)
         n = valid.sum(axis=1)

@@ -9,6 +9,7 @@ are dropped and the output starts at the first common instant.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from itertools import combinations
 
@@ -20,12 +21,14 @@ from .coarse import coarse_lag
 from .refine import refine_offsets
 from .resample import resample_tracks
 
-__all__ = ["SyncEstimate", "SYNC_MODES", "estimate_offsets", "synchronise", "check_sync_input"]
+__all__ = ["SyncEstimate", "SYNC_MODES", "estimate_offsets", "refine_with_cameras", "synchronise",
+           "check_sync_input"]
 
 SYNC_MODES = ("off", "auto", "drift")
 MAX_SIGMA_FRAMES = 0.5  # an offset less certain than this is "too little motion to tell"
 DISTINCT = 0.8  # the best lag's residual must be below this fraction of the best one > 3 frames away
 SAME_VIEW = 1e-7  # third eigenvalue over trace below this: the two cameras saw the same image
+SNAP_SIGMAS, SNAP_MAX = 2.0, 0.25  # an offset within 2 sd of 0 and under 0.25 frame is taken as 0
 WINDOW_S = 1.0  # time windows of the refinement, each with its own affine cameras (s)
 MIN_WINDOW_FRAMES = 20
 
@@ -61,6 +64,7 @@ class SyncEstimate:
     mode: str = "auto"
     warnings: list = field(default_factory=list)
     rms_px: float = float("nan")
+    measured_frames: np.ndarray | None = None  # the offsets before not-significant ones were set to 0
 
     @property
     def offsets_s(self) -> np.ndarray:
@@ -71,10 +75,12 @@ class SyncEstimate:
         def num(v):
             return None if not np.isfinite(v) else float(v)
 
+        measured = self.offsets_frames if self.measured_frames is None else self.measured_frames
         cams = [{"name": n, "offset_frames": num(o), "offset_s": num(o / self.rate),
+                 "measured_offset_frames": num(mo),
                  "uncertainty_frames": num(u), "uncertainty_s": num(u / self.rate),
                  "rate_ratio": num(r), "rate_ratio_uncertainty": num(ru), "determined": bool(d)}
-                for n, o, u, r, ru, d in zip(self.camera_names, self.offsets_frames,
+                for n, o, mo, u, r, ru, d in zip(self.camera_names, self.offsets_frames, measured,
                                              self.uncertainty_frames, self.rate_ratios,
                                              self.rate_uncertainty, self.determined)]
         return {"mode": self.mode, "reference": self.camera_names[0], "rate_hz": self.rate,
@@ -100,7 +106,8 @@ def check_sync_input(tracks: Tracks) -> np.ndarray:
     scale = max(_scale(xy), 1e-12)
     moving = np.zeros(F, dtype=bool)
     for f in range(F):
-        with np.errstate(invalid="ignore"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
             sd = np.nanstd(xy[f], axis=0)
         moving[f] = np.isfinite(sd).any() and np.nanmax(sd) > 1e-9 * scale
     if moving.any() and not moving.all():
@@ -188,17 +195,48 @@ def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float =
     offsets, sd = r["offsets"], r["sigma_offsets"]
     for f in range(1, F):
         if told[f] and not sd[f] <= MAX_SIGMA_FRAMES:
-            told[f] = False
-            warnings.append(f"camera {tracks.camera_names[f]!r}: too little motion to tell its time "
-                            f"offset (uncertainty {sd[f]:.2f} frames); left at 0")
+            warnings.append(f"camera {tracks.camera_names[f]!r}: little motion to tell its time "
+                            f"offset: {offsets[f]:+.2f} +- {sd[f]:.2f} frames")
     ratios = np.where(told, r["ratios"], 1.0)
     return SyncEstimate(list(tracks.camera_names), tracks.rate, np.where(told, offsets, 0.0),
                         np.where(told, sd, np.nan), ratios, np.where(told, r["sigma_ratios"], np.nan),
                         told, "drift" if drift else "auto", warnings, r["rms_px"])
 
 
-def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0):
+def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstimate:
+    """The offsets of ``est`` refined on the reprojection error of KNOWN pinhole cameras.
+
+    The rank-3 residual of affine cameras is biased where the subject moves in depth (up to half a
+    frame on the motions measured); pinhole cameras self-calibrated from the tracks synchronised by
+    ``est`` remove that bias. Cameras left undetermined stay at 0.
+    """
+    told = est.determined.copy()
+    told[0] = True
+    if not told[1:].any():
+        return est
+    drift = est.mode == "drift"
+    window = max(MIN_WINDOW_FRAMES, int(round(WINDOW_S * tracks.rate)))
+    r = refine_offsets(tracks.xy, est.offsets_frames[1:], drift=drift, window=0.75,
+                       window_frames=window, ratios=est.rate_ratios[1:], cameras=cameras)
+    sd = np.where(told, r["sigma_offsets"], np.nan)
+    return SyncEstimate(est.camera_names, est.rate, np.where(told, r["offsets"], 0.0), sd,
+                        np.where(told, r["ratios"], 1.0), np.where(told, r["sigma_ratios"], np.nan),
+                        est.determined, est.mode, list(est.warnings), r["rms_px"])
+
+
+def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, calibrate=None):
     """Estimate the offsets (``sync`` "auto", or "drift" with rate ratios) and apply them.
+
+    Parameters
+    ----------
+    tracks : Tracks
+    sync : {"off", "auto", "drift"}
+    max_offset : float
+        Largest offset searched (s).
+    calibrate : callable(Tracks) -> list of PinholeCamera, optional
+        A pinhole self-calibration: when given, the offsets are refined once more on the
+        reprojection error of the cameras it finds from the synchronised tracks
+        (:func:`refine_with_cameras`).
 
     Returns
     -------
@@ -211,4 +249,22 @@ def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0):
     if sync == "off":
         return tracks, None
     est = estimate_offsets(tracks, drift=sync == "drift", max_offset=max_offset)
+    if calibrate is not None and est.determined[1:].any():
+        est = refine_with_cameras(tracks, est, calibrate(
+            resample_tracks(tracks, est.offsets_frames, est.rate_ratios)))
+    est = _snap(est)
+    if not np.any(est.offsets_frames) and np.all(est.rate_ratios == 1):
+        return tracks, est  # synchronised as far as the tracks tell: nothing resampled
     return resample_tracks(tracks, est.offsets_frames, est.rate_ratios), est
+
+
+def _snap(est: SyncEstimate) -> SyncEstimate:
+    """Offsets not significantly different from 0 (within ``SNAP_SIGMAS`` sd and ``SNAP_MAX``
+    frames) set to 0, so that synchronised cameras are left alone rather than resampled."""
+    from dataclasses import replace
+
+    o, sd = est.offsets_frames, est.uncertainty_frames
+    small = (np.abs(o) <= np.minimum(SNAP_SIGMAS * np.nan_to_num(sd, nan=np.inf), SNAP_MAX))
+    small &= (np.abs(est.rate_ratios - 1) <= SNAP_SIGMAS * np.nan_to_num(est.rate_uncertainty, nan=np.inf))
+    return replace(est, offsets_frames=np.where(small, 0.0, o), measured_frames=o.copy(),
+                   rate_ratios=np.where(small, 1.0, est.rate_ratios))

@@ -25,6 +25,7 @@ __all__ = ["SMOOTH_FRAMES", "smooth_tracks", "window_energies", "rank3_energy", 
 
 SMOOTH_FRAMES = 1.0  # Gaussian sigma of the temporal smoothing before refinement (frames)
 MAX_COLUMNS = 12_000  # columns of W the refinement uses (a fixed subsample of frames beyond it)
+MAX_COLUMNS_PINHOLE = 4_000  # the same with known cameras (each step triangulates every column)
 SCATTER_SCALE = 1.0  # the windows' scatter times this is the reported uncertainty
 
 
@@ -75,6 +76,33 @@ def window_energies(rows: np.ndarray, mask: np.ndarray, starts: np.ndarray):
     return energy, count
 
 
+def reprojection_energies(cameras):
+    """Like :func:`window_energies`, for KNOWN pinhole cameras: the squared reprojection errors
+    of the columns triangulated by the linear (inhomogeneous) DLT from every camera, per window.
+
+    Unlike the affine rank-3 residual this has no model misfit under perspective, so its minimum
+    has no bias from the subject moving in depth; it needs the cameras (a self-calibration).
+    """
+    from ..dlt import _dlt, _stack, reprojection_errors, undistort_pixels
+
+    P = _stack(cameras)
+    F = len(cameras)
+
+    def energies(rows, mask, starts):
+        ok = mask & np.isfinite(rows).all(axis=0)
+        xy = np.stack([rows[:F, ok], rows[F:, ok]], axis=2)  # (F, N, 2)
+        und = np.stack([undistort_pixels(xy[f], cameras[f]) for f in range(F)])
+        e2 = np.zeros(rows.shape[1])
+        if ok.any():
+            X, good = _dlt(P, und, np.ones(und.shape[:2]))
+            err = reprojection_errors(P, und, X)
+            e2[ok] = np.where(good, np.nansum(err ** 2, axis=0), 0.0)
+            ok[np.flatnonzero(ok)[~good]] = False
+        return np.add.reduceat(e2, starts), np.add.reduceat(ok.astype(np.float64), starts)
+
+    return energies
+
+
 def rank3_energy(rows: np.ndarray, mask: np.ndarray, starts: np.ndarray) -> float:
     """The windows' rank-3 residual energy per column (px^2); see :func:`window_energies`."""
     e, n = window_energies(rows, mask, starts)
@@ -84,8 +112,9 @@ def rank3_energy(rows: np.ndarray, mask: np.ndarray, starts: np.ndarray) -> floa
 class _Problem:
     """The objective with one camera's sampled rows replaced at a time."""
 
-    def __init__(self, xs, frames, mid, shifts, ratios, mask, starts):
+    def __init__(self, xs, frames, mid, shifts, ratios, mask, starts, energies=window_energies):
         self.xs, self.frames, self.mid, self.mask, self.starts = xs, frames, mid, mask, starts
+        self.energies = energies
         F = xs.shape[0]
         self.F = F
         self.rows = np.empty((2 * F, frames.size * xs.shape[2]))
@@ -105,7 +134,7 @@ class _Problem:
         """Per-window (energy, count) with camera f at ``shift``, ``ratio``."""
         keep = self.rows[[f, self.F + f]].copy()
         self._put(f, self.sample(f, shift, ratio))
-        out = window_energies(self.rows, self.mask, self.starts)
+        out = self.energies(self.rows, self.mask, self.starts)
         self.rows[[f, self.F + f]] = keep
         return out
 
@@ -175,21 +204,21 @@ def _mean(d, c):
     return m, 0.0, np.sqrt(var), 0.0
 
 
-def _frames(T, lags, margin, P, seed):
+def _frames(T, lags, margin, P, seed, max_columns):
     lo = int(np.ceil(max(0.0, lags.max()) + margin))
     hi = int(np.floor(min(T - 1.0, T - 1 + lags.min()) - margin))
     frames = np.arange(lo, hi + 1)
     if frames.size < 8:  # a short overlap: keep what there is
         frames = np.arange(max(0, int(np.ceil(lags.max()))), min(T, T + int(np.floor(lags.min()))))
-    if frames.size * P > MAX_COLUMNS:
-        keep = np.random.default_rng(seed).choice(frames.size, MAX_COLUMNS // P, replace=False)
+    if frames.size * P > max_columns:
+        keep = np.random.default_rng(seed).choice(frames.size, max_columns // P, replace=False)
         frames = frames[np.sort(keep)]
     return frames
 
 
 def refine_offsets(xy: np.ndarray, lags, drift: bool = False, window: float = 1.5,
                    max_rate_error: float = 0.005, sigma: float = SMOOTH_FRAMES, sweeps: int = 4,
-                   window_frames: int = 60, seed: int = 0):
+                   window_frames: int = 60, ratios=None, cameras=None, seed: int = 0):
     """Offsets (and rate ratios) of cameras 2..F around the coarse ``lags``.
 
     Parameters
@@ -204,6 +233,11 @@ def refine_offsets(xy: np.ndarray, lags, drift: bool = False, window: float = 1.
         Offsets are searched within ``lag +- window`` frames in the first sweep, +-1 after.
     window_frames : int
         Length of the time windows that each get their own rank-3 subspace (:func:`rank3_energy`).
+    ratios : array-like, shape (F - 1,), optional
+        Starting rate ratios of cameras 2..F (default 1); ``lags`` are then the frame-0 offsets.
+    cameras : list of PinholeCamera, optional
+        Known (e.g. self-calibrated) cameras: the reprojection error of the DLT triangulation is
+        minimised instead of the rank-3 residual (:func:`reprojection_energies`).
 
     Returns
     -------
@@ -216,15 +250,19 @@ def refine_offsets(xy: np.ndarray, lags, drift: bool = False, window: float = 1.
     F, T, P = xy.shape[:3]
     lags = np.asarray(lags, dtype=np.float64)
     xs = smooth_tracks(xy, sigma)
-    frames = _frames(T, lags, window + 1 + (max_rate_error * T / 2 if drift else 0.0), P, seed)
+    frames = _frames(T, lags, window + 1 + (max_rate_error * T / 2 if drift else 0.0), P, seed,
+                     MAX_COLUMNS if cameras is None else MAX_COLUMNS_PINHOLE)
     mid = float(np.median(frames))
-    shifts, ratios = lags.copy(), np.ones(F - 1)
+    ratios = np.ones(F - 1) if ratios is None else np.asarray(ratios, dtype=np.float64).copy()
+    shifts = mid - (mid - lags) * ratios  # offset at ``mid`` from the offset at frame 0
+    lags = shifts.copy()
+    energies = window_energies if cameras is None else reprojection_energies(cameras)
     # windows of ``window_frames`` reference frames, as column indices (columns ordered by frame)
     wid = (frames - frames[0]) // max(int(window_frames), 1)
     starts = np.flatnonzero(np.diff(np.concatenate([[-1], wid]))) * P
     start = _Problem(xs, frames, mid, shifts, ratios, np.ones(frames.size * P, dtype=bool), starts)
     mask = np.isfinite(start.rows).all(axis=0)
-    prob = _Problem(xs, frames, mid, shifts, ratios, mask, starts)
+    prob = _Problem(xs, frames, mid, shifts, ratios, mask, starts, energies)
     centres = np.array([frames[(frames - frames[0]) // max(int(window_frames), 1) == w].mean()
                         for w in range(starts.size)]) - mid
     sd_s, sd_r = np.zeros(F), np.zeros(F)
@@ -244,7 +282,8 @@ def refine_offsets(xy: np.ndarray, lags, drift: bool = False, window: float = 1.
             prob.set(f, shifts[i], ratios[i])
         if sweep and np.abs(shifts - before).max() < 0.01:
             break
-    e0 = rank3_energy(prob.rows, mask, starts)
+    e, n = energies(prob.rows, mask, starts)
+    e0 = float(e.sum() / max(n.sum(), 1))
     for f in range(1, F):
         d, c = _local_shifts(prob, f, shifts[f - 1], ratios[f - 1], 0.6, 0.2)
         a, b, sa, sb = _line(centres, d, c) if drift else _mean(d, c)

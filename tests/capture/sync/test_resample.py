@@ -1,0 +1,54 @@
+"""Resampling at fractional times and the common interval of offset cameras."""
+
+import numpy as np
+import pytest
+
+from factorcap.capture.sync import common_interval, resample_tracks, sample_at
+from factorcap.errors import FactorcapError
+from factorcap.tracks import Tracks
+
+
+def test_sample_at_exact_on_lines_and_close_on_smooth_signals():
+    t = np.arange(50.0)
+    line = np.stack([3 * t + 1, -2 * t], axis=1)
+    u = np.array([0.0, 0.25, 7.5, 48.9, 49.0])
+    np.testing.assert_allclose(sample_at(line, u), np.stack([3 * u + 1, -2 * u], axis=1), atol=1e-12)
+    wave = np.sin(0.2 * t)
+    u = np.linspace(1, 47, 200)
+    assert np.abs(sample_at(wave, u) - np.sin(0.2 * u)).max() < 2e-4
+
+
+def test_sample_at_keeps_nan_and_refuses_outside():
+    v = np.arange(10.0)
+    v[5] = np.nan
+    out = sample_at(v, np.array([-0.5, 2.5, 4.5, 5.0, 5.5, 9.5]))
+    assert np.isnan(out[[0, 2, 3, 4, 5]]).all()
+    assert out[1] == pytest.approx(2.5)
+    # a missing sample two frames away only lowers the order (linear), it never leaks NaN
+    assert sample_at(v, np.array([3.5]))[0] == pytest.approx(3.5)
+
+
+def _tracks(F=3, T=40, P=4):
+    rng = np.random.default_rng(0)
+    xy = np.cumsum(rng.normal(size=(F, T, P, 2)), axis=1) + 500
+    return Tracks(xy, [f"c{i}" for i in range(F)], [f"p{i}" for i in range(P)], rate=20.0)
+
+
+def test_resample_starts_at_first_common_instant_and_drops_the_rest():
+    tr = _tracks()
+    out = resample_tracks(tr, [0.0, 2.5, -3.0])
+    assert out.metadata["sync_start_frame"] == pytest.approx(2.5)
+    assert out.n_frames == int(np.floor(39 - 3.0 - 2.5)) + 1  # to camera 3's last instant, 36
+    # camera 2's frame 0 is the first common instant: its samples are its own frames
+    np.testing.assert_allclose(out.xy[1], tr.xy[1, :out.n_frames])
+    np.testing.assert_allclose(out.xy[0, 0], sample_at(tr.xy[0], np.array([2.5]))[0])
+
+
+def test_offsets_larger_than_the_overlap_are_refused_naming_the_camera():
+    tr = _tracks()
+    with pytest.raises(FactorcapError, match="camera 'c2'.*larger than the overlap"):
+        common_interval(tr, [0.0, 1.0, 45.0])
+    with pytest.raises(FactorcapError, match="one offset"):
+        resample_tracks(tr, [0.0, 1.0])
+    with pytest.raises(FactorcapError, match="positive"):
+        resample_tracks(tr, [0.0, 1.0, 2.0], [1.0, 0.0, 1.0])
