@@ -38,7 +38,7 @@ def capture(tracks: Tracks, *, model: str = "auto", calibration=None,
             robust: bool | None = None, confidence_threshold: float = 0.0, flip: bool = False,
             known_length=None, height=None, units: str = "m", up_axis: str = "+Y",
             extra_tracks=None, rejection: str = "leave-one-out", triangulation: dict | None = None,
-            progress=None) -> Recovery:
+            progress=None, sync: str = "off", max_offset: float = 3.0, offsets=None) -> Recovery:
     """Recover a 3-D motion from 2-D tracks of F >= 3 cameras (F >= 2 with a calibration).
 
     Parameters
@@ -66,6 +66,16 @@ def capture(tracks: Tracks, *, model: str = "auto", calibration=None,
         With ``calibration``: further options of :func:`factorcap.capture.calibrated.triangulate`
         (``threshold_px``, ``steps``, ``temporal``, ``confidence_threshold``).
     progress : callable(i, n), optional
+    sync : {"off", "auto", "drift"}
+        Unsynchronised cameras: each camera's time offset against the first (and with "drift" its
+        rate ratio) estimated from the tracks (:func:`factorcap.capture.sync.synchronise`; refined
+        on the reprojection error of the known or self-calibrated pinhole cameras), the tracks
+        resampled at the common instants; reported under ``"sync"``.
+    max_offset : float
+        Largest offset searched (s).
+    offsets : dict, optional
+        Known offsets instead (``offset_frames`` or ``offset_s``, and ``rate_ratio``, arrays of
+        shape (F,), as :func:`factorcap.io.calibration.read_camera_offsets` returns them).
 
     Returns
     -------
@@ -76,6 +86,8 @@ def capture(tracks: Tracks, *, model: str = "auto", calibration=None,
     _check_values(known_length, height)
     if model not in CAMERA_MODELS:
         raise FactorcapError(f"camera model must be one of {', '.join(CAMERA_MODELS)}, got {model!r}")
+    tracks, synced = _synchronised(tracks, sync, max_offset, offsets, calibration, model, robust,
+                                   confidence_threshold)
     if calibration is not None:
         ignored = [name for name, given in (("flip", flip), ("known_length", known_length),
                                             ("height", height), ("extra_tracks", extra_tracks),
@@ -94,7 +106,40 @@ def capture(tracks: Tracks, *, model: str = "auto", calibration=None,
         rec = _self_calibrated(tracks, model, robust, confidence_threshold, flip, known_length, height,
                                units, extra_tracks, rejection, progress)
     rec.report["input"] = {k: str(v) for k, v in tracks.metadata.items() if k in _INPUT_KEYS}
+    if synced is not None:
+        rec.report["sync"] = synced
+        rec.report.setdefault("warnings", []).extend(synced.get("warnings", []))
     return rec.to_up_axis(up_axis)
+
+
+def _synchronised(tracks, sync, max_offset, offsets, calibration, model, robust, confidence_threshold):
+    """Tracks at the cameras' common instants, and the report's ``sync`` entry (None: untouched)."""
+    from .sync import resample_tracks, sync_report, synchronise
+
+    if offsets is not None:
+        ratio = np.asarray(offsets["rate_ratio"], dtype=np.float64)
+        if ratio.size != tracks.n_cameras:
+            raise FactorcapError(f"{ratio.size} cameras' offsets for tracks of {tracks.n_cameras} cameras")
+        o = np.where(np.isfinite(offsets["offset_frames"]), offsets["offset_frames"],
+                     np.asarray(offsets["offset_s"]) * tracks.rate)
+        out = resample_tracks(tracks, o - o[0], ratio / ratio[0])
+        return out, {"mode": "given", "start_frame": out.metadata["sync_start_frame"],
+                     "offsets_frames": (o - o[0]).tolist()}
+    if sync == "off":
+        return tracks, None
+    calibrate = None
+    if calibration is not None:
+        def calibrate(tr):
+            return calibration
+    elif model == "pinhole":
+        from .selfcal import self_calibrate
+
+        def calibrate(tr):
+            rec = recover(tr, robust=robust, confidence_threshold=confidence_threshold)
+            return self_calibrate(tr, rec, robust=True if robust is None else robust,
+                                  confidence_threshold=confidence_threshold).cameras
+    out, est = synchronise(tracks, sync, max_offset, calibrate, confidence_threshold)
+    return out, sync_report(est, out)
 
 
 def _self_calibrated(tracks, model, robust, confidence_threshold, flip, known_length, height, units,

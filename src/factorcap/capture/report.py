@@ -216,5 +216,9 @@ def format_report(report: dict) -> str:
         lines.append(f"handedness: {h.get('method', '?')}"
                      + (" (mirror corrected)" if h.get("mirror_corrected") else "")
                      + (" (flipped by request)" if h.get("flipped") else ""))
+    if g("sync"):
+        from .sync import format_sync
+
+        lines += format_sync(g("sync"))
     lines += [f"warning: {w}" for w in g("warnings", [])]
     return "\n".join(lines)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -91,12 +92,19 @@ POSE2SIM = {"confidence_threshold": 0.3, "threshold_px": 15.0, "steps": 0,
               help="The cameras' videos (repeat once per camera, in camera order, or give one folder "
                    "holding one video per camera): frame rate and image sizes are read from them "
                    "(needs the view extra). --rate and --image-size override them.")
+@click.option("--sync", type=click.Choice(["off", "auto", "drift"]), default="off", show_default=True,
+              help="Unsynchronised cameras: estimate each camera's time offset against the first "
+                   "from the tracks (auto), and its frame-rate ratio (drift); frames outside the "
+                   "common interval are dropped. With --calibration, offsets in the file "
+                   "(offset_frames / offset_s) are applied when this is off.")
+@click.option("--max-offset", type=click.FloatRange(min=0, min_open=True), default=3.0,
+              show_default=True, metavar="SECONDS", help="Largest time offset --sync searches.")
 @click.option("--report", "report_path", type=click.Path(path_type=Path), help="Write the report as JSON.")
 @click.option("--report-html", type=click.Path(path_type=Path), help="Write a visual HTML report.")
 @click.option("--quiet", is_flag=True, help="Do not print the report.")
 def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, threshold_px, pose2sim,
                 known_length, height, units, up_axis, flip, confidence_threshold, robust, lowpass,
-                one_euro, rate, image_size, videos, report_path, report_html, quiet):
+                one_euro, rate, image_size, videos, sync, max_offset, report_path, report_html, quiet):
     """Recover a 3-D motion from 2-D tracks of 3 or more uncalibrated cameras.
 
     TRACKS is one native tracks CSV (frame,camera,point,x,y[,confidence]), or one OpenPose JSON
@@ -122,18 +130,20 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
     if rejection and calibration is not None:
         triangulation["rejection"] = rejection
     tr, extra = _read_recordings(tracks, extra_tracks, rate, image_size, videos)
-    cams = None
+    cams = offsets = None
     if calibration is not None:
-        from ..io.calibration import read_calibration
+        from ..io.calibration import read_calibration, read_camera_offsets
 
         cams = read_calibration(calibration)
+        offsets = read_camera_offsets(calibration) if sync == "off" else None
     update, close = progress_bar("recover")
     try:
         rec = capture(tr, model=model, calibration=cams, robust=robust,
                       confidence_threshold=confidence_threshold, flip=flip, known_length=known_length,
                       height=height, units=units, up_axis=up_axis or FORMAT_UP[output.suffix.lower()],
                       extra_tracks=extra, rejection=rejection or "leave-one-out",
-                      triangulation=triangulation or None, progress=update)
+                      triangulation=triangulation or None, progress=update, sync=sync,
+                      max_offset=max_offset, offsets=offsets)
     finally:
         close()
     rec = _filtered(rec, lowpass, one_euro)
@@ -195,7 +205,8 @@ def _write_recovery(rec, output, report_path, report_html, model):
     with output_group():
         write_motion(rec.motion, output)
         write_cameras(rec.cameras, cameras_path(output),
-                      {"units": rec.motion.units, "up_axis": rec.motion.up_axis, "model": model})
+                      {"units": rec.motion.units, "up_axis": rec.motion.up_axis, "model": model},
+                      rec.report.get("sync"))
         if report_path:
             write_json(rec.report, report_path)
         if report_html:
@@ -229,7 +240,13 @@ def _print_report(report):
 @click.option("--focal", nargs=2, type=float, default=(1000.0, 1500.0), show_default=True,
               help="Focal length range (px).")
 @click.option("--seed", default=0, show_default=True, type=int)
-def project_cmd(motion_file, output, n_cameras, model, noise, missing, gaps, distance, focal, seed):
+@click.option("--offsets", default=None, metavar="S1,S2,...",
+              help="Unsynchronised cameras: the motion's instant (s) at each camera's frame 0, "
+                   "comma-separated, one per camera (e.g. 0,0.37,-0.52).")
+@click.option("--rates", default=None, metavar="R1,R2,...",
+              help="Each camera's frame rate over the motion's, comma-separated (e.g. 1,1.001,0.999).")
+def project_cmd(motion_file, output, n_cameras, model, noise, missing, gaps, distance, focal, seed,
+                offsets, rates):
     """Film a 3-D motion with virtual cameras: plan a camera set-up, or make test data.
 
     Writes the tracks CSV and the true cameras next to it (TRACKS.cameras.toml).
@@ -243,7 +260,9 @@ def project_cmd(motion_file, output, n_cameras, model, noise, missing, gaps, dis
         raise InputError("the motion has no metric units; virtual cameras need them "
                          "(convert it with a known scale first)", motion_file)
     scene = make_scene(motion, n_cameras, model, noise_px=noise, missing=missing, gaps=gaps,
-                       seed=seed, distance=tuple(distance), focal=tuple(focal))
+                       seed=seed, distance=tuple(distance), focal=tuple(focal),
+                       offsets=_per_camera(offsets, "--offsets", n_cameras),
+                       rates=_per_camera(rates, "--rates", n_cameras, positive=True))
     with output_group():
         write_tracks(scene.tracks, output)
         cam_file = write_cameras(scene.rig, cameras_path(output),
@@ -252,6 +271,22 @@ def project_cmd(motion_file, output, n_cameras, model, noise, missing, gaps, dis
     click.echo(f"wrote {output}: {n_cameras} {model} cameras, {scene.tracks.n_frames} frames, "
                f"{scene.tracks.n_points} points, {100 * seen:.1f} % of observations present; "
                f"true cameras in {cam_file}")
+
+
+def _per_camera(text, option, n_cameras, positive=False):
+    """``"a,b,c"`` -> list of n_cameras floats (None stays None); nonsense refused."""
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise FactorcapError(f"{option} must be comma-separated numbers, got {text!r}") from None
+    if len(values) != n_cameras:
+        raise FactorcapError(f"{option} needs one value per camera ({n_cameras}), got {len(values)}")
+    if not all(math.isfinite(v) and (v > 0 or not positive) for v in values):
+        raise FactorcapError(f"{option} values must be finite" + (" and positive" if positive else "")
+                             + f", got {text!r}")
+    return values
 
 
 def register(group: click.Group) -> None:

@@ -32,6 +32,15 @@ Affine cameras (what the factorization recovers, Eq. 6 of the paper: ``x = A X +
     viewing_axis = [kx, ky, kz]              # unit i x j, from the camera into the scene
     image_down = [dx, dy, dz]                # unit world direction of the image y axis
 
+Unsynchronised cameras (``recover --sync``) also carry, per camera table::
+
+    offset_frames = 12.37     # reference-clock instant of this camera's frame 0, reference frames
+    offset_s = 0.2062         # the same in seconds
+    offset_uncertainty_frames = 0.03
+    rate_ratio = 1.001        # this camera's frame rate over the reference camera's (1 if absent)
+
+read back by :func:`read_camera_offsets` (``recover --calibration`` applies them).
+
 Every writer is atomic (:mod:`._atomic`).
 """
 
@@ -51,7 +60,9 @@ from ._atomic import atomic_path
 from ._common import check_input
 
 __all__ = ["read_calibration", "write_calibration", "read_affine_cameras", "write_affine_cameras",
-           "read_toml_metadata"]
+           "read_toml_metadata", "read_camera_offsets", "OFFSET_KEYS"]
+
+OFFSET_KEYS = ("offset_frames", "offset_s", "offset_uncertainty_frames", "rate_ratio")
 
 
 def _load(path) -> dict:
@@ -138,7 +149,46 @@ def read_calibration(path) -> list[PinholeCamera]:
     return cams
 
 
-def write_calibration(cameras: list[PinholeCamera], path, metadata: dict | None = None) -> Path:
+def _with_extra(table: dict, extra) -> dict:
+    """``table`` with the per-camera time keys of ``extra`` (a dict or None) added."""
+    if extra:
+        table.update({k: float(v) for k, v in extra.items() if k in OFFSET_KEYS and v is not None})
+    return table
+
+
+def read_camera_offsets(path):
+    """Per-camera time offsets of a camera file, or None when it has none.
+
+    Returns
+    -------
+    dict or None
+        ``offset_frames`` and ``offset_s`` (NaN where a table lacks one), ``rate_ratio`` (1 where
+        absent), arrays of shape (n_cameras,) in file order.
+    """
+    doc = _load(path)
+    tables = _tables(doc, path)
+    if not any(k in t for _, t in tables for k in ("offset_frames", "offset_s")):
+        return None
+    out = {k: np.full(len(tables), np.nan) for k in ("offset_frames", "offset_s")}
+    out["rate_ratio"] = np.ones(len(tables))
+    for i, (key, t) in enumerate(tables):
+        for k in ("offset_frames", "offset_s", "rate_ratio"):
+            if k in t:
+                try:
+                    v = float(t[k])
+                except (TypeError, ValueError):
+                    raise InputError(f"[{key}] {k} is not a number", path) from None
+                if not math.isfinite(v) or (k == "rate_ratio" and v <= 0):
+                    raise InputError(f"[{key}] {k} = {t[k]!r} is not a finite"
+                                     + (" positive" if k == "rate_ratio" else "") + " number", path)
+                out[k][i] = v
+        if math.isnan(out["offset_frames"][i]) and math.isnan(out["offset_s"][i]):
+            raise InputError(f"[{key}] has no offset_frames or offset_s while other cameras do", path)
+    return out
+
+
+def write_calibration(cameras: list[PinholeCamera], path, metadata: dict | None = None,
+                      per_camera=None) -> Path:
     """Write pinhole cameras in the anipose/Pose2Sim TOML layout (atomic).
 
     Parameters
@@ -147,6 +197,8 @@ def write_calibration(cameras: list[PinholeCamera], path, metadata: dict | None 
     path : path-like
     metadata : dict, optional
         Written as the ``[metadata]`` table.
+    per_camera : list of dict, optional
+        Time offsets per camera (keys of ``OFFSET_KEYS``).
     """
     doc = {}
     for i, cam in enumerate(cameras):
@@ -156,13 +208,14 @@ def write_calibration(cameras: list[PinholeCamera], path, metadata: dict | None 
         table.update(matrix=cam.K.tolist(), distortions=cam.dist[:4].tolist(),
                      rotation=Rotation.from_matrix(cam.R).as_rotvec().tolist(),
                      translation=cam.t.tolist(), fisheye=False)
-        doc[f"cam_{i + 1:02d}"] = table
+        doc[f"cam_{i + 1:02d}"] = _with_extra(table, per_camera[i] if per_camera else None)
     if metadata:
         doc["metadata"] = metadata
     return _write(doc, path)
 
 
-def write_affine_cameras(cameras: list[AffineCamera], path, metadata: dict | None = None) -> Path:
+def write_affine_cameras(cameras: list[AffineCamera], path, metadata: dict | None = None,
+                         per_camera=None) -> Path:
     """Write affine cameras (``x = A X + b``, Eq. 6) with derived human-readable fields (atomic).
 
     Parameters
@@ -172,6 +225,8 @@ def write_affine_cameras(cameras: list[AffineCamera], path, metadata: dict | Non
     path : path-like
     metadata : dict, optional
         JSON-like values (None entries are dropped), written as ``[metadata]``.
+    per_camera : list of dict, optional
+        Time offsets per camera (keys of ``OFFSET_KEYS``).
     """
     doc = {"metadata": dict(metadata or {})}
     for i, cam in enumerate(cameras):
@@ -181,7 +236,7 @@ def write_affine_cameras(cameras: list[AffineCamera], path, metadata: dict | Non
         table.update(A=cam.A.tolist(), b=cam.b.tolist(), scale_px_per_unit=cam.scale)
         if np.linalg.norm(np.cross(cam.A[0], cam.A[1])) > 0:
             table.update(viewing_axis=cam.axis.tolist(), image_down=cam.image_down.tolist())
-        doc[f"cam_{i}"] = table
+        doc[f"cam_{i}"] = _with_extra(table, per_camera[i] if per_camera else None)
     return _write(doc, path)
 
 

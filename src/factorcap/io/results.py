@@ -18,16 +18,25 @@ def cameras_path(motion_path) -> Path:
     return motion_path.with_name(motion_path.stem + ".cameras.toml")
 
 
-def write_cameras(cameras, path, metadata: dict) -> Path:
-    """Write affine cameras (factorcap TOML) or pinhole cameras (anipose/Pose2Sim TOML)."""
+def write_cameras(cameras, path, metadata: dict, sync: dict | None = None) -> Path:
+    """Write affine cameras (factorcap TOML) or pinhole cameras (anipose/Pose2Sim TOML).
+
+    ``sync`` (the ``sync`` entry of a recovery report) adds ``offset_frames``, ``offset_s``,
+    ``offset_uncertainty_frames`` and ``rate_ratio`` to every camera's table.
+    """
     from ..cameras import AffineCamera
     from . import calibration
 
     path = Path(path)
+    per_camera = None
+    if sync and "cameras" in sync:
+        per_camera = [{"offset_frames": c["offset_frames"], "offset_s": c["offset_s"],
+                       "offset_uncertainty_frames": c.get("uncertainty_frames"),
+                       "rate_ratio": c.get("rate_ratio")} for c in sync["cameras"]]
     if cameras and isinstance(cameras[0], AffineCamera):
-        calibration.write_affine_cameras(cameras, path, metadata)
+        calibration.write_affine_cameras(cameras, path, metadata, per_camera)
     else:
-        calibration.write_calibration(cameras, path)
+        calibration.write_calibration(cameras, path, per_camera=per_camera)
     return path
 
 

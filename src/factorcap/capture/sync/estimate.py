@@ -22,7 +22,7 @@ from .refine import refine_offsets
 from .resample import resample_tracks
 
 __all__ = ["SyncEstimate", "SYNC_MODES", "estimate_offsets", "refine_with_cameras", "synchronise",
-           "check_sync_input"]
+           "check_sync_input", "format_sync", "sync_report"]
 
 SYNC_MODES = ("off", "auto", "drift")
 MAX_SIGMA_FRAMES = 0.5  # an offset less certain than this is "too little motion to tell"
@@ -84,6 +84,7 @@ class SyncEstimate:
                                              self.uncertainty_frames, self.rate_ratios,
                                              self.rate_uncertainty, self.determined)]
         return {"mode": self.mode, "reference": self.camera_names[0], "rate_hz": self.rate,
+                "start_frame": None, "start_s": None,
                 "cameras": cams, "rank3_rms_px": num(self.rms_px), "warnings": list(self.warnings)}
 
 
@@ -224,7 +225,8 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
                         est.determined, est.mode, list(est.warnings), r["rms_px"])
 
 
-def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, calibrate=None):
+def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, calibrate=None,
+                confidence_threshold: float = 0.0):
     """Estimate the offsets (``sync`` "auto", or "drift" with rate ratios) and apply them.
 
     Parameters
@@ -237,6 +239,8 @@ def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, cal
         A pinhole self-calibration: when given, the offsets are refined once more on the
         reprojection error of the cameras it finds from the synchronised tracks
         (:func:`refine_with_cameras`).
+    confidence_threshold : float
+        Detections below it are left out of the estimate (the output keeps them, resampled).
 
     Returns
     -------
@@ -248,14 +252,25 @@ def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, cal
         raise FactorcapError(f"sync must be one of {', '.join(SYNC_MODES)}, got {sync!r}")
     if sync == "off":
         return tracks, None
-    est = estimate_offsets(tracks, drift=sync == "drift", max_offset=max_offset)
+    seen = tracks.with_confidence_threshold(confidence_threshold)
+    est = estimate_offsets(seen, drift=sync == "drift", max_offset=max_offset)
     if calibrate is not None and est.determined[1:].any():
-        est = refine_with_cameras(tracks, est, calibrate(
+        est = refine_with_cameras(seen, est, calibrate(
             resample_tracks(tracks, est.offsets_frames, est.rate_ratios)))
     est = _snap(est)
     if not np.any(est.offsets_frames) and np.all(est.rate_ratios == 1):
         return tracks, est  # synchronised as far as the tracks tell: nothing resampled
     return resample_tracks(tracks, est.offsets_frames, est.rate_ratios), est
+
+
+def sync_report(est: SyncEstimate | None, synced: Tracks) -> dict | None:
+    """The report entry of ``est`` with where the synchronised output starts (reference frames/s)."""
+    if est is None:
+        return None
+    rep = est.to_report()
+    start = float(synced.metadata.get("sync_start_frame", 0.0))
+    rep.update(start_frame=start, start_s=start / est.rate)
+    return rep
 
 
 def _snap(est: SyncEstimate) -> SyncEstimate:
@@ -268,3 +283,24 @@ def _snap(est: SyncEstimate) -> SyncEstimate:
     small &= (np.abs(est.rate_ratios - 1) <= SNAP_SIGMAS * np.nan_to_num(est.rate_uncertainty, nan=np.inf))
     return replace(est, offsets_frames=np.where(small, 0.0, o), measured_frames=o.copy(),
                    rate_ratios=np.where(small, 1.0, est.rate_ratios))
+
+
+def format_sync(sync: dict) -> list[str]:
+    """Report lines for the ``sync`` entry of a recovery report (see :meth:`SyncEstimate.to_report`)."""
+    def f(v, spec):
+        return "?" if v is None else format(v, spec)
+
+    if "cameras" not in sync:  # offsets read from a camera file
+        return ["time offsets from the camera file (frames): "
+                + ", ".join(f"{o:+.3f}" for o in sync.get("offsets_frames", []))
+                + f"; output starts at the first camera's frame {f(sync.get('start_frame'), '.2f')}"]
+    lines = [f"time offsets ({sync['mode']}, against {sync['reference']!r}; output starts at its "
+             f"frame {f(sync.get('start_frame'), '.2f')}):"]
+    for c in sync["cameras"][1:]:
+        rate = ("" if c.get("rate_ratio") in (None, 1.0) else
+                f", rate x{c['rate_ratio']:.5f} +- {f(c.get('rate_ratio_uncertainty'), '.5f')}")
+        told = "" if c["determined"] else " (not told: too little motion)"
+        lines.append(f"  {c['name']}: {f(c['offset_frames'], '+.3f')} frames = "
+                     f"{f(c['offset_s'], '+.4f')} s +- {f(c['uncertainty_frames'], '.3f')} frames"
+                     f"{rate}{told}")
+    return lines
