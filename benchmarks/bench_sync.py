@@ -19,22 +19,16 @@ Run: ``python benchmarks/bench_sync.py [--motions SUBSTR ..] [--no-3d] [--max-fr
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from real_motions import MOTION_FILES, load  # noqa: E402
-
-from factorcap.capture import recover  # noqa: E402
-from factorcap.capture.pinhole import self_calibrate  # noqa: E402
-from factorcap.capture.sync import (estimate_offsets, resample_tracks, sample_at,  # noqa: E402
-                                    synchronise)
-from factorcap.evaluate import aligned_error  # noqa: E402
-from factorcap.synth import make_scene  # noqa: E402
+from factorcap.capture import recover, self_calibrate
+from factorcap.capture.sync import estimate_offsets, resample_tracks, sample_at, synchronise
+from factorcap.evaluate import aligned_error
+from factorcap.synth import make_scene
+from factorcap.testing import MOTION_FILES, load
 
 TUNE = MOTION_FILES[:7]  # sit-to-stand, arm raises, tennis, box lift: constants chosen on these
 HELD_OUT = MOTION_FILES[7:]  # walking, CMU / HDM05, occlusion: never looked at while tuning
@@ -193,7 +187,7 @@ def synced_input(files, args):
 
 def multicam():
     """The real 4-camera recording with cameras shifted by known amounts (tracks resampled)."""
-    from multicam import error_against_reference, load_multicam
+    from factorcap.testing import error_against_reference, load_multicam
 
     print("\n== real 4-camera recording (Pose2Sim S00 balancing, 60 Hz, 100 frames) ==")
     tracks, ref = load_multicam()

@@ -1,19 +1,13 @@
 """Time offsets recovered from the tracks: accuracy against the true offsets, and bad input."""
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "benchmarks"))
-
-from real_motions import DATA, load  # noqa: E402
-
-from factorcap.capture.sync import estimate_offsets, synchronise  # noqa: E402
-from factorcap.errors import FactorcapError  # noqa: E402
-from factorcap.synth import demo_motion, make_scene  # noqa: E402
-from factorcap.tracks import Tracks  # noqa: E402
+from factorcap.capture.sync import estimate_offsets, synchronise
+from factorcap.errors import FactorcapError
+from factorcap.synth import demo_motion, make_scene
+from factorcap.testing import DATA, load
+from factorcap.tracks import Tracks
 
 real = pytest.mark.skipif(not DATA.is_dir(), reason="real data not available")
 

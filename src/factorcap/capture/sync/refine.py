@@ -78,14 +78,15 @@ def window_energies(rows: np.ndarray, mask: np.ndarray, starts: np.ndarray):
 
 def reprojection_energies(cameras):
     """Like :func:`window_energies`, for KNOWN pinhole cameras: the squared reprojection errors
-    of the columns triangulated by the linear (inhomogeneous) DLT from every camera, per window.
+    of the columns triangulated (linear DLT, one Gauss-Newton step) from every camera, per window.
 
     Unlike the affine rank-3 residual this has no model misfit under perspective, so its minimum
     has no bias from the subject moving in depth; it needs the cameras (a self-calibration).
     """
-    from ..dlt import _dlt, _stack, reprojection_errors, undistort_pixels
+    from ..calibrated.dlt import (projection_matrices, reprojection_errors, solve_columns,
+                                  undistort_pixels)
 
-    P = _stack(cameras)
+    P = projection_matrices(cameras)
     F = len(cameras)
 
     def energies(rows, mask, starts):
@@ -94,7 +95,8 @@ def reprojection_energies(cameras):
         und = np.stack([undistort_pixels(xy[f], cameras[f]) for f in range(F)])
         e2 = np.zeros(rows.shape[1])
         if ok.any():
-            X, good = _dlt(P, und, np.ones(und.shape[:2]))
+            X = solve_columns(P, und, np.ones(und.shape[:2]), 1)  # linear DLT + one Gauss-Newton step
+            good = np.isfinite(X).all(axis=1)
             err = reprojection_errors(P, und, X)
             e2[ok] = np.where(good, np.nansum(err ** 2, axis=0), 0.0)
             ok[np.flatnonzero(ok)[~good]] = False
