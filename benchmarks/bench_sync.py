@@ -200,10 +200,10 @@ def multicam():
         shifts = np.array(shifts, float)
         # camera f's frame k shows the original frame k + shift_f: its offset is shift_f
         shifted = _recount(tracks, shifts)
-        est = estimate_offsets(shifted, max_offset=0.5)
+        aff = estimate_offsets(shifted, max_offset=0.5).offsets_frames - shifts
+        out, est = synchronise(shifted, "auto", 0.5, calibrate)
         err = est.offsets_frames - shifts
         errs.extend(np.abs(err[1:]))
-        out = resample_tracks(shifted, est.offsets_frames, est.rate_ratios)
         start = out.metadata["sync_start_frame"]
         cal = self_calibrate(out, recover(out))
         ref_t = ref.with_points(sample_at(ref.points, start + np.arange(out.n_frames)))
@@ -212,7 +212,8 @@ def multicam():
         e_same = error_against_reference(base.motion.frames(a, min(a + out.n_frames, base.motion.n_frames)),
                                          ref.frames(a, min(a + out.n_frames, ref.n_frames)))
         ratios.append(e.rmse / e0.rmse)
-        print(f"shifts {shifts[1:]} frames: error " + " ".join(f"{v:+.3f}" for v in err[1:])
+        print(f"shifts {shifts[1:]} frames: affine-only error " + " ".join(f"{v:+.3f}" for v in aff[1:])
+              + "; after the pinhole stage " + " ".join(f"{v:+.3f}" for v in err[1:])
               + f" (sd " + " ".join(f"{v:.3f}" for v in est.uncertainty_frames[1:]) + ")"
               f" | 3-D RMSE {1000 * e.rmse:.1f} mm over {out.n_frames} frames (unshifted on the same "
               f"frames {1000 * e_same.rmse:.1f} mm, whole {1000 * e0.rmse:.1f} mm): {e.rmse / e0.rmse:.3f}x"

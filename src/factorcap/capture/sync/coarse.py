@@ -17,7 +17,9 @@ import warnings
 
 import numpy as np
 
-__all__ = ["keypoint_speeds", "speed_correlation", "pair_residual", "coarse_lag"]
+__all__ = ["keypoint_speeds", "speed_correlation", "pair_residual", "coarse_lag", "far_lags"]
+
+PROMINENCE = 0.1  # a minimum of the coarse curve counts when it is this deep (of median - minimum)
 
 
 def keypoint_speeds(xy: np.ndarray) -> np.ndarray:
@@ -141,12 +143,32 @@ def coarse_lag(x0: np.ndarray, xf: np.ndarray, max_lag: int, min_overlap: int,
     if not scores:
         return None
     best = min(scores, key=lambda k: scores[k][0])
-    far = [v[0] for k, v in scores.items() if abs(k - best) > 3]
-    far += [v for g, v in zip(grid, coarse) if abs(g - best) > 3 and np.isfinite(v)]
+    far = _other_basins(grid, coarse, best)
+    far += [v[0] for k, v in scores.items()
+            if abs(k - best) > 3 and any(abs(k - g) <= max(2, step) for g in far_lags(grid, coarse, best))]
     speed_lag = int(lags[np.nanargmax(corr)]) if np.isfinite(corr).any() else None
     return {"lag": int(best), "score": scores[best][0], "ratio3": scores[best][1],
             "second": min(far) if far else np.nan, "speed_lag": speed_lag, "lags": grid,
             "scores": coarse, "edge": abs(best) >= max_lag - 1 and max_lag > 3}
+
+
+def far_lags(grid, curve, best):
+    """Lags of the coarse curve's prominent minima outside the basin of ``best``."""
+    from scipy.signal import find_peaks
+
+    c = np.where(np.isfinite(curve), curve, np.nanmax(curve) if np.isfinite(curve).any() else 0.0)
+    if c.size < 3:
+        return []
+    depth = float(np.median(c) - c.min())
+    idx, _ = find_peaks(-c, prominence=max(PROMINENCE * depth, 1e-300))
+    return [int(grid[i]) for i in idx if abs(int(grid[i]) - best) > 3]
+
+
+def _other_basins(grid, curve, best):
+    """Residuals at the coarse curve's prominent minima away from ``best``: a second basin nearly
+    as low means the motion cannot tell the lags apart (a static pose, a repeated movement)."""
+    lags = set(far_lags(grid, curve, best))
+    return [float(v) for g, v in zip(grid, curve) if int(g) in lags]
 
 
 def _peaks(curve: np.ndarray, n: int, largest: bool) -> list[int]:

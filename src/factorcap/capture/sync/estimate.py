@@ -26,7 +26,7 @@ __all__ = ["SyncEstimate", "SYNC_MODES", "estimate_offsets", "refine_with_camera
 
 SYNC_MODES = ("off", "auto", "drift")
 MAX_SIGMA_FRAMES = 0.5  # an offset less certain than this is "too little motion to tell"
-DISTINCT = 0.8  # the best lag's residual must be below this fraction of the best one > 3 frames away
+DISTINCT = 0.8  # the best lag's residual must be below this fraction of another basin's minimum
 SAME_VIEW = 1e-7  # third eigenvalue over trace below this: the two cameras saw the same image
 SNAP_SIGMAS, SNAP_MAX = 2.0, 0.25  # an offset within 2 sd of 0 and under 0.25 frame is taken as 0
 WINDOW_S = 1.0  # time windows of the refinement, each with its own affine cameras (s)
@@ -154,8 +154,8 @@ def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
             told[f] = False
             warnings.append(
                 f"camera {names[f]!r}: too little motion to tell its time offset (the rank-3 residual "
-                f"is nearly as low {abs(c['lag'] - 0)} frames away); left at 0 -- record a clear movement "
-                "or give the offset")
+                "is nearly as low at another lag); left at 0 -- record a clear movement or give the "
+                "offset")
         lags[f - 1] = c["lag"] if told[f] else 0.0
     return lags, told
 
