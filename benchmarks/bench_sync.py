@@ -63,7 +63,7 @@ def calibrate(tracks):
     return self_calibrate(tracks, recover(tracks)).cameras
 
 
-def run_case(m, n_cameras, drift, seed, with_3d):
+def run_case(m, n_cameras, drift, seed, with_3d, pinhole=True):
     off, rates, span = draw(m, n_cameras, drift, seed)
     sc = make_scene(m, n_cameras, "perspective", seed=seed, offsets=off, rates=rates)
     t0 = time.perf_counter()
@@ -72,7 +72,8 @@ def run_case(m, n_cameras, drift, seed, with_3d):
     err = est.offsets_frames[1:] - off[1:] * m.rate
     row = {"err_affine": err, "seconds": dt, "span": span, "warnings": est.warnings}
     t0 = time.perf_counter()
-    out, est = synchronise(sc.tracks, "drift" if drift else "auto", max(1.5, 1.5 * span), calibrate)
+    out, est = synchronise(sc.tracks, "drift" if drift else "auto", max(1.5, 1.5 * span),
+                           calibrate if pinhole else None)
     row["seconds_pinhole"] = time.perf_counter() - t0
     row.update(err=est.offsets_frames[1:] - off[1:] * m.rate, sd=est.uncertainty_frames[1:],
                rate_err=est.rate_ratios[1:] - rates[1:] / rates[0])
@@ -106,7 +107,7 @@ def synthetic(files, args, label):
         for n_cameras in (3, 4):
             for drift in (False, True):
                 r = run_case(m, n_cameras, drift, args.seed + 17 * k + n_cameras + 2 * drift,
-                             not args.no_3d)
+                             not args.no_3d, not args.affine_only)
                 errs.extend(np.abs(r["err"]))
                 errs_aff.extend(np.abs(r["err_affine"]))
                 zs.extend(np.abs(r["err"]) / r["sd"])
@@ -143,9 +144,12 @@ def main():
     ap.add_argument("--motions", nargs="*", default=None, help="substrings of motion file names")
     ap.add_argument("--max-frames", type=int, default=900)
     ap.add_argument("--seed", type=int, default=3)
-    ap.add_argument("--no-3d", action="store_true", help="offsets only (no self-calibration)")
+    ap.add_argument("--no-3d", action="store_true", help="offsets only (no 3-D comparison)")
+    ap.add_argument("--affine-only", action="store_true",
+                    help="no pinhole stage (the sync of the weak-perspective model); implies --no-3d")
     ap.add_argument("--parts", nargs="*", default=["tune", "held", "synced", "multicam", "speed"])
     args = ap.parse_args()
+    args.no_3d = args.no_3d or args.affine_only
     pick = (lambda fs: [f for f in fs if not args.motions or any(s in f for s in args.motions)])
     if "tune" in args.parts:
         synthetic(pick(TUNE), args, "TUNE")
