@@ -69,7 +69,8 @@ def capture(tracks: Tracks, *, model: str = "auto", calibration=None,
     sync : {"off", "auto", "drift"}
         Unsynchronised cameras: each camera's time offset against the first (and with "drift" its
         rate ratio) estimated from the tracks (:func:`factorcap.capture.sync.synchronise`; refined
-        on the reprojection error of the known or self-calibrated pinhole cameras), the tracks
+        on the reprojection error of the known or, with "pinhole" or "auto", the self-calibrated
+        pinhole cameras), the tracks
         resampled at the common instants; reported under ``"sync"``.
     max_offset : float
         Largest offset searched (s).
@@ -131,7 +132,7 @@ def _synchronised(tracks, sync, max_offset, offsets, calibration, model, robust,
     if calibration is not None:
         def calibrate(tr):
             return calibration
-    elif model == "pinhole":
+    elif model in ("pinhole", "auto"):  # "auto" fits the pinhole cameras as well
         from .selfcal import self_calibrate
 
         def calibrate(tr):

@@ -40,7 +40,7 @@ def test_recover_sync_auto_finds_the_offsets_and_writes_them(tmp_path, truth_fil
                  "--offsets", ",".join(map(str, OFFSETS_S)), "--seed", "2"]) == 0
     out, report = tmp_path / "r.trc", tmp_path / "r.json"
     assert main(["recover", str(tracks), "-o", str(out), "--sync", "auto", "--max-offset", "1",
-                 "--report", str(report)]) == 0
+                 "--camera-model", "weak-perspective", "--report", str(report)]) == 0
     assert "time offsets (auto, against 'cam1'" in capsys.readouterr().out
     sync = json.loads(report.read_text())["sync"]
     found = np.array([c["offset_frames"] for c in sync["cameras"]])
