@@ -26,6 +26,7 @@ import numpy as np
 
 from factorcap.capture import recover, self_calibrate
 from factorcap.capture.sync import estimate_offsets, resample_tracks, sample_at, synchronise
+from factorcap.errors import FactorcapError
 from factorcap.evaluate import aligned_error
 from factorcap.synth import make_scene
 from factorcap.testing import MOTION_FILES, load
@@ -102,12 +103,19 @@ def synthetic(files, args, label):
           f"{'after the pinhole stage':23s} {'sd':>17s} | {'3-D sync/ref mm':>17s} {'ratio':>5s} | "
           f"{'s':>4s} {'s pin':>5s}")
     errs, errs_aff, ratios, secs, zs = [], [], [], [], []
+    refused = 0
     for k, rel in enumerate(files):
         m = motion_at_60(rel, args.max_frames)
         for n_cameras in (3, 4):
             for drift in (False, True):
-                r = run_case(m, n_cameras, drift, args.seed + 17 * k + n_cameras + 2 * drift,
-                             not args.no_3d, not args.affine_only)
+                try:
+                    r = run_case(m, n_cameras, drift, args.seed + 17 * k + n_cameras + 2 * drift,
+                                 not args.no_3d, not args.affine_only)
+                except FactorcapError as e:  # refused: reported, counted apart
+                    print(f"{Path(rel).stem[:34]:34s} {n_cameras}c {'drift' if drift else 'auto'}: "
+                          f"refused: {e}", flush=True)
+                    refused += 1
+                    continue
                 errs.extend(np.abs(r["err"]))
                 errs_aff.extend(np.abs(r["err_affine"]))
                 zs.extend(np.abs(r["err"]) / r["sd"])
@@ -135,7 +143,8 @@ def synthetic(files, args, label):
     if ratios:
         print(f"{label}: 3-D RMSE after sync / synchronised tracks: median {np.median(ratios):.3f}, "
               f"worst {max(ratios):.3f} (target <= 1.1)")
-    print(f"{label}: estimate time median {np.median(secs):.2f} s, max {max(secs):.2f} s")
+    print(f"{label}: estimate time median {np.median(secs):.2f} s, max {max(secs):.2f} s; "
+          f"{refused} case(s) refused")
     return errs, ratios
 
 
