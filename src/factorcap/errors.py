@@ -7,7 +7,7 @@ and exits with status 2; it never shows a traceback for one.
 
 from __future__ import annotations
 
-__all__ = ["FactorcapError", "InputError", "DegenerateError"]
+__all__ = ["FactorcapError", "InputError", "DegenerateError", "InputWarning"]
 
 
 class FactorcapError(ValueError):
@@ -32,3 +32,11 @@ class InputError(FactorcapError):
 
 class DegenerateError(FactorcapError):
     """The data cannot determine the answer (too few cameras, collinear points, ...)."""
+
+
+class InputWarning(UserWarning):
+    """A file that was read, but not exactly as it says (a stale header, a contradicting field).
+
+    The reader also records the message in the result's ``metadata["warnings"]``; the command line
+    prints it as one line ``factorcap: warning: ...``.
+    """

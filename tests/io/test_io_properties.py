@@ -31,8 +31,11 @@ def motions(draw):
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(m=motions())
 def test_round_trip_trc_csv_c3d(tmp_path, m):
-    for ext in ("trc", "csv"):
-        assert_same_motion(m, read_motion(write_motion(m, tmp_path / f"p.{ext}")))
+    assert_same_motion(m, read_motion(write_motion(m, tmp_path / "p.csv")))
+    # TRC, like C3D, reads a sample written as exactly (0, 0, 0) as missing (OpenSim's gaps)
+    exact_zero = m.points.copy()
+    exact_zero[np.all(m.points == 0, axis=2)] = np.nan
+    assert_same_motion(m.with_points(exact_zero), read_motion(write_motion(m, tmp_path / "p.trc")))
     back = read_motion(write_motion(m, tmp_path / "p.c3d"))
     # float32 on disk; a float32 sample that rounds to exactly (0, 0, 0) would read as missing,
     # which the generator cannot produce except from zeros, so compare with that in mind

@@ -84,11 +84,16 @@ def test_truncated_mid_row(tmp_path):
         read_motion(p)
 
 
-def test_truncated_at_row_boundary(tmp_path):
+def test_stale_num_frames_is_read_with_a_warning(tmp_path):
+    """A cropped TRC (or a copy cut at a row boundary) keeps its rows; the stale header is named."""
+    from factorcap.errors import InputWarning
+
     lines = data_path(TRC_FILES[1]).read_text().splitlines(keepends=True)
     p = _cut(tmp_path, "short.trc", "".join(lines[:60]))
-    with pytest.raises(InputError, match=r"short\.trc: truncated TRC file: header announces 151 frames"):
-        read_motion(p)
+    with pytest.warns(InputWarning, match=r"short\.trc: header says NumFrames = 151 but the file "
+                                          r"holds 54 rows; all 54 read"):
+        m = read_motion(p)
+    assert m.n_frames == 54 and "NumFrames = 151" in m.metadata["warnings"][0]
 
 
 def test_non_numeric_and_infinite_values(tmp_path):

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import importlib
 import sys
+import warnings
 
 import click
 
-from ..errors import FactorcapError
+from ..errors import FactorcapError, InputWarning
 
 __all__ = ["main", "cli"]
 
@@ -63,8 +64,19 @@ for _name in _COMMAND_MODULES:
     _mod.register(cli)
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    if issubclass(category, InputWarning):
+        click.echo(f"factorcap: warning: {message}", err=True)
+    else:
+        _SHOW_WARNING(message, category, filename, lineno, file, line)
+
+
+_SHOW_WARNING = warnings.showwarning
+
+
 def main(argv=None) -> int:
     """Entry point of the console script; returns the exit status."""
+    warnings.showwarning = _show_warning  # input warnings as one line each
     try:
         cli.main(args=argv, prog_name="factorcap", standalone_mode=False)
     except click.exceptions.Exit as e:

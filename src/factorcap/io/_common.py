@@ -10,10 +10,10 @@ import json
 import math
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, InputWarning
 
-__all__ = ["check_input", "read_text", "read_settings", "parse_float", "format_float",
-           "unique_labels", "filters_record", "parse_filters"]
+__all__ = ["check_input", "read_text", "read_bytes", "decode_text", "read_settings", "parse_float", "format_float",
+           "unique_labels", "filters_record", "parse_filters", "warn_input"]
 
 
 def check_input(path, *, directory: bool = False) -> Path:
@@ -40,17 +40,28 @@ def check_input(path, *, directory: bool = False) -> Path:
 
 def read_text(path) -> str:
     """Whole text of a file (UTF-8, tolerating a BOM and Latin-1 bytes); errors name the file."""
+    return decode_text(read_bytes(path))
+
+
+def read_bytes(path) -> bytes:
+    """Raw bytes of a text file (a UTF-8 BOM removed), checked as :func:`read_text` checks them."""
     p = check_input(path)
     raw = p.read_bytes()
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")
-    if "\x00" in text:
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]
+    if b"\x00" in raw:
         raise InputError("file holds binary data, not text; check the extension", p)
-    if not text.strip():
+    if not raw or raw.isspace():
         raise InputError("file is empty (only white space)", p)
-    return text
+    return raw
+
+
+def decode_text(raw: bytes) -> str:
+    """Bytes as text: UTF-8, or Latin-1 when they are not valid UTF-8."""
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        return raw.decode("latin-1")
 
 
 def read_settings(path, what: str):
@@ -137,3 +148,12 @@ def parse_filters(text: str, path) -> list:
     if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
         raise InputError("the filter record must be a JSON list of objects", path)
     return entries
+
+
+def warn_input(metadata: dict, message: str, path) -> None:
+    """Record ``message`` in ``metadata["warnings"]`` and issue it as an :class:`InputWarning`."""
+    import warnings
+
+    text = f"{path}: {message}"
+    metadata.setdefault("warnings", []).append(text)
+    warnings.warn(text, InputWarning, stacklevel=3)

@@ -29,7 +29,9 @@ import numpy as np
 from ..errors import FactorcapError, InputError
 from ..motion import Motion
 from ._atomic import atomic_text
-from ._common import filters_record, format_float, parse_filters, parse_float, read_text
+from ._common import (decode_text, filters_record, format_float, parse_filters, parse_float,
+                      read_bytes)
+from ._table import fast_table, split_header
 
 __all__ = ["read_motion_csv", "write_motion_csv", "parse_comment"]
 
@@ -47,6 +49,33 @@ def parse_comment(lines: list[str]) -> dict[str, str]:
     return out
 
 
+def _rows(path, header, body, first_data, coord_idx, extra_idx):
+    """(array (n_rows, 2 + n_coords): unused, time, coordinates; extra text columns as lists)."""
+    
+    names = [f"c{j}" for j in range(len(header))]
+    text_cols = [names[0]] + [names[j] for j in extra_idx]
+    df = fast_table(body, names, text_columns=text_cols) if body.strip() else None
+    if df is not None and len(df):
+        data = np.zeros((len(df), 2 + len(coord_idx)))
+        data[:, 1:] = df[[names[j] for j in [1] + coord_idx]].to_numpy(np.float64)
+        return data, [df[names[j]].fillna("").astype(str).tolist() for j in extra_idx]
+    rows, extra = [], []
+    numeric = [1] + coord_idx
+    width = len(header)
+    for number, row in enumerate(csv.reader(io.StringIO(decode_text(body))), start=first_data):
+        if not row:
+            continue
+        if len(row) != width:
+            raise InputError(f"row at line {number} has {len(row)} fields, expected {width} "
+                             "(truncated file?)", path)
+        rows.append([0.0] + [parse_float(row[j], path, f"line {number}, column {j + 1}")
+                             for j in numeric])
+        extra.append([row[j] for j in extra_idx])
+    if not rows:
+        raise InputError("motion CSV has a header but no data rows", path)
+    return np.asarray(rows), [list(col) for col in zip(*extra)] if extra else [[] for _ in extra_idx]
+
+
 def read_motion_csv(path) -> Motion:
     """Read a wide motion CSV (see the module docstring for the layout).
 
@@ -62,11 +91,10 @@ def read_motion_csv(path) -> Motion:
         Missing ``frame,time`` columns, columns not in x, y, z triplets, bad numbers.
     """
     path = Path(path)
-    lines = read_text(path).splitlines()
-    comments = [ln for ln in lines if ln.startswith("#") and not ln.startswith(_FILTERS)]
-    records = [ln[len(_FILTERS):].strip() for ln in lines if ln.startswith(_FILTERS)]
-    body = [ln for ln in lines if ln.strip() and not ln.startswith("#")]
-    header = next(csv.reader([body[0]])) if body else []
+    all_comments, line, body, header_line = split_header(read_bytes(path))
+    comments = [ln for ln in all_comments if not ln.startswith(_FILTERS)]
+    records = [ln[len(_FILTERS):].strip() for ln in all_comments if ln.startswith(_FILTERS)]
+    header = next(csv.reader([line])) if line is not None else []
     if header[:2] != ["frame", "time"]:
         if header[:3] == ["frame", "camera", "point"]:
             raise InputError("this is a tracks CSV (frame,camera,point,...), not a motion; "
@@ -88,26 +116,13 @@ def read_motion_csv(path) -> Motion:
             raise InputError(f"columns {', '.join(coords[j:j + 3])} are not <label>_x, "
                              "<label>_y, <label>_z", path)
         labels.append(stems.pop())
-    width = len(header)
-    first_data = lines.index(body[0]) + 2
-    rows, extra = [], []
-    numeric = [1] + coord_idx
-    for number, row in enumerate(csv.reader(io.StringIO("\n".join(body[1:]))), start=first_data):
-        if len(row) != width:
-            raise InputError(f"row at line {number} has {len(row)} fields, expected {width} "
-                             "(truncated file?)", path)
-        rows.append([0.0] + [parse_float(row[j], path, f"line {number}, column {j + 1}")
-                             for j in numeric])
-        extra.append([row[j] for j in extra_idx])
-    if not rows:
-        raise InputError("motion CSV has a header but no data rows", path)
-    data = np.asarray(rows)
+    data, extra = _rows(path, header, body, header_line + 1, coord_idx, extra_idx)
     info = parse_comment(comments)
     meta = {"source": str(path), "format": "csv"}
     if records:
         meta["filters"] = parse_filters(records[-1], path)
     if extra_idx:
-        meta["columns"] = {header[j]: [r[k] for r in extra] for k, j in enumerate(extra_idx)}
+        meta["columns"] = {header[j]: list(col) for j, col in zip(extra_idx, extra)}
     assumed = []
     if "rate" in info:
         rate = parse_float(info["rate"], path, "the comment line (rate)")
@@ -122,7 +137,7 @@ def read_motion_csv(path) -> Motion:
     if assumed:
         meta["assumed"] = "; ".join(assumed)
     try:
-        return Motion(data[:, 2:].reshape(len(rows), len(labels), 3), labels, rate=rate,
+        return Motion(data[:, 2:].reshape(len(data), len(labels), 3), labels, rate=rate,
                       units=units, up_axis=up, metadata=meta)
     except ValueError as e:
         raise InputError(str(e), path) from None

@@ -2,7 +2,7 @@
 
 Layout::
 
-    # rate=60 n_frames=100
+    # rate=60 n_frames=100 image_size=1920x1080 image_size.cam02=1280x720
     frame,camera,point,x,y,confidence
     0,cam01,Nose,512.25,300.5,0.93
     0,cam02,Nose,,,
@@ -11,19 +11,27 @@ Layout::
   pixels with x to the right and y down; ``confidence`` (optional column) in [0, 1];
 - an absent row or an empty / NaN coordinate means unobserved;
 - the leading ``#`` line holds ``key=value`` pairs: ``rate`` in Hz (default 30 when absent, and
-  ``rate_assumed`` is then set in the metadata) and ``n_frames`` (default: last frame + 1);
+  ``rate_assumed`` is then set in the metadata), ``n_frames`` (default: last frame + 1),
+  ``image_size=WxH`` (px, every camera of the file) and ``image_size.<camera>=WxH`` (one camera;
+  wins over ``image_size``), kept in :attr:`Tracks.image_sizes` (NaN where unknown);
 - cameras and points are numbered in order of first appearance; a camera with no observation at
-  all is an error (it would make an empty block of the measurement matrix).
+  all is an error (it would make an empty block of the measurement matrix);
+- the work is bounded by the file's size: a frame number that would make the array far larger than
+  the rows could fill (more than 4 million cells plus 100 per row) is refused as a wrong frame.
 
-The writer writes ``# rate=... n_frames=...``, then one row per point for the first camera and
-frame (empty when unobserved, so that the point order and never-observed labels survive), then one
-row per other observation, camera by camera.
+Rows are parsed by pandas' C parser (:mod:`._table`); a file it cannot vouch for is re-read row by
+row so that the error names the line and column.
+
+The writer writes ``# rate=... n_frames=...`` (and the image sizes when known), then one row per
+point for the first camera and frame (empty when unobserved, so that the point order and
+never-observed labels survive), then one row per other observation, camera by camera.
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import re
 from pathlib import Path
 
 import numpy as np
@@ -31,13 +39,17 @@ import numpy as np
 from ..errors import InputError
 from ..tracks import Tracks
 from ._atomic import atomic_text
-from ._common import parse_float, read_text
+from ._common import decode_text, parse_float, read_bytes
+from ._table import fast_table, split_header
+from ._tracks_common import DEFAULT_RATE
 from .motion_csv import parse_comment
 
 __all__ = ["read_tracks_csv", "write_tracks_csv", "sniff_tracks_csv", "DEFAULT_RATE"]
 
-from ._tracks_common import DEFAULT_RATE
 _COLUMNS = ["frame", "camera", "point", "x", "y"]
+_SIZE_KEY = re.compile(r"image_size(?:\.(\S+))?=(\S*)")
+_SIZE_VALUE = re.compile(r"^(\d+(?:\.\d*)?)[xX](\d+(?:\.\d*)?)$")
+_CELLS_FLOOR, _CELLS_PER_ROW = 4_000_000, 100
 
 
 def sniff_tracks_csv(path) -> str:
@@ -51,18 +63,93 @@ def sniff_tracks_csv(path) -> str:
     raise InputError("file is empty", path)
 
 
-def _parse(path: Path):
-    lines = read_text(path).splitlines()
-    comments = [ln for ln in lines if ln.startswith("#")]
-    body = [ln for ln in lines if ln.strip() and not ln.startswith("#")]
-    header = [c.strip() for c in next(csv.reader([body[0]]))] if body else []
+def _split(path: Path):
+    """(comment lines, header, data lines as one string, line number of the first data line)."""
+    comments, line, body, number = split_header(read_bytes(path))
+    header = [c.strip() for c in next(csv.reader([line]))] if line is not None else []
     if header[:5] != _COLUMNS or len(header) not in (5, 6) or header[5:] not in ([], ["confidence"]):
         raise InputError(f"tracks CSV columns must be 'frame,camera,point,x,y[,confidence]', got "
                          f"{','.join(header)!r}", path)
-    rows = list(csv.reader(io.StringIO("\n".join(body[1:]))))
-    if not rows:
+    if not body.strip():
         raise InputError("tracks CSV has a header but no rows", path)
-    return parse_comment(comments), header, rows, lines.index(body[0]) + 2
+    return comments, header, body, number + 1
+
+
+def _rows_fast(body: str, header: list[str]):
+    df = fast_table(body, header, text_columns=("camera", "point"), integer_columns=("frame",))
+    if df is None or len(df) == 0:
+        return None
+    import pandas as pd
+
+    frames = df["frame"].to_numpy(np.int64)
+    if frames.min() < 0 or df["frame"].max() >= 2**62:
+        return None
+    out = [frames]
+    for col in ("camera", "point"):
+        codes, names = pd.factorize(df[col])
+        names = [str(n).strip() for n in names]
+        if len(set(names)) != len(names):
+            return None  # names equal once stripped: the row-by-row path merges them
+        out += [codes, names]
+    out.append(df[header[3:]].to_numpy(np.float64))
+    return out
+
+
+def _rows_slow(path: Path, body: str, header: list[str], first_line: int):
+    """Row-by-row parse, whose errors name the line (files the fast path refused)."""
+    frames, cams, points, vals = [], {}, {}, []
+    cam_codes, point_codes = [], []
+    for number, row in enumerate(csv.reader(io.StringIO(decode_text(body))), start=first_line):
+        if not row:
+            continue
+        if len(row) != len(header):
+            raise InputError(f"row at line {number} has {len(row)} fields, expected "
+                             f"{len(header)} (truncated file?)", path)
+        where = f"line {number}"
+        try:
+            frame = int(row[0])
+        except ValueError:
+            raise InputError(f"frame {row[0]!r} at {where} is not an integer", path) from None
+        if frame < 0:
+            raise InputError(f"negative frame {frame} at {where}; frames count from 0", path)
+        frames.append(min(frame, 2**62))
+        cam_codes.append(cams.setdefault(row[1].strip(), len(cams)))
+        point_codes.append(points.setdefault(row[2].strip(), len(points)))
+        vals.append([parse_float(v, path, f"{where}, column {j + 4}") for j, v in enumerate(row[3:])])
+    if not frames:
+        raise InputError("tracks CSV has a header but no rows", path)
+    return (np.asarray(frames, np.int64), np.asarray(cam_codes), list(cams),
+            np.asarray(point_codes), list(points), np.asarray(vals, np.float64))
+
+
+def _image_sizes(comments: list[str], cameras: list[str], path: Path) -> dict:
+    """Camera name -> (w, h) from the ``image_size`` keys of the comment lines."""
+    every, per = None, {}
+    for line in comments:
+        for cam, value in _SIZE_KEY.findall(line):
+            m = _SIZE_VALUE.match(value)
+            if m is None or not float(m.group(1)) > 0 or not float(m.group(2)) > 0:
+                key = "image_size" + (f".{cam}" if cam else "")
+                raise InputError(f"{key}={value!r} must be WIDTHxHEIGHT in px, both > 0 "
+                                 "(e.g. image_size=1920x1080)", path)
+            size = (float(m.group(1)), float(m.group(2)))
+            if cam:
+                per[cam] = size
+            else:
+                every = size
+    unknown = sorted(set(per) - set(cameras))
+    if unknown:
+        raise InputError(f"image_size.{unknown[0]} names no camera of the file (cameras: "
+                         f"{', '.join(cameras)})", path)
+    return {c: per.get(c, every) for c in cameras if per.get(c, every) is not None}
+
+
+def _check_size(n_cams: int, n_frames: int, n_points: int, n_rows: int, path) -> None:
+    cells = n_cams * n_frames * n_points
+    if cells > _CELLS_FLOOR + _CELLS_PER_ROW * n_rows:
+        raise InputError(f"frames up to {n_frames - 1} for {n_rows} rows ({n_cams} cameras x "
+                         f"{n_points} points) would need {cells * 24 / 2**30:.1f} GiB; a frame number "
+                         "or the n_frames comment is wrong (frames count from 0)", path)
 
 
 def read_tracks_csv(paths, *, rate: float | None = None) -> Tracks:
@@ -78,47 +165,44 @@ def read_tracks_csv(paths, *, rate: float | None = None) -> Tracks:
     -------
     Tracks
         ``xy`` (n_cameras, n_frames, n_points, 2) px, NaN = unobserved; ``confidence`` when the
-        column is present.
+        column is present; ``image_sizes`` (n_cameras, 2) px when the comment gives any (NaN rows
+        for the cameras it does not).
     """
-    cams, points, obs, rates, n_frames, with_conf = {}, {}, [], set(), 0, False
-    for path in map(Path, paths):
-        info, header, rows, first_line = _parse(path)
-        has_conf = len(header) == 6
-        with_conf |= has_conf
+    paths = [Path(p) for p in paths]
+    cams, points, parts, rates, n_frames, with_conf, sizes = {}, {}, [], set(), 0, False, {}
+    for path in paths:
+        comments, header, body, first_line = _split(path)
+        info = parse_comment(comments)
+        parsed = _rows_fast(body, header) or _rows_slow(path, body, header, first_line)
+        frames, cam_codes, cam_names, point_codes, point_names, vals = parsed
+        for name in cam_names:
+            if name in cams:
+                raise InputError(f"camera {name!r} also appears in {cams[name][1]}", path)
+            cams[name] = (len(cams), path)
+        sizes.update(_image_sizes(comments, cam_names, path))
+        cam_idx = np.array([cams[n][0] for n in cam_names])[cam_codes]
+        point_idx = np.array([points.setdefault(n, len(points)) for n in point_names])[point_codes]
+        if vals.shape[1] == 2:
+            vals = np.column_stack([vals, np.full(len(vals), np.nan)])
+        else:
+            with_conf = True
+        parts.append((cam_idx, frames, point_idx, vals, path))
         if "rate" in info:
             rates.add(parse_float(info["rate"], path, "the comment line (rate)"))
         if "n_frames" in info:
-            n_frames = max(n_frames, int(parse_float(info["n_frames"], path, "n_frames")))
-        mine = set()
-        for number, row in enumerate(rows, start=first_line):
-            if len(row) != len(header):
-                raise InputError(f"row at line {number} has {len(row)} fields, expected "
-                                 f"{len(header)} (truncated file?)", path)
-            where = f"line {number}"
-            try:
-                frame = int(row[0])
-            except ValueError:
-                raise InputError(f"frame {row[0]!r} at {where} is not an integer", path) from None
-            if frame < 0:
-                raise InputError(f"negative frame {frame} at {where}; frames count from 0", path)
-            cam, point = row[1].strip(), row[2].strip()
-            if cam in cams and cams[cam][1] != path:
-                raise InputError(f"camera {cam!r} also appears in {cams[cam][1]}", path)
-            cams.setdefault(cam, (len(cams), path))
-            mine.add(cam)
-            points.setdefault(point, len(points))
-            vals = [parse_float(v, path, f"{where}, column {j + 4}") for j, v in enumerate(row[3:])]
-            obs.append((cams[cam][0], frame, points[point], *vals[:2],
-                        vals[2] if has_conf else np.nan))
-            n_frames = max(n_frames, frame + 1)
-    data = np.asarray(obs, dtype=np.float64)
-    idx = data[:, :3].astype(int)
+            announced = parse_float(info["n_frames"], path, "n_frames")
+            if not 0 <= announced < 2**62:
+                raise InputError(f"n_frames={info['n_frames']} is not a frame count", path)
+            n_frames = max(n_frames, int(announced))
+        n_frames = max(n_frames, int(frames.max()) + 1)
+    n_rows = sum(len(p[1]) for p in parts)
+    _check_size(len(cams), n_frames, len(points), n_rows, paths[0])
     xy = np.full((len(cams), n_frames, len(points), 2), np.nan)
-    xy[idx[:, 0], idx[:, 1], idx[:, 2]] = data[:, 3:5]
-    conf = None
-    if with_conf:
-        conf = np.full(xy.shape[:3], np.nan)
-        conf[idx[:, 0], idx[:, 1], idx[:, 2]] = data[:, 5]
+    conf = np.full(xy.shape[:3], np.nan) if with_conf else None
+    for c, f, p, vals, _ in parts:
+        xy[c, f, p] = vals[:, :2]
+        if conf is not None:
+            conf[c, f, p] = vals[:, 2]
     seen = ~np.isnan(xy[..., 0])
     for name, (c, path) in cams.items():
         if not seen[c].any():
@@ -133,14 +217,34 @@ def read_tracks_csv(paths, *, rate: float | None = None) -> Tracks:
         else:
             rate = DEFAULT_RATE
             meta["rate_assumed"] = f"no '# rate=' line; {DEFAULT_RATE:g} Hz assumed"
+    image_sizes = None
+    if sizes:
+        image_sizes = np.array([sizes.get(n, (np.nan, np.nan)) for n in cams], np.float64)
     try:
-        return Tracks(xy, list(cams), list(points), rate=rate, confidence=conf, metadata=meta)
+        return Tracks(xy, list(cams), list(points), rate=rate, confidence=conf,
+                      image_sizes=image_sizes, metadata=meta)
     except ValueError as e:
         raise InputError(str(e), paths[0]) from None
 
 
 def _fmt(v: float) -> str:
     return "" if v != v else repr(float(v))
+
+
+def _size_keys(tracks: Tracks, path: Path) -> str:
+    """The ``image_size`` comment keys of ``tracks`` (empty when no size is known)."""
+    if tracks.image_sizes is None:
+        return ""
+    known = [(n, s) for n, s in zip(tracks.camera_names, tracks.image_sizes) if np.all(np.isfinite(s))]
+    text = lambda s: "x".join(f"{v:g}" for v in s)  # noqa: E731
+    values = {text(s) for _, s in known}
+    if len(known) == tracks.n_cameras and len(values) == 1:
+        return f" image_size={values.pop()}"
+    for name, _ in known:
+        if not re.fullmatch(r"[^\s,=]+", name):
+            raise InputError(f"camera name {name!r} holds a space, comma or '='; the image_size "
+                             "key cannot name it (rename the camera)", path)
+    return "".join(f" image_size.{n}={text(s)}" for n, s in known)
 
 
 def write_tracks_csv(tracks: Tracks, path) -> Path:
@@ -158,8 +262,9 @@ def write_tracks_csv(tracks: Tracks, path) -> Path:
     conf = tracks.confidence
     first = np.zeros_like(seen)
     first[0, 0, :] = True  # one row per point for camera 0, frame 0 fixes the point order
+    sizes = _size_keys(tracks, path)
     with atomic_text(path, newline="") as fh:
-        fh.write(f"# rate={tracks.rate!r} n_frames={tracks.n_frames}\n")
+        fh.write(f"# rate={tracks.rate!r} n_frames={tracks.n_frames}{sizes}\n")
         w = csv.writer(fh, lineterminator="\n")
         w.writerow(_COLUMNS + (["confidence"] if conf is not None else []))
         for c, f, p in [*zip(*np.nonzero(first)), *zip(*np.nonzero(seen & ~first))]:

@@ -13,8 +13,13 @@ Layout (tab-separated)::
 The reader tolerates doubled tabs and padding in the header (Rajagopal), labels followed by two
 empty cells, trailing empty columns in data rows and a blank line before the data. An empty field
 (or ``nan``) is a missing coordinate; non-numeric or infinite values are errors naming line and
-column. A file with fewer rows than ``NumFrames`` or a row with fewer fields than the labels need is
-reported as truncated.
+column. A row with fewer fields than the labels need is reported as truncated; a ``NumFrames`` that
+differs from the rows present (a cropped file with a stale header) is read as it is, with an
+:class:`~factorcap.errors.InputWarning`. A ``Time`` column whose even steps contradict ``DataRate``
+wins over it, with a warning. A sample written as ``0, 0, 0`` is missing (OpenSim's own example
+trials write gaps so), as in the C3D reader; the count is in ``metadata["zeros_as_missing"]``.
+Rows are parsed by pandas' C parser (:mod:`._table`); a file it cannot vouch for is re-read row by
+row for the exact diagnosis.
 
 TRC has no up-axis field: the convention is +Y (OpenSim). The writer adds an ``UpAxis`` key after
 the eight standard header keys only for a motion whose up axis is not +Y, and the reader honours it.
@@ -33,7 +38,8 @@ import numpy as np
 from ..errors import InputError
 from ..motion import Motion
 from ._atomic import atomic_text
-from ._common import format_float, parse_float, read_text, unique_labels
+from ._common import decode_text, format_float, parse_float, read_bytes, unique_labels, warn_input
+from ._table import fast_table, head_lines
 
 __all__ = ["read_trc", "write_trc"]
 
@@ -46,6 +52,72 @@ def _cells(line: str) -> list[str]:
     return [c.strip() for c in line.rstrip("\r\n").split("\t") if c.strip()]
 
 
+def _body(raw: bytes) -> bytes:
+    """The bytes after the five header lines."""
+    pos = 0
+    for _ in range(5):
+        pos = raw.find(b"\n", pos) + 1
+        if pos == 0:
+            return b""
+    return raw[pos:]
+
+
+def _rows_fast(body: bytes, width: int):
+    """Data rows as an array (n_rows, width) by pandas, or None when a row needs a closer look."""
+    
+    first = next((ln for ln in head_lines(body, 3) if ln.strip()), "")
+    n_fields = first.count("\t") + 1
+    if n_fields < width:
+        return None
+    df = fast_table(body, [f"c{j}" for j in range(n_fields)], sep="\t")
+    if df is None or len(df) == 0:
+        return None
+    data = df.to_numpy(np.float64)
+    if n_fields > width and not np.isnan(data[:, width:]).all():
+        return None
+    return data[:, :width]
+
+
+def _rows_slow(body: bytes, width: int, path) -> np.ndarray:
+    """Row by row, so that the error names the line and column."""
+    rows = []
+    for number, line in enumerate(decode_text(body).splitlines(), start=6):
+        if not line.strip():
+            continue
+        fields = line.rstrip("\r\n").split("\t")
+        while len(fields) > width and not fields[-1].strip():
+            fields.pop()
+        if len(fields) != width:
+            kind = "truncated row" if len(fields) < width else "row too long"
+            raise InputError(f"{kind} at line {number}: {len(fields)} fields, expected {width} "
+                             f"(Frame#, Time and 3 per marker)", path)
+        rows.append([parse_float(f, path, f"line {number}, column {j + 1}")
+                     for j, f in enumerate(fields)])
+    return np.asarray(rows, dtype=np.float64).reshape(len(rows), width)
+
+
+def _check_rows(data: np.ndarray, n_announced: int, rate: float, meta: dict, path) -> float:
+    """Warn about a stale NumFrames and a Time column that contradicts DataRate; the rate to use."""
+    if len(data) != n_announced:
+        warn_input(meta, f"header says NumFrames = {n_announced} but the file holds {len(data)} "
+                         f"rows; all {len(data)} read (a cropped file with a stale header, or a "
+                         "truncated copy)", path)
+    time = data[:, 1]
+    if len(time) < 3 or not np.all(np.isfinite(time)):
+        return rate
+    steps = np.diff(time)
+    step = float(time[-1] - time[0]) / (len(time) - 1)  # the mean: times are often rounded to 1 ms
+    if not step > 0 or abs(1.0 / step - rate) <= 0.01 * rate:
+        return rate
+    if np.max(np.abs(steps - step)) <= 0.1 * step + 1e-3:
+        warn_input(meta, f"the Time column steps by {step:g} s ({1 / step:g} Hz) but DataRate is "
+                         f"{rate:g} Hz; the Time column's rate {1 / step:g} Hz is used", path)
+        return 1.0 / step
+    warn_input(meta, f"the Time column steps unevenly (mean {step:g} s) and contradicts DataRate "
+                     f"{rate:g} Hz; DataRate is used", path)
+    return rate
+
+
 def read_trc(path) -> Motion:
     """Read an OpenSim TRC file.
 
@@ -53,15 +125,17 @@ def read_trc(path) -> Motion:
     -------
     Motion
         ``points`` (n_frames, n_points, 3) in the file's units; ``up_axis`` +Y unless the file has
-        an ``UpAxis`` key; metadata holds ``source``, ``format`` and ``first_frame``.
+        an ``UpAxis`` key; metadata holds ``source``, ``format``, ``first_frame``, and
+        ``zeros_as_missing`` (the count of samples written as 0, 0, 0, which OpenSim's own examples
+        use for gaps) and ``warnings`` when there are any.
 
     Raises
     ------
     InputError
         Empty, truncated or malformed file (the message names the line).
     """
-    text = read_text(path)
-    lines = text.splitlines()
+    raw = read_bytes(path)
+    lines = head_lines(raw, 5)
     if len(lines) < 5 or not lines[0].startswith("PathFileType"):
         raise InputError("not a TRC file: expected 5 header lines starting with 'PathFileType'", path)
     keys, values = _cells(lines[1]), _cells(lines[2])
@@ -77,7 +151,7 @@ def read_trc(path) -> Motion:
     units = _UNITS.get(header["Units"].lower())
     if units is None:
         raise InputError(f"unsupported TRC Units {header['Units']!r}; expected mm, cm or m", path)
-    n_announced = int(parse_float(header["NumFrames"], path, "line 3 (NumFrames)"))
+    n_announced = parse_float(header["NumFrames"], path, "line 3 (NumFrames)")
     up = header.get("UpAxis", "+Y")
 
     names = _cells(lines[3])
@@ -85,37 +159,29 @@ def read_trc(path) -> Motion:
         raise InputError("TRC line 4 must be 'Frame#, Time, labels...'", path)
     labels, renamed = unique_labels(names[2:])
     n_points = len(labels)
-    if "NumMarkers" in header and int(float(header["NumMarkers"])) != n_points:
+    if "NumMarkers" in header and parse_float(header["NumMarkers"], path, "NumMarkers") != n_points:
         raise InputError(f"TRC header says NumMarkers = {header['NumMarkers']} but line 4 names "
                          f"{n_points} markers", path)
     width = 2 + 3 * n_points
-    rows = []
-    for number, line in enumerate(lines[5:], start=6):
-        if not line.strip():
-            continue
-        fields = line.rstrip("\r\n").split("\t")
-        while len(fields) > width and not fields[-1].strip():
-            fields.pop()
-        if len(fields) != width:
-            kind = "truncated row" if len(fields) < width else "row too long"
-            raise InputError(f"{kind} at line {number}: {len(fields)} fields, expected {width} "
-                             f"(Frame#, Time and 3 per marker)", path)
-        rows.append([parse_float(f, path, f"line {number}, column {j + 1}")
-                     for j, f in enumerate(fields)])
-    if not rows:
+    body = _body(raw)
+    data = _rows_fast(body, width)
+    if data is None:
+        data = _rows_slow(body, width, path)
+    if not len(data):
         raise InputError("TRC file has a header but no data rows", path)
-    if len(rows) < n_announced:
-        raise InputError(f"truncated TRC file: header announces {n_announced} frames, "
-                         f"{len(rows)} rows present", path)
-    data = np.asarray(rows, dtype=np.float64)
     first = data[0, 0]
     meta = {"source": str(Path(path)), "format": "trc",
-            "first_frame": int(first) if math.isfinite(first) else 1}
+            "first_frame": int(first) if math.isfinite(first) and abs(first) < 2**62 else 1}
     if renamed:
         meta["labels_renamed"] = True
+    rate = _check_rows(data, int(n_announced) if math.isfinite(n_announced) else -1, rate, meta, path)
+    points = data[:, 2:].reshape(len(data), n_points, 3)
+    zeros = np.all(points == 0.0, axis=2)
+    if zeros.any():
+        points[zeros] = np.nan
+        meta["zeros_as_missing"] = int(zeros.sum())
     try:
-        return Motion(data[:, 2:].reshape(len(rows), n_points, 3), labels, rate=rate, units=units,
-                      up_axis=up, metadata=meta)
+        return Motion(points, labels, rate=rate, units=units, up_axis=up, metadata=meta)
     except ValueError as e:
         raise InputError(str(e), path) from None
 
