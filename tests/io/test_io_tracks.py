@@ -196,3 +196,59 @@ def test_deeplabcut_truncated_and_mixed_inputs(tmp_path, rng):
     (tmp_path / "n.csv").write_text("frame,camera,point,x,y\n0,c,p,1,2\n")
     with pytest.raises(InputError, match=r"tracks inputs mix formats: a\.csv \(deeplabcut\), n\.csv \(native\)"):
         read_tracks([tmp_path / "a.csv", tmp_path / "n.csv"])
+
+
+def test_native_csv_image_sizes_round_trip(tmp_path, rng):
+    t = _tracks(rng)
+    t.image_sizes = np.array([[1920, 1080], [1280, 720], [np.nan, np.nan]])
+    p = write_tracks(t, tmp_path / "s.csv")
+    assert "image_size.a=1920x1080 image_size.b=1280x720" in p.read_text().splitlines()[0]
+    back = read_tracks([p])
+    np.testing.assert_array_equal(back.image_sizes, t.image_sizes)
+    t.image_sizes = np.array([[640, 480]] * 3)
+    line = write_tracks(t, tmp_path / "s.csv").read_text().splitlines()[0]
+    assert line.endswith(" image_size=640x480")
+    np.testing.assert_array_equal(read_tracks([p]).image_sizes, t.image_sizes)
+
+
+@pytest.mark.parametrize("comment, message", [
+    ("# rate=30 image_size=1920", r"image_size='1920' must be WIDTHxHEIGHT in px"),
+    ("# rate=30 image_size.c=0x10", r"image_size.c='0x10' must be WIDTHxHEIGHT"),
+    ("# rate=30 image_size.zz=10x10", r"image_size.zz names no camera of the file \(cameras: c\)"),
+])
+def test_native_csv_bad_image_size(tmp_path, comment, message):
+    p = tmp_path / "bad.csv"
+    p.write_text(f"{comment}\nframe,camera,point,x,y\n0,c,p,1,2\n")
+    with pytest.raises(InputError, match=r"bad\.csv: " + message):
+        read_tracks([p])
+
+
+def test_project_writes_image_sizes(tmp_path):
+    from factorcap.cli import main
+
+    out = tmp_path / "t.csv"
+    assert main(["project", str(data_path("walking/opensim_gait2354_subject01_walk1.trc")), "-o",
+                 str(out), "--cameras", "3"]) == 0
+    assert "image_size=1920x1080" in out.read_text().splitlines()[0]
+    np.testing.assert_array_equal(read_tracks([out]).image_sizes, [[1920, 1080]] * 3)
+
+
+@pytest.mark.parametrize("frame", ["999999999", "99999999999999999999"])
+def test_native_csv_huge_frame_is_refused_without_allocating(tmp_path, frame):
+    p = tmp_path / "bad.csv"
+    p.write_text(f"frame,camera,point,x,y\n0,c,p,1,2\n{frame},c,p,3,4\n")
+    with pytest.raises(InputError, match=r"bad\.csv: frames up to \d+ for 2 rows .* a frame number "
+                                         r"or the n_frames comment is wrong"):
+        read_tracks([p])
+    p.write_text("# n_frames=1e12\nframe,camera,point,x,y\n0,c,p,1,2\n")
+    with pytest.raises(InputError, match=r"frame number or the n_frames comment is wrong"):
+        read_tracks([p])
+
+
+def test_openpose_non_numeric_keypoint(tmp_path):
+    cam = tmp_path / "c"
+    cam.mkdir()
+    (cam / "c.0000.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": [1, "x", 0.5]}]}))
+    with pytest.raises(InputError, match=r"c\.0000\.json: pose_keypoints_2d must be a flat list of "
+                                         r"numbers"):
+        read_tracks([cam])

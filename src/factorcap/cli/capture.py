@@ -124,9 +124,10 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
     tr, extra = _read_recordings(tracks, extra_tracks, rate, image_size, videos)
     cams = None
     if calibration is not None:
-        from ..io.calibration import read_calibration
+        from ..io.calibration import calibration_units, match_cameras, read_calibration
 
-        cams = read_calibration(calibration)
+        cams = match_cameras(read_calibration(calibration), tr.camera_names, calibration)
+        units = calibration_units(calibration)  # the motion is in the calibration's units
     update, close = progress_bar("recover")
     try:
         rec = capture(tr, model=model, calibration=cams, robust=robust,

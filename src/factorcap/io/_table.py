@@ -18,7 +18,8 @@ import numpy as np
 
 from ._common import decode_text
 
-__all__ = ["NA_SPELLINGS", "fast_table", "field_counts_ok", "split_header", "head_lines"]
+__all__ = ["NA_SPELLINGS", "fast_table", "field_counts_ok", "split_header", "head_lines",
+           "codes_in_order"]
 
 NA_SPELLINGS = ["", "nan", "NaN", "NAN", "Nan", "-nan", "+nan", "-NaN", "+NaN", "nAn"]
 
@@ -45,7 +46,8 @@ def fast_table(body: bytes, names: list[str], *, sep: str = ",", text_columns=()
     sep : str
         Field separator.
     text_columns : sequence of str
-        Columns kept as text; a NaN spelling there gives None (the caller's slow path decides).
+        Columns kept as text, as pandas categoricals (their codes are what the readers need); a
+        NaN spelling there gives None (the caller's slow path decides).
     integer_columns : sequence of str
         Columns that must hold integers only.
 
@@ -61,14 +63,14 @@ def fast_table(body: bytes, names: list[str], *, sep: str = ",", text_columns=()
     numeric = [c for c in names if c not in text_columns]
     try:
         df = pd.read_csv(io.BytesIO(body), sep=sep, header=None, names=names, index_col=False,
-                         dtype={c: str for c in text_columns}, keep_default_na=False,
+                         dtype={c: "category" for c in text_columns}, keep_default_na=False,
                          na_values=NA_SPELLINGS, skip_blank_lines=True, engine="c",
                          encoding="utf-8")
     except (ValueError, pd.errors.ParserError, OverflowError):
         return None
     if not field_counts_ok(body, len(df), len(names), sep):
         return None
-    if any(df[c].isna().any() for c in text_columns):
+    if any((df[c].cat.codes.to_numpy() < 0).any() for c in text_columns):
         return None
     kinds = df.dtypes
     for c in numeric:
@@ -118,9 +120,20 @@ def split_header(raw: bytes):
             comments.append(line)
         elif line.strip():
             body = raw[pos:]
-            if b"\n#" in b"\n" + body:  # comment lines among the rows (rare)
+            if body.startswith(b"#") or b"\n#" in body:  # comment lines among the rows (rare)
                 lines = body.split(b"\n")
                 comments += [decode_text(ln).rstrip("\r") for ln in lines if ln.startswith(b"#")]
                 body = b"\n".join(b"" if ln.startswith(b"#") else ln for ln in lines)
             return comments, line, body, number
     return comments, None, b"", number
+
+
+def codes_in_order(column) -> tuple[np.ndarray, list[str]]:
+    """Codes and names of a categorical column, numbered in order of first appearance."""
+    import pandas as pd
+
+    codes = column.cat.codes.to_numpy()
+    first = pd.unique(codes)  # category codes in order of first appearance
+    renumber = np.empty(len(column.cat.categories), dtype=np.int64)
+    renumber[first] = np.arange(len(first))
+    return renumber[codes], [str(column.cat.categories[c]) for c in first]

@@ -13,6 +13,12 @@ Pinhole cameras (the anipose / FreeMoCap / Pose2Sim layout), one table per camer
 
     [metadata]                               # optional, free-form
 
+Pose2Sim's ``[int_cam01_img]``-style table names are read too. ``fisheye = true`` and a non-zero
+fifth coefficient k3 are refused (the triangulation models k1, k2, p1, p2 only). The translations
+are in the calibration's units: ``[metadata] units = "mm"`` says so, else :func:`calibration_units`
+infers them from the camera positions. :func:`match_cameras` pairs a calibration with tracks by
+camera name.
+
 ``x_cam = R(rotation) @ X_world + translation``, as :class:`~factorcap.cameras.PinholeCamera`
 expects (``R``, ``t``). Tables other than ``cam_*`` and ``metadata`` are ignored.
 
@@ -38,6 +44,7 @@ Every writer is atomic (:mod:`._atomic`).
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from pathlib import Path
 
@@ -50,7 +57,7 @@ from ..errors import InputError
 from ._atomic import atomic_path
 from ._common import check_input
 
-__all__ = ["read_calibration", "write_calibration", "read_affine_cameras", "write_affine_cameras",
+__all__ = ["read_calibration", "write_calibration", "match_cameras", "calibration_units", "read_affine_cameras", "write_affine_cameras",
            "read_toml_metadata"]
 
 
@@ -63,9 +70,13 @@ def _load(path) -> dict:
 
 
 def _tables(doc: dict, path) -> list[tuple[str, dict]]:
-    cams = [(k, v) for k, v in doc.items() if k.startswith("cam") and isinstance(v, dict)]
+    """Camera tables in file order: ``[cam_N]``, or any table with a ``matrix`` or ``A`` (Pose2Sim
+    names them ``[int_cam01_img]``)."""
+    cams = [(k, v) for k, v in doc.items() if isinstance(v, dict) and k != "metadata"
+            and (k.startswith("cam") or "matrix" in v or "A" in v)]
     if not cams:
-        raise InputError("no [cam_N] tables in the camera file", path)
+        raise InputError("no [cam_N] tables in the camera file (nor any table with a camera "
+                         "matrix)", path)
     return cams
 
 
@@ -129,13 +140,113 @@ def read_calibration(path) -> list[PinholeCamera]:
         K = _array(table, "matrix", (3, 3), key, path)
         r = _array(table, "rotation", (3,), key, path)
         t = _array(table, "translation", (3,), key, path)
-        dist = np.zeros(4)
-        if "distortions" in table:
-            d = np.asarray(table["distortions"], dtype=np.float64).ravel()
-            dist[: min(4, d.size)] = d[:4]
+        if table.get("fisheye", False) not in (False, 0):
+            raise InputError(f"[{key}] has fisheye = true; the fisheye lens model is not supported "
+                             "(undistort the detections first, or calibrate with the pinhole "
+                             "model)", path)
+        dist = _distortions(table, key, path)
         cams.append(PinholeCamera(K, Rotation.from_rotvec(r).as_matrix(), t, dist,
                                   str(table.get("name", key)), _size(table, key, path)))
     return cams
+
+
+def _distortions(table: dict, key: str, path) -> np.ndarray:
+    """k1, k2, p1, p2 (OpenCV order); a non-zero k3 or higher term is refused, not dropped."""
+    dist = np.zeros(4)
+    if "distortions" not in table:
+        return dist
+    try:
+        d = np.asarray(table["distortions"], dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"[{key}] distortions is not a list of numbers", path) from None
+    if not np.all(np.isfinite(d)):
+        raise InputError(f"[{key}] distortions holds non-finite values", path)
+    if d.size > 4 and np.any(d[4:] != 0):
+        raise InputError(f"[{key}] has {d.size} distortion coefficients with k3 = {d[4]:g}; only "
+                         "k1, k2, p1, p2 are modelled (recalibrate with k3 fixed at 0, e.g. "
+                         "OpenCV's CALIB_FIX_K3)", path)
+    dist[: min(4, d.size)] = d[:4]
+    return dist
+
+
+def calibration_units(path) -> str:
+    """Units of a calibration's translations: ``[metadata] units``, else inferred (and warned).
+
+    A calibration made with a board measured in mm has translations in mm; the triangulated
+    motion is in the same units. Without a ``units`` key the spread of the camera centres decides:
+    above 100 units from their centroid (median) is taken as mm, else m.
+
+    Returns
+    -------
+    str
+        ``"m"``, ``"cm"`` or ``"mm"``.
+    """
+    from ._common import warn_input
+
+    doc = _load(path)
+    given = str(doc.get("metadata", {}).get("units", "")).strip().lower()
+    if given:
+        units = {"m": "m", "meters": "m", "metres": "m", "cm": "cm", "mm": "mm",
+                 "millimeters": "mm", "millimetres": "mm"}.get(given)
+        if units is None:
+            raise InputError(f"[metadata] units = {given!r}; expected m, cm or mm", path)
+        return units
+    cams = read_calibration(path)
+    centres = np.array([-c.R.T @ c.t for c in cams])
+    spread = float(np.median(np.linalg.norm(centres - centres.mean(axis=0), axis=1)))
+    units = "mm" if spread > 100 else "m"
+    warn_input({}, f"no [metadata] units key; {units} inferred from the camera positions (median "
+                   f"{spread:.3g} units from their centre); add units = \"{units}\" to say so", path)
+    return units
+
+
+def _normal(name: str) -> str:
+    """A camera name reduced for matching: ``int_cam01_img``, ``cam_01`` and ``cam01_json`` agree."""
+    s = re.sub(r"^(int|ext)_|_(img|images|json|video)$", "", name.strip().lower())
+    s = re.sub(r"[^a-z0-9]", "", s)
+    return re.sub(r"\d+", lambda m: str(int(m.group())), s)
+
+
+def match_cameras(cameras: list[PinholeCamera], names: list[str], path) -> list[PinholeCamera]:
+    """The calibration's cameras reordered to ``names`` (the tracks' camera order), by name.
+
+    Exact names first, then names reduced by :func:`_normal` (case, separators, ``int_`` / ``_img``
+    / ``_json`` and leading zeros ignored). When no name matches at all and one side has only
+    generic names (``cam_1``, ``2``...), cameras are paired by position, with a warning.
+
+    Raises
+    ------
+    InputError
+        Some names match and others do not, two cameras share a name, a tracks camera is not in
+        the calibration, or nothing matches and both sides have real names.
+    """
+    from ._common import warn_input
+
+    for key in (str, _normal):
+        table = {}
+        for cam in cameras:
+            table.setdefault(key(cam.name), []).append(cam)
+        found = [table.get(key(n), []) for n in names]
+        if all(len(f) == 1 for f in found):
+            return [f[0] for f in found]
+        if any(len(f) > 1 for f in found):
+            raise InputError("two calibration cameras have the same name "
+                             f"({', '.join(c.name for c in cameras)}); name them apart", path)
+    listing = f"tracks: {', '.join(names)}; calibration: {', '.join(c.name for c in cameras)}"
+    matched = [n for n, f in zip(names, found) if f]
+    if matched:
+        missing = [n for n, f in zip(names, found) if not f]
+        raise InputError(f"camera(s) {', '.join(missing)} of the tracks are not in the calibration "
+                         f"({listing}); rename them to the calibration's names", path)
+    generic = [all(re.fullmatch(r"(cam|camera|c)?\d+", _normal(n)) for n in side)
+               for side in (names, [c.name for c in cameras])]
+    if len(names) != len(cameras) or not any(generic):
+        raise InputError(f"no camera name of the tracks matches the calibration ({listing}); "
+                         "rename the tracks' cameras (files or folders) to the calibration's names",
+                         path)
+    warn_input({}, f"camera names do not match ({listing}); paired by position, tracks order = "
+                   "calibration file order; use the same names to pair them by name", path)
+    return list(cameras)
 
 
 def write_calibration(cameras: list[PinholeCamera], path, metadata: dict | None = None) -> Path:

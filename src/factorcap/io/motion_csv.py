@@ -54,11 +54,11 @@ def _rows(path, header, body, first_data, coord_idx, extra_idx):
     
     names = [f"c{j}" for j in range(len(header))]
     text_cols = [names[0]] + [names[j] for j in extra_idx]
-    df = fast_table(body, names, text_columns=text_cols) if body.strip() else None
+    df = fast_table(body, names, text_columns=text_cols) if body and not body.isspace() else None
     if df is not None and len(df):
         data = np.zeros((len(df), 2 + len(coord_idx)))
         data[:, 1:] = df[[names[j] for j in [1] + coord_idx]].to_numpy(np.float64)
-        return data, [df[names[j]].fillna("").astype(str).tolist() for j in extra_idx]
+        return data, [df[names[j]].astype(str).tolist() for j in extra_idx]
     rows, extra = [], []
     numeric = [1] + coord_idx
     width = len(header)

@@ -77,10 +77,14 @@ def _load_people(path: Path) -> list[np.ndarray]:
         raise InputError("OpenPose JSON must hold a 'people' list", path) from None
     out = []
     for person in people:
-        kp = np.asarray(person.get("pose_keypoints_2d", []), dtype=np.float64)
+        try:
+            kp = np.asarray(person.get("pose_keypoints_2d", []), dtype=np.float64)
+        except (TypeError, ValueError, AttributeError):
+            raise InputError("pose_keypoints_2d must be a flat list of numbers [x, y, c, ...]; "
+                             "found a value that is not a number", path) from None
         if kp.size == 0:
             continue
-        if kp.size % 3 or not np.all(np.isfinite(kp)):
+        if kp.ndim != 1 or kp.size % 3 or not np.all(np.isfinite(kp)):
             raise InputError("pose_keypoints_2d must be finite [x, y, c] triplets", path)
         out.append(kp.reshape(-1, 3))
     return out

@@ -40,7 +40,7 @@ from ..errors import InputError
 from ..tracks import Tracks
 from ._atomic import atomic_text
 from ._common import decode_text, parse_float, read_bytes
-from ._table import fast_table, split_header
+from ._table import codes_in_order, fast_table, split_header
 from ._tracks_common import DEFAULT_RATE
 from .motion_csv import parse_comment
 
@@ -70,7 +70,7 @@ def _split(path: Path):
     if header[:5] != _COLUMNS or len(header) not in (5, 6) or header[5:] not in ([], ["confidence"]):
         raise InputError(f"tracks CSV columns must be 'frame,camera,point,x,y[,confidence]', got "
                          f"{','.join(header)!r}", path)
-    if not body.strip():
+    if not body or body.isspace():
         raise InputError("tracks CSV has a header but no rows", path)
     return comments, header, body, number + 1
 
@@ -79,15 +79,13 @@ def _rows_fast(body: str, header: list[str]):
     df = fast_table(body, header, text_columns=("camera", "point"), integer_columns=("frame",))
     if df is None or len(df) == 0:
         return None
-    import pandas as pd
-
     frames = df["frame"].to_numpy(np.int64)
     if frames.min() < 0 or df["frame"].max() >= 2**62:
         return None
     out = [frames]
     for col in ("camera", "point"):
-        codes, names = pd.factorize(df[col])
-        names = [str(n).strip() for n in names]
+        codes, names = codes_in_order(df[col])
+        names = [n.strip() for n in names]
         if len(set(names)) != len(names):
             return None  # names equal once stripped: the row-by-row path merges them
         out += [codes, names]
