@@ -29,6 +29,14 @@ def convert(src: Path, dst: Path, units: str | None, up_axis: str | None):
     click.echo(f"{out}: {motion.n_frames} frames x {motion.n_points} points, "
                f"{motion.rate:g} Hz, units={units or motion.units}, up={up_axis or motion.up_axis}"
                + (f", {n_missing} missing samples kept as missing" if n_missing else ""))
+    dropped = [f"{n} {what.replace('_', ' ')}" for what, n in
+               motion.metadata.get("c3d_not_read", {}).items()]
+    outputs = motion.metadata.get("model_outputs_left_out", [])
+    if outputs:
+        dropped.append(f"{len(outputs)} model outputs ({', '.join(outputs[:5])}"
+                       + (", ..." if len(outputs) > 5 else "") + ")")
+    if dropped:
+        click.echo(f"not carried over from {src.name}: " + ", ".join(dropped))
 
 
 def register(group: click.Group) -> None:

@@ -160,6 +160,8 @@ def write_motion_csv(motion: Motion, path, columns: dict | None = None) -> Path:
     Path
     """
     path = Path(path)
+    if motion.n_points == 0:
+        raise InputError("the motion has no points; nothing to write", path)
     n = motion.n_frames
     flat = motion.points.reshape(n, 3 * motion.n_points)
     columns = dict(columns or {})

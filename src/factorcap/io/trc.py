@@ -200,6 +200,8 @@ def write_trc(motion: Motion, path) -> Path:
     Path
     """
     path = Path(path)
+    if motion.n_points == 0:
+        raise InputError("the motion has no points; nothing to write", path)
     for label in motion.labels:
         if "\t" in label or "\n" in label:
             raise InputError(f"label {label!r} contains a tab or newline; TRC cannot store it", path)

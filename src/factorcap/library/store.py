@@ -165,6 +165,9 @@ class Library:
         if not _NAME.match(name):
             raise FactorcapError(f"primitive name {name!r} must be 1-100 letters, digits, '_', '.' "
                                  "or '-', starting with a letter or digit")
+        if motion.n_points == 0 or motion.n_frames == 0:
+            raise FactorcapError(f"primitive {name!r} has {motion.n_frames} frames and "
+                                 f"{motion.n_points} points; a primitive needs both")
         rel = f"primitives/{name}.c3d"
         with self._transaction() as con:
             row = con.execute("SELECT name FROM primitives WHERE name = ?", (name,)).fetchone()
