@@ -153,13 +153,9 @@ def register(group: click.Group) -> None:
         """Write a visual quality report (HTML) of a recovery from its report JSON."""
         from ..view.report import verdict, write_report_html
 
-        try:
-            data = json.loads(Path(recovery).read_text(encoding="utf-8"))
-        except ValueError as e:
-            raise InputError(f"not a JSON report ({e}); write one with "
-                             "'factorcap recover ... --report FILE.json'", recovery) from None
-        if not isinstance(data, dict):
-            raise InputError("the report must be a JSON object", recovery)
+        from ..io.results import read_report
+
+        data = read_report(recovery)
         write_report_html(data, output)
         level, sentences = verdict(data)
         click.echo(f"{level}: " + ("; ".join(sentences[:3]) or "no findings"))

@@ -9,7 +9,7 @@ import numpy as np
 
 from ._atomic import atomic_text
 
-__all__ = ["cameras_path", "write_cameras", "write_json"]
+__all__ = ["cameras_path", "write_cameras", "write_json", "read_report"]
 
 
 def cameras_path(motion_path) -> Path:
@@ -48,3 +48,33 @@ def write_json(data: dict, path) -> Path:
         json.dump(data, fh, indent=1, allow_nan=False, default=_json_default)
         fh.write("\n")
     return path
+
+
+def read_report(path) -> dict:
+    """Read a recovery report JSON (``factorcap recover --report``), checking that it is one.
+
+    A report is a JSON object with at least ``n_cameras`` (an integer) and ``cameras`` (a list of
+    objects); anything else (``{"a": 1}``, a list, a motion) is refused instead of being judged.
+
+    Raises
+    ------
+    InputError
+        Not JSON, not an object, or lacking the keys of a recovery report.
+    """
+    from ..errors import InputError
+    from ._common import read_text
+
+    hint = "write one with 'factorcap recover ... --report FILE.json'"
+    try:
+        data = json.loads(read_text(path))
+    except ValueError as e:
+        raise InputError(f"not a JSON report ({e}); {hint}", path) from None
+    if not isinstance(data, dict):
+        raise InputError("the report must be a JSON object", path)
+    n_cam, cams = data.get("n_cameras"), data.get("cameras")
+    if (not isinstance(n_cam, int) or isinstance(n_cam, bool) or n_cam < 0
+            or not isinstance(cams, list) or not all(isinstance(c, dict) for c in cams)):
+        keys = ", ".join(list(data)[:6]) or "none"
+        raise InputError(f"not a recovery report: it needs 'n_cameras' (an integer) and 'cameras' "
+                         f"(a list of objects); its keys: {keys}; {hint}", path)
+    return data

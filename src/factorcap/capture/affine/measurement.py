@@ -81,6 +81,9 @@ def measurement_matrix(tracks: Tracks, min_cameras: int = 2) -> MeasurementMatri
     xy = tracks.xy
     F, T, P, _ = xy.shape
     seen = ~np.isnan(xy[..., 0])  # (F, T, P)
+    if F < min_cameras:
+        raise DegenerateError(f"{F} camera given ({', '.join(tracks.camera_names)}); need >= 2 with a "
+                              "calibration, >= 3 without; give one input per camera")
     for f in range(F):
         if not seen[f].any():
             raise FactorcapError(
