@@ -5,7 +5,8 @@ Motions
     :mod:`.bvh`), ``.csv`` (read, write; :mod:`.motion_csv`).
 Tracks
     a folder of OpenPose JSON files per camera (:mod:`.openpose`), a DeepLabCut CSV per camera
-    (:mod:`.deeplabcut`), or the native long CSV ``frame,camera,point,x,y[,confidence]``
+    (:mod:`.deeplabcut`), a SLEAP ``.slp`` / ``.analysis.h5`` per camera (:mod:`.sleap`, extra
+    ``sleap``), or the native long CSV ``frame,camera,point,x,y[,confidence]``
     (:mod:`.tracks_csv`). CSV kinds are told apart by their first line.
 Cameras
     TOML (:mod:`.calibration`), called directly.
@@ -91,9 +92,14 @@ def _tracks_kind(path: Path) -> str:
         return "openpose"
     if not path.exists():
         raise InputError("no such file or folder", path)
+    from .sleap import is_sleap
+
+    if is_sleap(path):
+        return "sleap"
     if path.suffix.lower() not in (".csv",):
         raise InputError(f"unknown tracks input {path.suffix or '(none)'!r}; supported: a folder "
-                         "of OpenPose .json files, a DeepLabCut .csv, a native tracks .csv", path)
+                         "of OpenPose .json files, a DeepLabCut .csv, a native tracks .csv, SLEAP "
+                         ".slp or .analysis.h5", path)
     from .tracks_csv import sniff_tracks_csv
 
     return sniff_tracks_csv(path)
@@ -128,6 +134,10 @@ def read_tracks(paths, **options) -> Tracks:
         from .openpose import read_openpose
 
         return read_openpose(paths, **options)
+    if kind == "sleap":
+        from .sleap import read_sleap
+
+        return read_sleap(paths, **options)
     if kind == "deeplabcut":
         from .deeplabcut import read_deeplabcut
 
