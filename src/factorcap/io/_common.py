@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..errors import InputError, InputWarning
 
-__all__ = ["check_input", "read_text", "read_bytes", "decode_text", "read_settings", "parse_float", "format_float",
+__all__ = ["check_input", "read_text", "read_bytes", "decode_text", "csv_rows", "read_settings", "parse_float", "format_float",
            "unique_labels", "filters_record", "parse_filters", "warn_input"]
 
 
@@ -79,6 +79,23 @@ def read_settings(path, what: str):
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as e:
         kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
         raise InputError(f"{what} is not valid {kind}: {e}", path) from None
+
+
+def csv_rows(text: str, path, first_line: int = 1):
+    """Rows of CSV ``text`` (lists of str); malformed CSV becomes an InputError naming the line."""
+    import csv
+    import io
+
+    reader = csv.reader(io.StringIO(text))
+    while True:
+        try:
+            row = next(reader)
+        except StopIteration:
+            return
+        except csv.Error as e:
+            raise InputError(f"not valid CSV near line {first_line + reader.line_num - 1} ({e})",
+                             path) from None
+        yield row
 
 
 def parse_float(text: str, path, where: str) -> float:

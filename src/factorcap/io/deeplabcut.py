@@ -16,21 +16,19 @@ A likelihood of 0 or an empty coordinate is unobserved; the likelihood becomes t
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
-from ._common import parse_float, read_text
+from ._common import csv_rows, parse_float, read_text
 from ._tracks_common import assemble_tracks
 
 __all__ = ["read_deeplabcut"]
 
 
 def _read_one(path: Path, individual: str | None):
-    rows = list(csv.reader(io.StringIO(read_text(path))))
+    rows = list(csv_rows(read_text(path), path))
     head = {}
     for i, row in enumerate(rows[:5]):
         if row and row[0].strip() in ("scorer", "individuals", "bodyparts", "coords"):
@@ -41,6 +39,9 @@ def _read_one(path: Path, individual: str | None):
     coords = [c.strip() for c in rows[head["coords"]]]
     parts = [c.strip() for c in rows[head["bodyparts"]]]
     animals = [c.strip() for c in rows[head["individuals"]]] if "individuals" in head else None
+    if len(parts) != len(coords) or (animals is not None and len(animals) != len(coords)):
+        raise InputError(f"DeepLabCut header rows have different lengths (bodyparts {len(parts)}, "
+                         f"coords {len(coords)}); truncated or edited file?", path)
     cols = [j for j, c in enumerate(coords) if c in ("x", "y", "likelihood") and j > 0]
     chosen = None
     if animals is not None:

@@ -21,7 +21,6 @@ Layout::
 from __future__ import annotations
 
 import csv
-import io
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +28,7 @@ import numpy as np
 from ..errors import FactorcapError, InputError
 from ..motion import Motion
 from ._atomic import atomic_text
-from ._common import (decode_text, filters_record, format_float, parse_filters, parse_float,
+from ._common import (csv_rows, decode_text, filters_record, format_float, parse_filters, parse_float,
                       read_bytes)
 from ._table import fast_table, split_header
 
@@ -62,7 +61,7 @@ def _rows(path, header, body, first_data, coord_idx, extra_idx):
     rows, extra = [], []
     numeric = [1] + coord_idx
     width = len(header)
-    for number, row in enumerate(csv.reader(io.StringIO(decode_text(body))), start=first_data):
+    for number, row in enumerate(csv_rows(decode_text(body), path, first_data), start=first_data):
         if not row:
             continue
         if len(row) != width:
@@ -94,7 +93,7 @@ def read_motion_csv(path) -> Motion:
     all_comments, line, body, header_line = split_header(read_bytes(path))
     comments = [ln for ln in all_comments if not ln.startswith(_FILTERS)]
     records = [ln[len(_FILTERS):].strip() for ln in all_comments if ln.startswith(_FILTERS)]
-    header = next(csv.reader([line])) if line is not None else []
+    header = next(csv_rows(line, path), []) if line is not None else []
     if header[:2] != ["frame", "time"]:
         if header[:3] == ["frame", "camera", "point"]:
             raise InputError("this is a tracks CSV (frame,camera,point,...), not a motion; "

@@ -30,7 +30,6 @@ never-observed labels survive), then one row per other observation, camera by ca
 from __future__ import annotations
 
 import csv
-import io
 import re
 from pathlib import Path
 
@@ -39,7 +38,7 @@ import numpy as np
 from ..errors import InputError
 from ..tracks import Tracks
 from ._atomic import atomic_text
-from ._common import decode_text, parse_float, read_bytes
+from ._common import csv_rows, decode_text, parse_float, read_bytes
 from ._table import codes_in_order, fast_table, split_header
 from ._tracks_common import DEFAULT_RATE
 from .motion_csv import parse_comment
@@ -66,7 +65,7 @@ def sniff_tracks_csv(path) -> str:
 def _split(path: Path):
     """(comment lines, header, data lines as one string, line number of the first data line)."""
     comments, line, body, number = split_header(read_bytes(path))
-    header = [c.strip() for c in next(csv.reader([line]))] if line is not None else []
+    header = [c.strip() for c in next(csv_rows(line, path), [])] if line is not None else []
     if header[:5] != _COLUMNS or len(header) not in (5, 6) or header[5:] not in ([], ["confidence"]):
         raise InputError(f"tracks CSV columns must be 'frame,camera,point,x,y[,confidence]', got "
                          f"{','.join(header)!r}", path)
@@ -97,7 +96,7 @@ def _rows_slow(path: Path, body: str, header: list[str], first_line: int):
     """Row-by-row parse, whose errors name the line (files the fast path refused)."""
     frames, cams, points, vals = [], {}, {}, []
     cam_codes, point_codes = [], []
-    for number, row in enumerate(csv.reader(io.StringIO(decode_text(body))), start=first_line):
+    for number, row in enumerate(csv_rows(decode_text(body), path, first_line), start=first_line):
         if not row:
             continue
         if len(row) != len(header):

@@ -11,7 +11,8 @@ Layout (tab-separated)::
     1         0.000       x y z x y z ...
 
 The reader tolerates doubled tabs and padding in the header (Rajagopal), labels followed by two
-empty cells, trailing empty columns in data rows and a blank line before the data. An empty field
+empty cells, trailing empty columns in data rows and a blank line before the data, and commas
+instead of tabs throughout (TRC files saved from a spreadsheet, e.g. pyomeca's test data). An empty field
 (or ``nan``) is a missing coordinate; non-numeric or infinite values are errors naming line and
 column. A row with fewer fields than the labels need is reported as truncated; a ``NumFrames`` that
 differs from the rows present (a cropped file with a stale header) is read as it is, with an
@@ -48,8 +49,8 @@ _KEYS = ("DataRate", "CameraRate", "NumFrames", "NumMarkers", "Units", "OrigData
          "OrigDataStartFrame", "OrigNumFrames")
 
 
-def _cells(line: str) -> list[str]:
-    return [c.strip() for c in line.rstrip("\r\n").split("\t") if c.strip()]
+def _cells(line: str, sep: str = "\t") -> list[str]:
+    return [c.strip() for c in line.rstrip("\r\n").split(sep) if c.strip()]
 
 
 def _body(raw: bytes) -> bytes:
@@ -62,29 +63,30 @@ def _body(raw: bytes) -> bytes:
     return raw[pos:]
 
 
-def _rows_fast(body: bytes, width: int):
+def _rows_fast(body: bytes, width: int, sep: str):
     """Data rows as an array (n_rows, width) by pandas, or None when a row needs a closer look."""
     
     first = next((ln for ln in head_lines(body, 3) if ln.strip()), "")
-    n_fields = first.count("\t") + 1
+    n_fields = first.count(sep) + 1
     if n_fields < width:
         return None
-    df = fast_table(body, [f"c{j}" for j in range(n_fields)], sep="\t")
+    df = fast_table(body, [f"c{j}" for j in range(n_fields)], sep=sep)
     if df is None or len(df) == 0:
         return None
     data = df.to_numpy(np.float64)
     if n_fields > width and not np.isnan(data[:, width:]).all():
         return None
-    return data[:, :width]
+    data = data[:, :width]
+    return data[~np.isnan(data).all(axis=1)]  # rows of empty fields only (a spreadsheet's blank line)
 
 
-def _rows_slow(body: bytes, width: int, path) -> np.ndarray:
+def _rows_slow(body: bytes, width: int, sep: str, path) -> np.ndarray:
     """Row by row, so that the error names the line and column."""
     rows = []
     for number, line in enumerate(decode_text(body).splitlines(), start=6):
-        if not line.strip():
+        if not line.replace(sep, "").strip():
             continue
-        fields = line.rstrip("\r\n").split("\t")
+        fields = line.rstrip("\r\n").split(sep)
         while len(fields) > width and not fields[-1].strip():
             fields.pop()
         if len(fields) != width:
@@ -138,7 +140,8 @@ def read_trc(path) -> Motion:
     lines = head_lines(raw, 5)
     if len(lines) < 5 or not lines[0].startswith("PathFileType"):
         raise InputError("not a TRC file: expected 5 header lines starting with 'PathFileType'", path)
-    keys, values = _cells(lines[1]), _cells(lines[2])
+    sep = "\t" if "\t" in lines[1] or "," not in lines[1] else ","  # spreadsheets write commas
+    keys, values = _cells(lines[1], sep), _cells(lines[2], sep)
     if len(values) < len(keys):
         raise InputError(f"TRC header line 3 has {len(values)} values for {len(keys)} keys", path)
     header = dict(zip(keys, values))
@@ -154,7 +157,7 @@ def read_trc(path) -> Motion:
     n_announced = parse_float(header["NumFrames"], path, "line 3 (NumFrames)")
     up = header.get("UpAxis", "+Y")
 
-    names = _cells(lines[3])
+    names = _cells(lines[3], sep)
     if len(names) < 3 or names[0] != "Frame#":
         raise InputError("TRC line 4 must be 'Frame#, Time, labels...'", path)
     labels, renamed = unique_labels(names[2:])
@@ -164,9 +167,9 @@ def read_trc(path) -> Motion:
                          f"{n_points} markers", path)
     width = 2 + 3 * n_points
     body = _body(raw)
-    data = _rows_fast(body, width)
+    data = _rows_fast(body, width, sep)
     if data is None:
-        data = _rows_slow(body, width, path)
+        data = _rows_slow(body, width, sep, path)
     if not len(data):
         raise InputError("TRC file has a header but no data rows", path)
     first = data[0, 0]
