@@ -11,7 +11,14 @@ __all__ = ["FactorcapError", "InputError", "DegenerateError", "InputWarning"]
 
 
 class FactorcapError(ValueError):
-    """Base class of the errors a user can cause (bad input, degenerate data)."""
+    """Base class of the errors a user can cause (bad input, degenerate data).
+
+    The message is always one line: line breaks that come from the input (a label, a library's
+    message) are shown as spaces.
+    """
+
+    def __str__(self) -> str:
+        return " ".join(super().__str__().splitlines())
 
 
 class InputError(FactorcapError):

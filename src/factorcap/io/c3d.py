@@ -117,6 +117,11 @@ def read_c3d(path, *, all_points: bool = False) -> Motion:
     import ezc3d
 
     path = check_input(path)
+    ints, problem = _parameters(path)
+    if problem is not None:
+        raise InputError(f"not a readable C3D file: {problem}; use an undamaged copy", path)
+    _check_layout(path, ints)
+    want_frames = _check_complete(path, ints.get(("POINT", "FRAMES")))
     try:
         c3d = ezc3d.c3d(str(path))
     except (RuntimeError, OSError, ValueError) as e:
@@ -127,7 +132,14 @@ def read_c3d(path, *, all_points: bool = False) -> Motion:
     if n_points == 0:
         held = ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in extra.items()) or "nothing else"
         raise InputError(f"C3D file holds no 3-D points ({held}); there is no motion to read", path)
-    _check_complete(c3d, path, n_frames)
+    scale = _param(c3d, "POINT", "SCALE")
+    float_data = scale is not None and len(scale) and float(scale[0]) < 0
+    announced = _announced_frames(path, -1.0 if float_data else 1.0)
+    if want_frames is not None and announced is not None:
+        _, start, per_frame = announced
+        if n_frames < want_frames or os.path.getsize(path) < start + want_frames * per_frame:
+            raise InputError(f"truncated C3D file: header announces {want_frames} frames, "
+                             f"{n_frames} present; use a complete copy", path)
     pts = np.array(raw[:3].transpose(2, 1, 0), dtype=np.float64)
     res = c3d["data"]["meta_points"]["residuals"]
     if res.size:
@@ -202,63 +214,109 @@ def read_c3d(path, *, all_points: bool = False) -> Motion:
         raise InputError(str(e), path) from None
 
 
-def _check_complete(c3d, path: Path, n_frames: int) -> None:
-    """Refuse a truncated copy; trust POINT:FRAMES over a stale header frame count (NDI files)."""
-    scale = _param(c3d, "POINT", "SCALE")
-    announced = _announced_frames(path, float(scale[0]) if scale is not None and len(scale) else -1.0)
+def _check_complete(path: Path, stored_frames: int | None) -> int | None:
+    """Frames the file must hold, refusing a truncated copy before ezc3d reads it (a damaged
+    header would make ezc3d allocate for frames that are not there); POINT:FRAMES as stored wins
+    over a stale header frame count (NDI files)."""
+    announced = _announced_frames(path, 1.0)  # POINT:SCALE unknown yet: the smaller (int) word
     if announced is None:
-        return
-    want_frames, start, per_frame = announced
-    stored = _stored_frames(path)
-    if stored is not None and 0 < stored < want_frames:
-        want_frames = stored  # the header's last frame is stale; ezc3d reads POINT:FRAMES
-    if n_frames < want_frames or os.path.getsize(path) < start + want_frames * per_frame:
+        return None
+    want_frames, start, per_frame_int = announced
+    if stored_frames is not None and 0 < stored_frames < want_frames:
+        want_frames = stored_frames
+    present = (os.path.getsize(path) - start) // per_frame_int if per_frame_int else want_frames
+    if present < want_frames:
         raise InputError(f"truncated C3D file: header announces {want_frames} frames, "
-                         f"{n_frames} present; use a complete copy", path)
+                         f"{max(present, 0)} present; use a complete copy", path)
+    return want_frames
 
 
-def _stored_frames(path: Path) -> int | None:
-    """POINT:FRAMES as stored in the file (ezc3d rewrites it to the frames it could read), or None.
+def _check_layout(path: Path, ints: dict) -> None:
+    """Refuse a file whose data start is contradictory or beyond its end (ezc3d crashes on it)."""
+    with open(path, "rb") as fh:
+        head = fh.read(512)
+    if len(head) < 512:
+        raise InputError("not a readable C3D file (shorter than its 512-byte header)", path)
+    words = [struct.unpack(o + "H", head[16:18])[0] for o in "<>"]  # either byte order
+    stored = ints.get(("POINT", "DATA_START"))
+    if stored is not None and stored not in words:
+        raise InputError(f"not a readable C3D file: the header puts the data at block {words[0]} "
+                         f"and POINT:DATA_START at block {stored}; use an undamaged copy", path)
+    block = stored if stored is not None else words[0]
+    if block == 0 or (block - 1) * 512 > os.path.getsize(path):
+        raise InputError(f"not a readable C3D file: its data would start at block {block}, beyond "
+                         "the end of the file; use a complete copy", path)
 
-    Walks the parameter section: records of (int8 name length, int8 group id, name, int16 offset
-    to the next record, then for a parameter int8 type, int8 dimensions...); a group has a
-    negative id, its parameters the positive one. Only integer (type 2) values are read.
+
+def _parameters(path: Path) -> tuple[dict, str | None]:
+    """Walk the raw parameter section: ({(GROUP, NAME): first integer value}, problem or None).
+
+    Records are (int8 name length, int8 group id, name, int16 offset to the next record, then for a
+    parameter int8 type, int8 number of dimensions, the dimensions, the data); a group has a
+    negative id, its parameters the positive one. A record whose sizes do not fit in the section
+    is a problem (ezc3d would allocate from the garbage: minutes and gigabytes), named here.
     """
     with open(path, "rb") as fh:
-        first = fh.read(1)
-        if not first:
-            return None
+        first = fh.read(2)
+        if len(first) < 2 or first[0] == 0:
+            return {}, "no parameter section (header byte 1 is 0)"
         fh.seek((first[0] - 1) * 512)
         section = fh.read(512 * 255)
     if len(section) < 4:
-        return None
+        return {}, "the parameter section is missing (file too short)"
+    n_blocks = section[2]
+    if n_blocks == 0 or len(section) < 512 * n_blocks:
+        return {}, f"the parameter section announces {n_blocks} blocks, {len(section) // 512} present"
     order = ">" if section[3] == 86 else "<"
-    pos, groups, found = 4, {}, None
-    while pos + 2 <= len(section):
+    end, pos, groups, ints, raw, kinds = 512 * n_blocks, 4, {}, {}, {}, {}
+    while pos + 2 <= end:
         n, gid = struct.unpack("bb", section[pos:pos + 2])
         n = abs(n)
         if n == 0:
             break
-        name = section[pos + 2:pos + 2 + n].decode("latin-1").upper()
         at = pos + 2 + n
-        if at + 2 > len(section):
-            break
+        if at + 2 > end:
+            return {}, f"a parameter record at byte {pos} runs past the section"
+        name = section[pos + 2:at].decode("latin-1").upper()
         (offset,) = struct.unpack(order + "h", section[at:at + 2])
         if gid < 0:
             groups[-gid] = name
-        elif name == "FRAMES" and at + 6 <= len(section):
+        else:
+            if at + 4 > end:
+                return {}, f"parameter {name} runs past the section"
             kind, ndim = struct.unpack("bb", section[at + 2:at + 4])
+            dims = section[at + 4:at + 4 + max(ndim, 0)]
+            size = abs(kind) * int(np.prod(list(dims), dtype=np.int64))
+            if kind not in (-1, 1, 2, 4) or not 0 <= ndim <= 7 or at + 4 + ndim + size > end:
+                return {}, f"parameter {name} has an impossible type or size"
+            if offset > 0 and at + offset < at + 4 + ndim + size:
+                return {}, f"parameter {name} overlaps the next record"
+            kinds[(gid, name)] = kind
             if kind == 2 and ndim == 0:
-                found = (gid, struct.unpack(order + "H", section[at + 4:at + 6])[0])
-                if groups.get(gid) == "POINT":
-                    return found[1]
+                raw[(gid, name)] = struct.unpack(order + "H", section[at + 4 + ndim:at + 6 + ndim])[0]
         if offset <= 0:
             break
         pos = at + offset
-    return found[1] if found and groups.get(found[0]) == "POINT" else None
+    for (gid, name), kind in kinds.items():
+        want = _KINDS.get((groups.get(gid, "?"), name))
+        if want is not None and kind not in want:
+            return {}, f"parameter {groups.get(gid, '?')}:{name} has data type {kind}"
+    for (gid, name), value in raw.items():
+        ints[(groups.get(gid, "?"), name)] = value
+    return ints, None
 
 
-# POINT parameters that list model outputs (not markers) in Vicon and Motion Analysis files
+# data types (1 byte char = -1, int8 = 1, int16 = 2, float = 4) that ezc3d relies on
+_KINDS = {("POINT", "LABELS"): (-1,), ("POINT", "DESCRIPTIONS"): (-1,), ("POINT", "UNITS"): (-1,),
+          ("ANALOG", "LABELS"): (-1,), ("ANALOG", "UNITS"): (-1,), ("ANALOG", "DESCRIPTIONS"): (-1,),
+          ("POINT", "USED"): (2,), ("POINT", "FRAMES"): (2, 4), ("POINT", "DATA_START"): (2,),
+          ("ANALOG", "USED"): (2,), ("POINT", "RATE"): (4,), ("POINT", "SCALE"): (4,),
+          ("ANALOG", "RATE"): (4,), ("ANALOG", "GEN_SCALE"): (4,), ("ANALOG", "SCALE"): (4,),
+          ("ANALOG", "OFFSET"): (1, 2), ("EVENT", "USED"): (2,), ("EVENT", "LABELS"): (-1,),
+          ("FORCE_PLATFORM", "USED"): (2,)}
+
+
+# POINT parameters that list# POINT parameters that list model outputs (not markers) in Vicon and Motion Analysis files
 _OUTPUT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS")
 _OUTPUT_NAME = ("centreofmass", "centerofmass", "centreofmassfloor", "centerofmassfloor")
 
