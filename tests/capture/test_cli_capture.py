@@ -170,7 +170,8 @@ def test_pinhole_model_and_filter_from_the_command_line(tmp_path, truth_file, ca
     truth = read_motion(truth_file).to_up_axis("+Y")
     rec = read_motion(out)
     affine = tmp_path / "aff.trc"
-    assert main(["recover", str(tracks), "-o", str(affine), "--quiet"]) == 0
+    assert main(["recover", str(tracks), "-o", str(affine), "--camera-model", "weak-perspective",
+                 "--quiet"]) == 0
     assert aligned_error(rec, truth).rmse < 0.6 * aligned_error(read_motion(affine), truth).rmse
     from factorcap.io.calibration import read_calibration
 
