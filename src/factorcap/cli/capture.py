@@ -132,10 +132,16 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
     tr, extra = _read_recordings(tracks, extra_tracks, rate, image_size, videos)
     cams = offsets = None
     if calibration is not None:
-        from ..io.calibration import read_calibration, read_camera_offsets
+        from ..io.calibration import (calibration_units, match_cameras, read_calibration,
+                                      read_camera_offsets)
 
-        cams = read_calibration(calibration)
+        in_file = read_calibration(calibration)
+        cams = match_cameras(in_file, tr.camera_names, calibration)
+        units = calibration_units(calibration)  # the motion is in the calibration's units
         offsets = read_camera_offsets(calibration) if sync == "off" else None
+        if offsets is not None:  # file order -> the tracks' camera order
+            order = [next(i for i, c in enumerate(in_file) if c is cam) for cam in cams]
+            offsets = {k: v[order] for k, v in offsets.items()}
     update, close = progress_bar("recover")
     try:
         rec = capture(tr, model=model, calibration=cams, robust=robust,
