@@ -263,10 +263,12 @@ def test_extra_tracks_join_the_pinhole_calibration(tmp_path, capsys):
     for f, cam in zip(rep["pinhole"]["focal_px"], sc.rig):
         assert abs(f / cam.K[0, 0] - 1) < 0.01
     assert read_motion(out).n_frames == 10
-    _fails(capsys, ["recover", str(main_file), "-o", str(out), "--extra-tracks", str(later)],
-           "--extra-tracks applies to --camera-model pinhole")
-    _fails(capsys, ["recover", str(main_file), "-o", str(out), "--rejection", "subsets"],
-           "--rejection applies to --calibration or --camera-model pinhole")
+    _fails(capsys, ["recover", str(main_file), "-o", str(out), "--extra-tracks", str(later),
+                    "--camera-model", "weak-perspective"],
+           "--extra-tracks applies to the pinhole (or auto) model")
+    _fails(capsys, ["recover", str(main_file), "-o", str(out), "--rejection", "subsets",
+                    "--camera-model", "orthographic"],
+           "--rejection applies to --calibration or the pinhole (or auto) model")
 
 
 def test_detector_tracks_get_model_and_image_size_hints(tmp_path, capsys):
