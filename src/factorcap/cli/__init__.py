@@ -1,7 +1,7 @@
 """The ``factorcap`` command line: argument parsing and printing only; every command calls the library.
 
-Command groups live in their own modules (``capture``, ``formats``, ``compose``, ``view``); each
-defines ``register(group)``. A user error (:class:`factorcap.errors.FactorcapError` or an OS error on
+Command groups live in their own modules (``capture``, ``formats``, ``compose``, ``view``,
+``batch``); each defines ``register(group)``. A user error (:class:`factorcap.errors.FactorcapError` or an OS error on
 a named file) prints one line ``factorcap: error: ...`` and exits with status 2, without traceback.
 """
 
@@ -16,9 +16,10 @@ from ..errors import FactorcapError
 
 __all__ = ["main", "cli"]
 
-_COMMAND_MODULES = ("capture", "formats", "compose", "view")
+_COMMAND_MODULES = ("capture", "formats", "compose", "view", "batch")
 # optional dependencies -> the extra that installs them
-_OPTIONAL = {"matplotlib": "view", "imageio": "view", "aniposelib": "bench"}
+_OPTIONAL = {"matplotlib": "view", "imageio": "view", "aniposelib": "bench",
+             "distributed": "batch", "dask": "batch"}
 
 
 class _Group(click.Group):
@@ -66,7 +67,7 @@ for _name in _COMMAND_MODULES:
 def main(argv=None) -> int:
     """Entry point of the console script; returns the exit status."""
     try:
-        cli.main(args=argv, prog_name="factorcap", standalone_mode=False)
+        status = cli.main(args=argv, prog_name="factorcap", standalone_mode=False)
     except click.exceptions.Exit as e:
         return e.exit_code
     except click.ClickException as e:
@@ -75,7 +76,7 @@ def main(argv=None) -> int:
     except click.exceptions.Abort:
         click.echo("factorcap: aborted", err=True)
         return 1
-    return 0
+    return status if isinstance(status, int) else 0  # click returns a raised Exit's code
 
 
 if __name__ == "__main__":  # pragma: no cover
