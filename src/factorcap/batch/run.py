@@ -68,6 +68,15 @@ def _up_to_date_row(task, out_root: Path) -> dict:
     return _row(task, {"trial": task.rel, "status": "up to date", "error": "", **fields}, out_root)
 
 
+def _unreported_row(task, out_root: Path) -> dict:
+    """A trial whose result did not come back (the batch was interrupted): done if its outputs
+    are there and up to date (it finished as the batch stopped), else not run."""
+    row = _up_to_date_row(task, out_root) if is_up_to_date(task) else {}
+    if row:
+        return dict(row, status="done")
+    return {"trial": task.rel, "status": "not run", "error": "interrupted"}
+
+
 def run_batch(root, out_root, *, scheduler: str | None = None, cluster: str | None = None,
               workers: int | None = None, force: bool = False, on_result=None) -> BatchResult:
     """Run ``recover`` on every trial under ``root``; outputs mirror the tree under ``out_root``.
@@ -124,7 +133,6 @@ def run_batch(root, out_root, *, scheduler: str | None = None, cluster: str | No
                 note(rows[result["trial"]])
     except KeyboardInterrupt:
         interrupted = True
-    ordered = [rows.get(t.rel) or {"trial": t.rel, "status": "not run", "error": "interrupted"}
-               for t in tasks]
+    ordered = [rows.get(t.rel) or _unreported_row(t, out_root) for t in tasks]
     csv_path, html_path = write_summary(ordered, out_root, title=f"factorcap batch of {root}")
     return BatchResult(ordered, csv_path, html_path, interrupted)

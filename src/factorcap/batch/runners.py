@@ -11,7 +11,10 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import _thread
 import signal
+import threading
+import time
 import uuid
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -50,14 +53,45 @@ def _one_thread_environment():
 
 def _interrupt_once(signum, frame):
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not break the clean-up
+    _INTERRUPTED.set()  # and no queued trial starts after it
     raise KeyboardInterrupt
 
 
-def _init_worker():
+_RUNNING = threading.Event()  # in a worker: a trial is running
+_ORPHAN = threading.Event()  # in a worker: the batch process is gone
+_INTERRUPTED = threading.Event()  # in a worker: Ctrl-C was pressed
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(0.2)
+    _ORPHAN.set()  # the batch was killed (kill -9): stop, leaving no temporary file behind
+    if _RUNNING.is_set():
+        _thread.interrupt_main(signal.SIGINT)  # recover removes its temporaries, then we exit
+        time.sleep(30)
+    os._exit(1)
+
+
+def _init_worker(parent: int):
     # Ctrl-C reaches a worker from the terminal or from the parent: one KeyboardInterrupt, during
     # which recover removes its temporary files; the interrupted trial is reported as failed
     signal.signal(signal.SIGINT, _interrupt_once)
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
     from .. import cli  # noqa: F401  (import once per worker, not in the first trial's time)
+
+
+def _pool_task(task) -> dict:
+    if _ORPHAN.is_set():
+        os._exit(1)
+    if _INTERRUPTED.is_set():
+        return _failed(task, "interrupted")
+    _RUNNING.set()
+    try:
+        return run_trial(task)
+    finally:
+        _RUNNING.clear()
+        if _ORPHAN.is_set():
+            os._exit(1)
 
 
 def _failed(task, message: str) -> dict:
@@ -66,11 +100,10 @@ def _failed(task, message: str) -> dict:
 
 
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
-    pool.shutdown(wait=False, cancel_futures=True)
-    for child in multiprocessing.active_children():
+    for child in multiprocessing.active_children():  # the workers (if Ctrl-C did not reach them)
         with contextlib.suppress(OSError):
             os.kill(child.pid, signal.SIGINT)
-    pool.shutdown(wait=True)
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def run_local(tasks, workers: int | None = None):
@@ -95,10 +128,10 @@ def run_local(tasks, workers: int | None = None):
     with _one_thread_environment():
         while pending:
             pool = ProcessPoolExecutor(min(workers, len(pending)), mp_context=context,
-                                       initializer=_init_worker)
+                                       initializer=_init_worker, initargs=(os.getpid(),))
             broken = False
             try:
-                futures = {pool.submit(run_trial, t): i for i, t in pending.items()}
+                futures = {pool.submit(_pool_task, t): i for i, t in pending.items()}
                 for fut in as_completed(futures):
                     try:
                         result = fut.result()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import click
@@ -15,7 +16,7 @@ def _progress(total_hint: str):
     def on_result(row):
         bar.update(1)
         if row["status"] == "failed":
-            bar.write(f"failed {row['trial']}: {row['error']}", file=click.get_text_stream("stderr"))
+            bar.write(f"failed {row['trial']}: {row['error']}", file=sys.stderr)
 
     return bar, on_result
 
