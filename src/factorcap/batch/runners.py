@@ -157,7 +157,7 @@ def _connect(scheduler: str, timeout_s: float):
     from distributed import Client
 
     try:
-        return Client(scheduler, timeout=f"{timeout_s}s", set_as_default=False)
+        return Client(scheduler, timeout=f"{timeout_s}s")
     except (OSError, TimeoutError, ValueError) as e:
         raise InputError(f"no Dask scheduler answered within {timeout_s:g} s ({e}); start one "
                          "(dask scheduler) or check the address, e.g. tcp://HOST:8786",
