@@ -5,6 +5,7 @@ import signal
 import time
 
 import numpy as np
+import pytest
 
 from factorcap.cli import main
 from factorcap.io import read_motion
@@ -131,3 +132,28 @@ def test_kill_9_of_everything_leaves_no_partial_output(tmp_path):
     assert 1 <= done < 4
     assert main(["batch", str(root), "-o", str(out), "--workers", "2"]) == 0
     assert check_complete(out) == 4 and not hidden_temporaries(out)  # temporaries swept
+
+
+def _workers_of(pid: int) -> list[int]:
+    """The pool's worker processes of a batch process (Linux /proc)."""
+    try:
+        children = open(f"/proc/{pid}/task/{pid}/children").read().split()
+    except OSError:
+        return []
+    return [int(c) for c in children
+            if "spawn_main" in open(f"/proc/{c}/cmdline").read().replace("\0", " ")]
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
+def test_a_killed_worker_is_replaced_and_every_trial_finishes(tmp_path):
+    root, out = _slow_tree(tmp_path / "tree", 4), tmp_path / "out"
+    proc = batch_process(root, "-o", out, "--workers", "2")
+    assert _first_report(out)
+    workers = _workers_of(proc.pid)
+    assert workers, "no worker process found"
+    os.kill(workers[0], signal.SIGKILL)  # out of memory, or a user's kill -9 of one worker
+    assert len(list(out.rglob("*.report.json"))) < 4  # in the middle of the batch
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert [r["status"] for r in summary_rows(out)] == ["done"] * 4
+    assert check_complete(out) == 4 and not hidden_temporaries(out)
