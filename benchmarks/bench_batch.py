@@ -6,7 +6,8 @@ cameras, 1 px noise, a different seed each), in sessions of 8 trials; a few are 
 
     python benchmarks/bench_batch.py [--trials 40] [--dask] [--keep DIR]
 
-The machine is shared: the load average is printed beside the figures.
+The machine is shared: the load average is printed beside the figures, and the CPU time of the
+worker processes says how many cores they actually got (a speed-up needs 2 free cores).
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import csv
 import os
+import resource
 import shutil
 import tempfile
 import time
@@ -69,19 +71,26 @@ def make_tree(root: Path, n: int) -> dict[str, str]:
     return broken
 
 
-def run(root: Path, out: Path, *args) -> tuple[float, list[dict]]:
-    t0 = time.perf_counter()
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run(root: Path, out: Path, *args) -> tuple[float, float, list[dict]]:
+    """Wall time, CPU seconds of the worker processes (local pool only), summary rows."""
+    cpu0, t0 = _children_cpu(), time.perf_counter()
     main(["batch", str(root), "-o", str(out), "--force", *args])
     wall = time.perf_counter() - t0
     with open(out / "summary.csv", newline="") as fh:
-        return wall, list(csv.DictReader(fh))
+        return wall, _children_cpu() - cpu0, list(csv.DictReader(fh))
 
 
-def report(label: str, wall: float, rows: list[dict], workers: int) -> None:
+def report(label: str, wall: float, cpu: float, rows: list[dict], workers: int) -> None:
     work = sum(float(r["seconds"] or 0) for r in rows)
     overhead = (wall - work / workers) / len(rows)
     print(f"{label:>22}: wall {wall:6.1f} s, trials' own time {work:6.1f} s "
-          f"(mean {work / len(rows):.2f} s), overhead {overhead:+.3f} s per trial")
+          f"(mean {work / len(rows):.2f} s), overhead {overhead:+.3f} s per trial, "
+          f"workers' CPU {cpu:6.1f} s = {cpu / wall:.2f} cores busy on average")
 
 
 def main_bench() -> None:
@@ -99,15 +108,15 @@ def main_bench() -> None:
         else:
             broken = {}
         print(f"load average before: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-        wall1, rows1 = run(root, base / "out1", "--workers", "1")
-        report("1 local worker", wall1, rows1, 1)
-        wall2, rows2 = run(root, base / "out2", "--workers", "2")
-        report("2 local workers", wall2, rows2, 2)
+        wall1, cpu1, rows1 = run(root, base / "out1", "--workers", "1")
+        report("1 local worker", wall1, cpu1, rows1, 1)
+        wall2, cpu2, rows2 = run(root, base / "out2", "--workers", "2")
+        report("2 local workers", wall2, cpu2, rows2, 2)
         print(f"speed-up 2 vs 1 workers: {wall1 / wall2:.2f}x "
               f"(load average after: {os.getloadavg()[0]:.1f})")
         if args.dask:
-            wall3, rows3 = run(root, base / "out3", "--cluster", "local", "--workers", "2")
-            report("Dask LocalCluster x2", wall3, rows3, 2)
+            wall3, cpu3, rows3 = run(root, base / "out3", "--cluster", "local", "--workers", "2")
+            report("Dask LocalCluster x2", wall3, cpu3, rows3, 2)
             assert [r["status"] for r in rows3] == [r["status"] for r in rows2]
         failed = {r["trial"]: r["error"] for r in rows2 if r["status"] != "done"}
         print(f"{len(rows2)} trials, {len(failed)} failed:")
