@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import os
 import resource
 import shutil
@@ -102,11 +103,11 @@ def main_bench() -> None:
     base = args.keep or Path(tempfile.mkdtemp(prefix="bench_batch_"))
     root = base / "tree"
     try:
+        memo = base / "broken.json"  # what was broken on purpose, kept with a --keep tree
         if not root.exists():
             print(f"making {args.trials} trials under {root} ...", flush=True)
-            broken = make_tree(root, args.trials)
-        else:
-            broken = {}
+            memo.write_text(json.dumps(make_tree(root, args.trials)))
+        broken = json.loads(memo.read_text())
         print(f"load average before: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
         wall1, cpu1, rows1 = run(root, base / "out1", "--workers", "1")
         report("1 local worker", wall1, cpu1, rows1, 1)
