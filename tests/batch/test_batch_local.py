@@ -70,7 +70,7 @@ def test_bad_input_is_one_line_exit_2(tmp_path, capsys):
     (tmp_path / "tree" / "factorcap.toml").write_text("height = = 2\n")
     assert main(["batch", str(tmp_path / "tree"), "-o", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert "tree/factorcap.toml: not valid TOML" in err and "line 1" in err
+    assert "tree/factorcap.toml: batch settings file is not valid TOML" in err and "line 1" in err
     assert not (tmp_path / "out").exists()  # nothing run, nothing written
 
 

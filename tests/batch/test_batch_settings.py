@@ -61,12 +61,18 @@ def test_unreadable_toml_says_which_line(tmp_path):
     make_trial(tmp_path / "S01" / "T01")
     bad = tmp_path / "S01" / "factorcap.toml"
     bad.write_text('height = 1.75\ncamera-model = "pinhole\n')
-    with pytest.raises(InputError, match=r"S01/factorcap.toml: not valid TOML: .*line 2"):
+    with pytest.raises(InputError, match=r"S01/factorcap.toml: batch settings file is not valid "
+                                         r"TOML: .*line 2"):
         find_trials(tmp_path)
+
+
+def test_empty_settings_file_is_no_settings(tmp_path):
+    (tmp_path / "factorcap.toml").write_text("")
+    assert read_settings(tmp_path / "factorcap.toml") == {}
 
 
 def test_binary_settings_file(tmp_path):
     path = tmp_path / "factorcap.toml"
     path.write_bytes(b"\xff\xfe\x00garbage")
-    with pytest.raises(InputError, match="not a UTF-8 text file"):
+    with pytest.raises(InputError, match="binary data"):
         read_settings(path)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import difflib
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -82,17 +81,17 @@ def read_settings(path) -> dict[str, Setting]:
     Raises
     ------
     InputError
-        Unreadable TOML (with the line), an unknown key (with a close match), a value of the
+        Unreadable TOML (with the line), binary data, an unknown key (with a close match), a value of the
         wrong type or out of its choices.
     """
+    from ..io import read_settings as read_toml
+    from ..io import read_text
+
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-        data = tomllib.loads(text)
-    except UnicodeDecodeError as e:
-        raise InputError(f"not a UTF-8 text file ({e.reason} at byte {e.start})", path) from None
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(f"not valid TOML: {e}", path) from None
+    if path.is_file() and path.stat().st_size == 0:
+        return {}  # an empty file: no settings
+    data = read_toml(path, "batch settings file")
+    text = read_text(path)
     options = _recover_options()
     out = {}
     for key, value in data.items():

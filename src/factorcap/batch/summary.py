@@ -11,7 +11,7 @@ import csv
 import html
 from pathlib import Path
 
-from ..io._atomic import atomic_text, output_group
+from ..io import atomic_text, output_group
 
 __all__ = ["COLUMNS", "report_fields", "write_summary"]
 

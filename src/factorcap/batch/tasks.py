@@ -3,7 +3,7 @@ function a worker runs (the ``recover`` command in-process, exactly as a user wo
 
 A task is a small picklable record, so that a local process pool and a Dask cluster run the same
 function on the same object. Outputs are written by ``recover`` itself, atomically and together
-(:func:`factorcap.io._atomic.output_group`): a trial has all of its outputs or none.
+(:func:`factorcap.io.output_group`): a trial has all of its outputs or none.
 """
 
 from __future__ import annotations
