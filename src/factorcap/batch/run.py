@@ -78,7 +78,8 @@ def _unreported_row(task, out_root: Path) -> dict:
 
 
 def run_batch(root, out_root, *, scheduler: str | None = None, cluster: str | None = None,
-              workers: int | None = None, force: bool = False, on_result=None) -> BatchResult:
+              workers: int | None = None, force: bool = False, on_plan=None,
+              on_result=None) -> BatchResult:
     """Run ``recover`` on every trial under ``root``; outputs mirror the tree under ``out_root``.
 
     Parameters
@@ -93,6 +94,8 @@ def run_batch(root, out_root, *, scheduler: str | None = None, cluster: str | No
         Local worker processes (default: the cores available).
     force : bool
         Run trials that are up to date too.
+    on_plan : callable, optional
+        Called with the number of trials once they are found.
     on_result : callable, optional
         Called with each trial's summary row as soon as it is known.
 
@@ -112,6 +115,8 @@ def run_batch(root, out_root, *, scheduler: str | None = None, cluster: str | No
     out_root = Path(out_root)
     tasks = plan_batch(root, out_root)
     out_root.mkdir(parents=True, exist_ok=True)
+    if on_plan is not None:
+        on_plan(len(tasks))
     note = on_result or (lambda row: None)
     rows: dict[str, dict] = {}
     todo = []

@@ -8,17 +8,22 @@ from pathlib import Path
 import click
 
 
-def _progress(total_hint: str):
+def _progress(desc: str):
+    """A tqdm bar over trials on stderr (hidden when stderr is not a terminal)."""
     from tqdm import tqdm
 
-    bar = tqdm(total=None, desc=total_hint, disable=None, unit="trial")
+    bar = tqdm(total=None, desc=desc, disable=None, unit="trial")
+
+    def on_plan(n):
+        bar.total = n
+        bar.refresh()
 
     def on_result(row):
         bar.update(1)
         if row["status"] == "failed":
             bar.write(f"failed {row['trial']}: {row['error']}", file=sys.stderr)
 
-    return bar, on_result
+    return bar, on_plan, on_result
 
 
 @click.command()
@@ -44,10 +49,10 @@ def batch_cmd(root, out_root, workers, scheduler, cluster, force):
 
     if out_root is None:
         out_root = root.resolve().parent / f"{root.resolve().name}-factorcap"
-    bar, on_result = _progress("trials")
+    bar, on_plan, on_result = _progress("trials")
     try:
         result = run_batch(root, out_root, scheduler=scheduler, cluster=cluster, workers=workers,
-                           force=force, on_result=on_result)
+                           force=force, on_plan=on_plan, on_result=on_result)
     finally:
         bar.close()
     counts = ", ".join(f"{result.count(s)} {s}" for s in ("done", "up to date", "failed", "not run")
