@@ -2,6 +2,7 @@
 
 import os
 import signal
+import sys
 import time
 
 import numpy as np
@@ -157,3 +158,11 @@ def test_a_killed_worker_is_replaced_and_every_trial_finishes(tmp_path):
     assert proc.returncode == 0, err
     assert [r["status"] for r in summary_rows(out)] == ["done"] * 4
     assert check_complete(out) == 4 and not hidden_temporaries(out)
+
+
+def test_dask_runner_without_the_batch_extra_says_how_to_install(tmp_path, capsys, monkeypatch):
+    root = make_tree(tmp_path / "tree", n=1, broken=False)
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if dask[distributed] were absent
+    assert main(["batch", str(root), "-o", str(tmp_path / "out"), "--cluster", "local"]) == 2
+    err = capsys.readouterr().err
+    assert "pip install 'factorcap[batch]'" in err and "Traceback" not in err
