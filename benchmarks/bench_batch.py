@@ -68,7 +68,8 @@ def make_tree(root: Path, n: int) -> dict[str, str]:
         (root / rel).mkdir(parents=True)
         main(["project", str(source), "-o", str(root / rel / "tracks.csv"), "--cameras", "4",
               "--seed", str(i)])
-    (root / "factorcap.toml").write_text("height = 1.75\n")
+    # the affine model: --camera-model auto would add a pinhole fit to every trial
+    (root / "factorcap.toml").write_text('height = 1.75\ncamera-model = "weak-perspective"\n')
     return broken
 
 

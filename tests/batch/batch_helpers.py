@@ -29,8 +29,14 @@ def make_trial(folder: Path, n_cameras: int = 3, seed: int = 0, frames: int | No
     return folder
 
 
+AFFINE = 'camera-model = "weak-perspective"\n'  # the fast model: these tests are about the batch
+
+
 def make_tree(root: Path, n: int = 3, broken: bool = True) -> Path:
-    """``n`` good trials in two sessions, and (``broken``) one one-camera trial and one corrupt CSV."""
+    """``n`` good trials in two sessions, and (``broken``) one one-camera trial and one corrupt CSV;
+    the root's settings choose the weak-perspective model."""
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "factorcap.toml").write_text(AFFINE)
     for i in range(n):
         make_trial(root / f"S{i % 2 + 1:02d}" / f"T{i + 1:02d}", seed=i)
     if broken:

@@ -15,7 +15,7 @@ import pytest
 from factorcap.cli import main
 from factorcap.io import read_motion
 
-from batch_helpers import (batch_process, check_complete, hidden_temporaries, kill_group,
+from batch_helpers import (AFFINE, batch_process, check_complete, hidden_temporaries, kill_group,
                            make_tree, make_trial, summary_rows, wait_for)
 
 pytest.importorskip("distributed", reason="the batch extra (dask[distributed]) is not installed")
@@ -51,6 +51,7 @@ def test_real_scheduler_with_a_worker_killed_in_the_middle(tmp_path):
     root, out = tmp_path / "tree", tmp_path / "out"
     for i in range(6):
         make_trial(root / f"T{i:02d}", seed=i, frames=1000)
+    (root / "factorcap.toml").write_text(AFFINE)
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     procs = [_dask("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard")]

@@ -11,13 +11,13 @@ import pytest
 from factorcap.cli import main
 from factorcap.io import read_motion
 
-from batch_helpers import (batch_process, check_complete, hidden_temporaries, kill_group,
+from batch_helpers import (AFFINE, batch_process, check_complete, hidden_temporaries, kill_group,
                            make_trial, make_tree, summary_rows, wait_for)
 
 
 def test_tree_runs_like_recover_and_records_broken_trials(tmp_path, capsys):
     root = make_tree(tmp_path / "tree", n=3)
-    (root / "factorcap.toml").write_text("height = 1.75\n")
+    (root / "factorcap.toml").write_text(AFFINE + "height = 1.75\n")
     (root / "S02" / "factorcap.toml").write_text('camera-model = "orthographic"\n')
     out = tmp_path / "out"
     assert main(["batch", str(root), "-o", str(out), "--workers", "2"]) == 1  # a trial failed
@@ -76,6 +76,8 @@ def test_bad_input_is_one_line_exit_2(tmp_path, capsys):
 
 
 def _slow_tree(root, n):
+    root.mkdir(parents=True)
+    (root / "factorcap.toml").write_text(AFFINE)
     for i in range(n):
         make_trial(root / f"T{i:02d}", seed=i, frames=1000)
     return root

@@ -35,7 +35,8 @@ def test_real_recording_in_pose2sim_layout(tmp_path, capsys):
     root = tmp_path / "project"
     root.mkdir()
     trial = _pose2sim_tree(src, root)
-    (root / "factorcap.toml").write_text("rate = 60\nimage-size = [1088, 1920]\nheight = 1.75\n")
+    (root / "factorcap.toml").write_text('camera-model = "weak-perspective"\nrate = 60\n'
+                                         "image-size = [1088, 1920]\nheight = 1.75\n")
     out = tmp_path / "out"
     assert main(["batch", str(root), "-o", str(out), "--workers", "1"]) == 0
     (row,) = summary_rows(out)
@@ -43,8 +44,9 @@ def test_real_recording_in_pose2sim_layout(tmp_path, capsys):
     assert row["cameras"] == "4" and row["frames"] == "100"
     direct = tmp_path / "direct.c3d"
     cams = [str(trial / "pose" / f"cam0{i}_json") for i in range(1, 5)]
-    assert main(["recover", *cams, "-o", str(direct), "--rate", "60", "--image-size", "1088",
-                 "1920", "--height", "1.75", "--quiet", "--report", str(tmp_path / "d.json")]) == 0
+    assert main(["recover", *cams, "-o", str(direct), "--camera-model", "weak-perspective",
+                 "--rate", "60", "--image-size", "1088", "1920", "--height", "1.75", "--quiet",
+                 "--report", str(tmp_path / "d.json")]) == 0
     name = TRIAL.split("/")[1]
     got = read_motion(out / TRIAL / f"{name}.c3d")
     np.testing.assert_array_equal(got.points, read_motion(direct).points)

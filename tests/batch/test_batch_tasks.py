@@ -7,7 +7,7 @@ from factorcap.batch import find_trials, run_trial
 from factorcap.batch import tasks as batch_tasks
 from factorcap.batch.tasks import is_up_to_date, make_task, remove_temporaries
 
-from batch_helpers import make_trial
+from batch_helpers import AFFINE, make_trial
 
 
 def _video_trial(root):
@@ -48,6 +48,7 @@ def test_video_trial_without_detect_fails_with_the_reason(tmp_path, monkeypatch)
 
 def test_up_to_date_and_stale_temporaries(tmp_path):
     make_trial(tmp_path / "tree" / "T01")
+    (tmp_path / "tree" / "factorcap.toml").write_text(AFFINE)
     (trial,) = find_trials(tmp_path / "tree")
     task = make_task(trial, tmp_path / "out")
     assert not is_up_to_date(task)
