@@ -11,7 +11,8 @@ Public entry point for scripts and ``factorcap demo``::
 from __future__ import annotations
 
 from .align import Alignment, align_boundary, rigid_pair_scale, robust_similarity
-from .compose import ComposedMotion, Placement, connect, resample
+from .connect import Placement, connect, resample
+from .record import ComposedMotion
 from .gaps import FillReport, fill_gaps, find_gaps
 from .labels import common_labels, map_labels, read_label_mapping
 from .paper import decompose_paper_matrix, paper_from_params, params_from_paper

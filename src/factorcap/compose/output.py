@@ -15,7 +15,7 @@ from pathlib import Path
 from ..io import write_motion
 from ..io.motion_csv import write_motion_csv
 from ..io import atomic_text, output_group
-from .compose import ComposedMotion
+from .record import ComposedMotion
 
 __all__ = ["write_composed", "provenance_path"]
 
