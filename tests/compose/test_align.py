@@ -136,3 +136,17 @@ def test_align_needs_common_labels(hdm):
     other = hdm.with_points(hdm.points[:100], labels=[f"x{i}" for i in range(hdm.n_points)])
     with pytest.raises(FactorcapError, match="at least 3 labels"):
         align_boundary(hdm.frames(0, 100), other)
+
+
+def test_up_only_with_different_up_axes_uses_the_turned_points(hdm):
+    """B is Y-up and A Z-up: the boundary points must be taken from B after it is turned upright
+    (they were taken before: boundary RMS 0.70 m instead of millimetres)."""
+    A, truth = hdm.frames(1000, 1300), hdm.frames(1312, 1600)
+    By = truth.to_up_axis("+Y")
+    R = Rotation.from_euler("y", 70, degrees=True).as_matrix()
+    B = By.with_points(By.points @ R.T * 0.8 + [500.0, 0.0, 300.0])
+    al = align_boundary(A, B, offset=12, up_only=True)
+    assert al.rms < 10.0  # mm, at the meeting instant (poses 0.1 s apart)
+    err = np.nanmean(np.linalg.norm(al.transform(B.points) - truth.points, axis=-1))
+    assert err < 10.0
+    assert abs(al.transform.scale - 1 / 0.8) < 0.01 * (1 / 0.8)

@@ -51,7 +51,7 @@ def test_connect_seamless_and_recorded(cmu, rng):
     assert err < 60
     # no jump: the largest step at the seam is within the motion's own steps
     step = np.nanmax(np.linalg.norm(np.diff(c.motion.points, axis=0), axis=-1), axis=1)
-    assert step[495:520].max() <= np.nanmax(step[:495]) * 1.0 + 1e-9 or step[495:520].max() < 40
+    assert step[495:520].max() <= np.nanmax(step[:495])
     prov = c.provenance()
     assert prov["segments"][1]["kind"] == "transition" and len(prov["frames"]["segment"]) == c.motion.n_frames
     json.dumps(prov)
@@ -147,7 +147,7 @@ def test_composed_csv_reads_back_exactly_with_its_record(tmp_path):
 
 def test_provenance_is_strict_json_even_with_non_finite_values(tmp_path):
     """JSON has no NaN or Infinity (the browser's JSON.parse refuses them): they are written as null."""
-    from factorcap.compose.compose import ComposedMotion
+    from factorcap.compose.record import ComposedMotion
 
     m = Motion(np.zeros((3, 2, 3)), ["a", "b"], 100.0, "m", "+Y")
     seg = [{"kind": "primitive", "name": "p", "holdout_rms": float("nan"),

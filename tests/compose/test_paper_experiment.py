@@ -6,15 +6,13 @@ import pytest
 
 from conftest import data_path
 from factorcap.compose import connect, resample
+from factorcap import capture, synth
 from factorcap.compose.labels import BVH_TO_OPENCAP
 from factorcap.io import read_motion
 
 
-
 @pytest.mark.slow
 def test_stand_up_then_raise_hand():
-    synth = pytest.importorskip("factorcap.synth")
-    capture = pytest.importorskip("factorcap.capture")
     sts = read_motion(data_path("sit_to_stand/opencap_STS1_sit_to_stand_x5.trc")).frames(30, 111)
     arm = read_motion(data_path("arm_raise/bandai2_raise-up-right-hand_normal_001.bvh"))
     arm = arm.select(list(BVH_TO_OPENCAP)).to_units("mm")

@@ -258,6 +258,11 @@ def align_boundary(fixed: Motion, moving: Motion, *, offset: float = 1.0, window
             + " (map the labels first, e.g. with a label mapping file)")
     A = fixed.select(use).points
     B = moving.select(use).points
+    pre = np.eye(4)
+    if up_only and fixed.up_axis != moving.up_axis:
+        # turn B upright in A's convention first: the turn about the up axis is fitted after it
+        pre[:3, :3] = rotation_between(moving.up_vector, fixed.up_vector)
+        B = B @ pre[:3, :3].T
     src, dst = _boundary_points(A, B, offset, window, extrapolate)
     if mirrored is not None:
         mirror_guess = bool(mirrored) and detect_mirror and not up_only
@@ -277,15 +282,8 @@ def align_boundary(fixed: Motion, moving: Motion, *, offset: float = 1.0, window
         s_fixed, scale_source = 1.0, "given"
     else:
         s_fixed, scale_source = float(scale), "given"
-    up = None
-    if up_only:
-        if fixed.up_axis != moving.up_axis:
-            B = B @ rotation_between(moving.up_vector, fixed.up_vector).T
-        up = fixed.up_vector
+    up = fixed.up_vector if up_only else None
     T = robust_similarity(src, dst, scale=s_fixed, up=up, robust=robust)
-    pre = np.eye(4)
-    if up_only and fixed.up_axis != moving.up_axis:
-        pre[:3, :3] = rotation_between(moving.up_vector, fixed.up_vector)
     res = float(np.sqrt(np.nanmean(T.residuals(src, dst) ** 2)))
     details = {"n_correspondences": int(np.isfinite(src).all(1).sum()), "rms_proper": res}
     mirrored = False

@@ -15,18 +15,20 @@ Example::
     move = [0.5, 0.0, 0.0]     # along the floor, output units
     repeat = 2
 
-The plan is only read here; :func:`factorcap.compose.connect` does the work.
+The file is read by :func:`factorcap.io.plan_file.read_plan_tables`; its meaning is checked here; :func:`factorcap.compose.connect` does the work.
 """
 
 from __future__ import annotations
 
-import tomllib
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import InputError
+from ..io.plan_file import read_plan_tables
 from ..motion import Motion
-from .compose import ComposedMotion, Placement, connect
+from .connect import Placement, connect
+from .record import ComposedMotion
 from .transitions import TRANSITIONS
 
 __all__ = ["PlanItem", "read_plan", "run_plan", "parse_range"]
@@ -59,53 +61,84 @@ def parse_range(text: str, where: str = "frames") -> tuple[int, int]:
     return a, b
 
 
-def read_plan(path) -> list[PlanItem]:
-    """Parse and check a plan file (missing keys, bad ranges, overlapping ranges, unknown keys)."""
-    path = Path(path)
+_MAX_REPEAT = 1000
+_MAX_LENGTH = 100_000  # transition frames: beyond this a plan asks for more memory than it has data
+
+
+def _number(p, key, default, where, path) -> float:
+    """A finite number (not a boolean) from table ``p``."""
+    v = p.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise InputError(f"{where}: {key} must be a number, got {v!r}", path)
+    return float(v)
+
+
+def _move(p, where, path) -> tuple:
+    v = p.get("move", [0.0, 0.0, 0.0])
+    ok = isinstance(v, list) and len(v) == 3 and all(
+        isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+    if not ok:
+        raise InputError(f"{where}: move must be three numbers [x, y, z], got {v!r}", path)
+    return tuple(float(x) for x in v)
+
+
+def _ranges(p, where, path) -> tuple:
+    fr = p.get("frames")
+    texts = [] if fr is None else ([fr] if isinstance(fr, str) else fr)
+    if not isinstance(texts, list) or not all(isinstance(t, str) for t in texts):
+        raise InputError(f"{where}: frames must be \"A:B\" or a list of them, got {fr!r}", path)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise InputError(f"cannot read plan: {e.strerror}", path) from None
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(f"plan is not valid TOML: {e}", path) from None
-    raw = data.get("primitive")
-    if not isinstance(raw, list) or not raw:
-        raise InputError("plan needs at least one [[primitive]] table", path)
+        ranges = tuple(parse_range(t, where) for t in texts)
+    except InputError as e:
+        raise InputError(str(e), path) from None
+    srt = sorted(ranges)
+    for (a0, b0), (a1, b1) in zip(srt, srt[1:]):
+        if a1 < b0:
+            raise InputError(f"{where}: frame ranges {a0}:{b0} and {a1}:{b1} overlap", path)
+    return ranges
+
+
+def _source(p, where, path) -> tuple[str, bool]:
+    if ("name" in p) == ("file" in p):
+        raise InputError(f"{where}: give exactly one of 'name' (library) or 'file'", path)
+    key = "name" if "name" in p else "file"
+    v = p[key]
+    if not isinstance(v, str) or not v.strip() or "\x00" in v:
+        raise InputError(f"{where}: {key} must be a non-empty string, got {v!r}", path)
+    return (v, False) if key == "name" else (str((Path(path).parent / v).resolve()), True)
+
+
+def _join(p, where, path) -> tuple:
+    tr = p.get("transition", "auto")
+    if not isinstance(tr, str) or tr not in TRANSITIONS:
+        raise InputError(f"{where}: transition must be one of {', '.join(TRANSITIONS)}, got {tr!r}", path)
+    length = p.get("length")
+    if length is not None and length != "auto" and (
+            isinstance(length, bool) or not isinstance(length, int) or not 0 <= length <= _MAX_LENGTH):
+        raise InputError(f"{where}: length must be a number of frames 0..{_MAX_LENGTH} or \"auto\", "
+                         f"got {length!r}", path)
+    rep = p.get("repeat", 1)
+    if isinstance(rep, bool) or not isinstance(rep, int) or not 1 <= rep <= _MAX_REPEAT:
+        raise InputError(f"{where}: repeat must be an integer 1..{_MAX_REPEAT}, got {rep!r}", path)
+    return tr, length, rep
+
+
+def read_plan(path) -> list[PlanItem]:
+    """Parse and check a plan file: missing or unknown keys, values of the wrong type, bad or
+    overlapping ranges. Every problem is one :class:`factorcap.errors.InputError` naming the file."""
+    path = Path(path)
     items = []
-    for k, p in enumerate(raw, 1):
+    for k, p in enumerate(read_plan_tables(path), 1):
         where = f"primitive {k}"
         unknown = set(p) - _KEYS
         if unknown:
             raise InputError(f"{where}: unknown keys {', '.join(sorted(unknown))}; allowed: "
                              f"{', '.join(sorted(_KEYS))}", path)
-        if ("name" in p) == ("file" in p):
-            raise InputError(f"{where}: give exactly one of 'name' (library) or 'file'", path)
-        fr = p.get("frames")
-        texts = [] if fr is None else ([fr] if isinstance(fr, str) else list(fr))
-        try:
-            ranges = tuple(parse_range(t, where) for t in texts)
-        except InputError as e:
-            raise InputError(str(e), path) from None
-        srt = sorted(ranges)
-        for (a0, b0), (a1, b1) in zip(srt, srt[1:]):
-            if a1 < b0:
-                raise InputError(f"{where}: frame ranges {a0}:{b0} and {a1}:{b1} overlap", path)
-        tr = p.get("transition", "auto")
-        if tr not in TRANSITIONS:
-            raise InputError(f"{where}: transition must be one of {', '.join(TRANSITIONS)}, got {tr!r}",
-                             path)
-        length = p.get("length")
-        if length is not None and length != "auto" and (not isinstance(length, int) or length < 0):
-            raise InputError(f"{where}: length must be a number of frames >= 0 or \"auto\"", path)
-        rep = p.get("repeat", 1)
-        if not isinstance(rep, int) or rep < 1:
-            raise InputError(f"{where}: repeat must be an integer >= 1, got {rep!r}", path)
-        move = p.get("move", (0.0, 0.0, 0.0))
-        if len(move) != 3:
-            raise InputError(f"{where}: move must be three numbers [x, y, z]", path)
-        src = p.get("name") or str((path.parent / p["file"]).resolve())
-        items.append(PlanItem(src, "file" in p, ranges, tr, length,
-                              Placement(float(p.get("turn", 0.0)), tuple(float(x) for x in move)), rep))
+        src, is_file = _source(p, where, path)
+        ranges = _ranges(p, where, path)
+        tr, length, rep = _join(p, where, path)
+        place = Placement(_number(p, "turn", 0.0, where, path), _move(p, where, path))
+        items.append(PlanItem(src, is_file, ranges, tr, length, place, rep))
     return items
 
 
