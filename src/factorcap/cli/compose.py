@@ -1,4 +1,4 @@
-"""``factorcap connect``, ``compose`` and ``library add|list|show|remove``: thin layers over
+"""``factorcap connect``, ``compose``, ``fill`` and ``library add|list|show|remove``: thin layers over
 :mod:`factorcap.compose` and :mod:`factorcap.library`."""
 
 from __future__ import annotations
@@ -26,9 +26,18 @@ def _summary(composed, out, side):
     m = composed.motion
     n_tr = sum(1 for s in composed.segments if s["kind"] == "transition")
     mirrored = [s["name"] for s in composed.segments if s.get("mirrored")]
+    heading = [s["name"] for s in composed.segments
+               if not s.get("placement", {}).get("heading_check", {}).get("agree", True)]
+    dropped = sorted({x for s in composed.segments for x in s.get("dropped_labels", [])})
     click.echo(f"{out}: {m.n_frames} frames x {m.n_points} points, {m.rate:g} Hz, units={m.units}; "
                f"{len(composed.segments) - n_tr} primitives, {n_tr} transitions; record in {side}"
                + (f"; mirrored input fixed: {', '.join(mirrored)}" if mirrored else ""))
+    if heading:
+        click.echo(f"warning: placement disagrees with the previous motion's heading or direction of travel "
+                   f"for {', '.join(heading)} (see placement.heading_check in {side})", err=True)
+    if dropped:
+        click.echo(f"note: {len(dropped)} points not in every motion (other skeleton or not markers) left "
+                   f"out: {', '.join(dropped[:8])}{' ...' if len(dropped) > 8 else ''}", err=True)
 
 
 def _label_map(path):
@@ -101,6 +110,28 @@ def compose_cmd(plan, output, lib, mapping, resample, up_only):
     _summary(composed, *write_composed(composed, output))
 
 
+@click.command("fill")
+@click.argument("motion", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="Filled motion (.c3d .trc .csv); a .fill.json report of every filled sample beside it.")
+@click.option("--max-gap", type=click.IntRange(min=1), default=None,
+              help="Leave gaps longer than this many frames unfilled.")
+def fill_cmd(motion, output, max_gap):
+    """Fill the gaps of MOTION; report every filled sample.
+
+    A neighbour-based fill is used for a gap only when it rebuilds held-out stretches of the same
+    point better than plain interpolation; points not on the body (a BVH root, joint centres, model
+    outputs) are never neighbours."""
+    from ..compose.fill import fill_motion, write_filled
+    from ..io import read_motion
+
+    filled, report = fill_motion(read_motion(motion), max_gap=max_gap)
+    path, side = write_filled(filled, report, output)
+    methods = ", ".join(f"{k} {v}" for k, v in sorted(report["methods"].items())) or "none"
+    click.echo(f"{path}: {report['n_filled']} of {report['n_missing']} missing samples filled in "
+               f"{len(report['gaps'])} gaps ({methods}); report in {side}")
+
+
 @click.group("library")
 def library_group():
     """The primitive library: a folder of C3D files with an SQLite index."""
@@ -169,4 +200,5 @@ def register(group: click.Group) -> None:
     """Add ``connect``, ``compose`` and ``library`` to the ``factorcap`` command group."""
     group.add_command(connect_cmd)
     group.add_command(compose_cmd)
+    group.add_command(fill_cmd)
     group.add_command(library_group)

@@ -18,14 +18,24 @@ from ..markersets import handedness_score
 from ..motion import Motion
 from .align import align_boundary
 from .rigid import rigid_pairs, scale_from_pairs
+from .bodypoints import marker_motion
 from .labels import expand_to_labels, union_labels
 from .paper import paper_from_params
+from .placement import choose_upright, heading_check, tilt_deg
 from .points import fill_missing_points
 from .record import ComposedMotion
 from .transitions import (BRIDGES, TRANSITIONS, auto_bridge, best_transition, crossfade, hermite_bridge,
                           linear_bridge, quintic_bridge)
 
-__all__ = ["ComposedMotion", "Placement", "connect", "resample"]
+__all__ = ["ComposedMotion", "Placement", "connect", "resample", "UPRIGHT_TILT_DEG"]
+
+# a boundary fit that tilts the second primitive by at most this much (degrees) means both are upright
+# in one up convention: the placement is then yaw-only (factorcap.compose.placement)
+UPRIGHT_TILT_DEG = 30.0
+# a primitive lacking more than this fraction of the previous one's points (or the reverse) is another
+# skeleton: the composition keeps the common labels (at least MIN_COMMON_SKELETON) or refuses
+MAX_LACKING_FRACTION = 0.25
+MIN_COMMON_SKELETON = 6
 
 
 @dataclass(frozen=True)
@@ -123,6 +133,13 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
     3-D way to make the number identical"; :mod:`factorcap.compose.points`), after alignment, and
     reported in ``segments[k]["filled_points"]`` and :attr:`ComposedMotion.filled`.
 
+    Placement: when the boundary fit tilts the second primitive by at most :data:`UPRIGHT_TILT_DEG`
+    (both upright in one up convention) or ``up_only``, the placement is yaw-only and checked against
+    the previous primitive's heading and direction of travel
+    (:func:`factorcap.compose.placement.choose_upright`; recorded in ``segments[k]["placement"]``).
+    Points marked in a primitive's metadata as non-markers are left out; primitives that are
+    different skeletons are joined on the labels they share, or refused (``dropped_labels``).
+
     Parameters
     ----------
     motions : list of Motion
@@ -214,6 +231,7 @@ class _Frame:
     units: str
     up_axis: str
     up: np.ndarray
+    dropped: list
 
 
 def _check_inputs(motions, transition, length, names, placements, resample_rates):
@@ -253,8 +271,24 @@ def _check_inputs(motions, transition, length, names, placements, resample_rates
 
 
 def _common_frame(motions, label_map) -> _Frame:
-    """Map the labels to one set and express every primitive in the first one's up axis and units."""
-    mapped, union, own = union_labels(motions, label_map, 3)
+    """Map the labels to one set and express every primitive in the first one's up axis and units.
+
+    Points a primitive's metadata marks as non-markers (C3D model outputs) are left out. When two
+    consecutive primitives are different skeletons (either lacks more than
+    :data:`MAX_LACKING_FRACTION` of the other's points, too many to fill from neighbours), the
+    composition keeps the labels all primitives share (at least :data:`MIN_COMMON_SKELETON`) or
+    refuses with the reason.
+    """
+    markers = [marker_motion(m) for m in motions]
+    dropped = [[x for x in m.labels if x not in set(k.labels)] for m, k in zip(motions, markers)]
+    mapped, union, own = union_labels(markers, label_map, 3)
+    keep = _skeleton_labels(mapped, union, own)
+    if keep is not None:
+        for d, m, orig in zip(dropped, mapped, markers):
+            d += [o for c, o in zip(m.labels, orig.labels) if c not in keep]
+        markers = [orig.select([o for c, o in zip(m.labels, orig.labels) if c in keep])
+                   for m, orig in zip(mapped, markers)]
+        mapped, union, own = union_labels(markers, label_map, 3)
     first = mapped[0]
     up_axis, units = first.up_axis, first.units
     X, has = [], []
@@ -266,7 +300,26 @@ def _common_frame(motions, label_map) -> _Frame:
         x, h = expand_to_labels(m, union)
         X.append(x)
         has.append(h)
-    return _Frame(X, has, union, own, mapped, first.rate, units, up_axis, first.up_vector)
+    return _Frame(X, has, union, own, mapped, first.rate, units, up_axis, first.up_vector, dropped)
+
+
+def _skeleton_labels(mapped, union, own):
+    """None when every pair of consecutive primitives has nearly the same points; else the set of
+    canonical labels all primitives share (refusing when fewer than :data:`MIN_COMMON_SKELETON`)."""
+    sets = [set(m.labels) & set(union) for m in mapped]
+    differ = [k for k in range(1, len(sets)) if any(
+        len(b - a) > MAX_LACKING_FRACTION * len(a) for a, b in ((sets[k - 1], sets[k]), (sets[k], sets[k - 1])))]
+    if not differ:
+        return None
+    common = set.intersection(*sets)
+    if len(common) < MIN_COMMON_SKELETON:
+        k = differ[0]
+        raise FactorcapError(
+            f"primitives {k} and {k + 1} are different skeletons ({len(sets[k - 1])} and {len(sets[k])} points, "
+            f"{len(sets[k - 1] & sets[k])} in common; all primitives share {len(common)}, need "
+            f"{MIN_COMMON_SKELETON}); their other points cannot be filled from neighbours: give a label "
+            "mapping file (--map) onto common names, or connect motions of one marker set")
+    return common
 
 
 def _align_seam(frame: _Frame, i, cur, seam: _Seam, stats, prev_info, *, align, up_only, auto_window,
@@ -294,12 +347,19 @@ def _align_seam(frame: _Frame, i, cur, seam: _Seam, stats, prev_info, *, align, 
     s_rigid, mirror = _seam_stats(stats[i - 1], stats[i], both, prev_info)
     al = align_boundary(prev_m, moving, offset=offset, up_only=up_only, labels=shared,
                         rigid_scale=s_rigid, mirrored=mirror)
-    Bt = al.transform(B)
-    info = {"transform_paper": paper_from_params(al.transform.params).tolist(),
-            "mirrored": al.mirrored, "scale": al.transform.scale,
-            "scale_source": al.scale_source, "seam_rms": al.rms}
+    T, place = al.transform, {"method": "similarity"}
+    if not al.mirrored and (up_only or tilt_deg(T.params[:3, :3] / T.scale, up) <= UPRIGHT_TILT_DEG):
+        T, place = choose_upright(al.transform, prev_m.points[:, both], moving.points[:, both], offset, up,
+                                  shared, rate)
+    info = {"transform_paper": paper_from_params(T.params).tolist(),
+            "mirrored": al.mirrored, "scale": T.scale,
+            "scale_source": al.scale_source, "seam_rms": al.rms, "placement": place}
+    Bt = T(B)
     if floor:
         Bt = _to_floor(A, Bt, b0, up, info)
+    if "heading_check" not in place:
+        k = max(3, int(round(0.25 * rate)))
+        place["heading_check"] = heading_check(shared, prev_m.points[:, both], Bt[b0:b0 + 600][:, both], up, k)
     return Bt, b0, a_stop, info
 
 
@@ -347,6 +407,8 @@ def _assemble(Y, lo, hi, seams, frame: _Frame, names, infos, fill_rec, starts) -
 
     def prim(i, a, b):
         extra = {"filled_points": fill_rec[i]} if fill_rec[i] else {}
+        if frame.dropped[i]:
+            extra["dropped_labels"] = frame.dropped[i]
         out.add(Y[i][a:b], "primitive", names[i], (starts[i] + a, starts[i] + b), ~frame.has[i],
                 **infos[i], **extra)
 

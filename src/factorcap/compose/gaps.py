@@ -274,7 +274,7 @@ def _interp_nan(a):
 
 def fill_gaps(motion: Motion, method: str = "auto", *, max_spline: int = 10, max_gap: int | None = None,
               n_neighbours: int = 4, n_local: int = 10, rank: int = 12, pca_context: int = 600,
-              labels=None) -> tuple[Motion, FillReport]:
+              labels=None, exclude_neighbours=None, check: bool = False) -> tuple[Motion, FillReport]:
     """Fill missing samples of ``motion``; report every sample written.
 
     Parameters
@@ -298,6 +298,15 @@ def fill_gaps(motion: Motion, method: str = "auto", *, max_spline: int = 10, max
         Frames each side of a gap used by the PCA model.
     labels : list of str, optional
         Fill only these points.
+    exclude_neighbours : list of str, optional
+        Points never used to fill another point (points not on the body:
+        :func:`factorcap.compose.bodypoints.off_body_points`); they are still filled themselves.
+    check : bool
+        Use a neighbour-based fill (local, rigid, pca) for a gap only when it rebuilds held-out
+        stretches of the same point, as long as the gap and next to it, better than plain
+        interpolation (spline or linear, the better of the two); else interpolate. The errors go to
+        the gap's ``check`` record (``neighbour_error``, ``interpolation_error``: mean point
+        distance on the held-out stretches, motion units; ``windows``, ``chosen``).
 
     Returns
     -------
@@ -309,10 +318,17 @@ def fill_gaps(motion: Motion, method: str = "auto", *, max_spline: int = 10, max
         raise FactorcapError(f"gap fill method must be one of {', '.join(METHODS)}, got {method!r}")
     P0 = motion.points
     missing = motion.missing
+    excl = np.zeros(motion.n_points, bool)
+    for x in exclude_neighbours or ():
+        excl[motion.index(x)] = True
+    Pn = P0.copy()  # the points a fill may read: excluded columns hidden except the one being filled
+    Pn[:, excl] = np.nan
     P = P0.copy()
     only = None if labels is None else {motion.index(x) for x in labels}
     filled = np.zeros_like(missing)
     report = FillReport()
+    opts = dict(max_spline=max_spline, n_neighbours=n_neighbours, n_local=n_local, rank=rank,
+                pca_context=pca_context)
     for g in find_gaps(missing):
         if only is not None and g.point not in only:
             continue
@@ -323,34 +339,16 @@ def fill_gaps(motion: Motion, method: str = "auto", *, max_spline: int = 10, max
         if max_gap is not None and g.length > max_gap:
             report.gaps.append({**entry, "method": "skipped", "reason": f"longer than {max_gap} frames"})
             continue
-        use = method
-        nb = None
-        if use == "local" or (use == "auto" and g.length > max_spline):
-            nb = _nearest(P0, g, n_local)
-            if use == "auto" and len(nb) >= 3:
-                use = "local"
-            elif use == "local" and len(nb) < 3:
-                use = "pca"
-        if use in ("auto", "rigid"):
-            nb = _neighbours(P0, g, n_neighbours)
-            if use == "auto":
-                use = "spline" if g.length <= max_spline else ("rigid" if len(nb) >= 3 else "pca")
-            elif len(nb) < 3:
-                use = "pca"
-        if use == "linear":
-            vals = _linear(P0, g)
-        elif use == "spline":
-            vals = _spline(P0, g, context=max(10, 2 * g.length))
-        elif use == "local":
-            vals = _local_ensemble(P0, g, nb, tuple(range(4, max(n_local, 4) + 1, 2)))
+        Pn[:, g.point] = P0[:, g.point]
+        miss = missing | excl
+        miss[:, g.point] = missing[:, g.point]
+        use, vals, nb = _fill_one(Pn, miss, g, method, **opts)
+        if check and use in ("local", "rigid", "pca"):
+            use, vals, entry["check"] = _checked(Pn, miss, g, use, vals, method, opts)
+        if excl[g.point]:
+            Pn[:, g.point] = np.nan
+        if nb is not None and use in ("local", "rigid"):
             entry["neighbours"] = [motion.labels[i] for i in nb]
-            if vals is None:
-                use, vals = "pca", _pca(P0, missing, g, rank, pca_context)
-        elif use == "rigid":
-            vals = _rigid(P0, g, nb)
-            entry["neighbours"] = [motion.labels[i] for i in nb]
-        else:
-            vals = _pca(P0, missing, g, rank, pca_context)
         if vals is None:
             report.gaps.append({**entry, "method": "unfilled", "reason": "too few visible samples"})
             continue
@@ -361,3 +359,80 @@ def fill_gaps(motion: Motion, method: str = "auto", *, max_spline: int = 10, max
     out = motion.with_points(P)
     out.metadata["fill"] = report.to_dict()
     return out, report
+
+
+def _fill_one(P0, missing, g, method, *, max_spline, n_neighbours, n_local, rank, pca_context):
+    """Fill one gap: ``(method used, values (g.length, 3) or None, neighbours or None)``."""
+    use, nb = method, None
+    if use == "local" or (use == "auto" and g.length > max_spline):
+        nb = _nearest(P0, g, n_local)
+        if use == "auto" and len(nb) >= 3:
+            use = "local"
+        elif use == "local" and len(nb) < 3:
+            use = "pca"
+    if use in ("auto", "rigid"):
+        nb = _neighbours(P0, g, n_neighbours)
+        if use == "auto":
+            use = "spline" if g.length <= max_spline else ("rigid" if len(nb) >= 3 else "pca")
+        elif len(nb) < 3:
+            use = "pca"
+    if use == "linear":
+        return use, _linear(P0, g), nb
+    if use == "spline":
+        return use, _spline(P0, g, context=max(10, 2 * g.length)), nb
+    if use == "local":
+        vals = _local_ensemble(P0, g, nb, tuple(range(4, max(n_local, 4) + 1, 2)))
+        if vals is not None:
+            return use, vals, nb
+        use = "pca"
+    if use == "rigid":
+        return use, _rigid(P0, g, nb), nb
+    return "pca", _pca(P0, missing, g, rank, pca_context), nb
+
+
+def _holdout_windows(col, g, n=2):
+    """Up to ``n`` stretches as long as ``g`` where the point is seen (with a seen frame each side),
+    nearest the gap first: the held-out tests of :func:`_checked`."""
+    ok = np.isfinite(col[:, 0])
+    L, out = g.length, []
+    for d in range(L // 2 + 1, len(col)):
+        for s in (g.start - d - L, g.stop + d):
+            if 1 <= s and s + L < len(col) and ok[s - 1:s + L + 1].all():
+                if not any(abs(s - t) < L for t in out):
+                    out.append(s)
+        if len(out) >= n:
+            break
+    return out[:n]
+
+
+def _checked(P0, missing, g, use, vals, method, opts):
+    """``(method, values, record)``: the neighbour fill ``use`` kept only when it beats plain
+    interpolation on held-out stretches of the same point."""
+    rec = {"windows": 0, "neighbour_error": None, "interpolation_error": None}
+    errs = {use: [], "spline": [], "linear": []}
+    for s in _holdout_windows(P0[:, g.point], g):
+        h = Gap(g.point, s, s + g.length)
+        truth = P0[h.start:h.stop, g.point].copy()
+        P0[h.start:h.stop, g.point] = np.nan
+        m2 = missing.copy()
+        m2[h.start:h.stop, g.point] = True
+        try:
+            got = {use: _fill_one(P0, m2, h, method if method != "auto" else "auto", **opts)[1],
+                   "spline": _spline(P0, h, context=max(10, 2 * h.length)), "linear": _linear(P0, h)}
+        finally:
+            P0[h.start:h.stop, g.point] = truth
+        for k, v in got.items():
+            errs[k].append(np.inf if v is None else float(np.nanmean(np.linalg.norm(v - truth, axis=1))))
+        rec["windows"] += 1
+    if not rec["windows"]:
+        rec["reason"] = "no held-out stretch of this point as long as the gap"
+        return use, vals, rec
+    mean = {k: float(np.mean(v)) for k, v in errs.items()}
+    interp = min(("spline", "linear"), key=lambda k: mean[k])
+    rec["neighbour_error"], rec["interpolation_error"] = mean[use], mean[interp]
+    if mean[interp] < mean[use]:
+        rec["chosen"] = interp
+        v = _spline(P0, g, context=max(10, 2 * g.length)) if interp == "spline" else _linear(P0, g)
+        return interp, v, rec
+    rec["chosen"] = use
+    return use, vals, rec

@@ -1,0 +1,235 @@
+"""Issue 15's table through the CLI, on files held out of tuning, beside the team's (tuning) files.
+
+Run from the project root: ``python benchmarks/bench_compose_heldout.py [--quick] [--set tune|held|all]``.
+
+Per file (resampled to 120 Hz) and gap g in 15 / 30 / 60 frames, six fixed (seeded) windows: clip A =
+300 frames before a cut, clip B = 300 frames after a gap of g frames, B moved by a random similarity
+(rotation about up 0-180 deg, 0.5-3 m along the floor, scale 0.7-1.3), both written to CSV and joined by
+``factorcap connect A B -o OUT --transition auto --length g`` (and ``--transition linear``). The output
+is aligned to the truth by one similarity on A's frames (identity here: A is the first primitive) and
+the RMSE (root of the mean squared point distance) over the g bridged frames is the rebuild figure.
+Also: the rotation of B recovered (angle of T_recovered o T_true), flips (> 90 deg), where B lands
+(median point distance over B's frames), foot slide during the bridge against the recording's own over
+the same frames, and gap fill of 5 markers removed for 0.5 / 1 / 2 s (``fill_gaps``, checked fills).
+
+Constants of the placement (:mod:`factorcap.compose.placement`) and of the fill check were chosen on
+the ``tune`` set (the team's four CMU/HDM05 files); the ``held`` set was only measured.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from scipy.spatial.transform import Rotation  # noqa: E402
+
+from factorcap import SimilarityTransform  # noqa: E402
+from factorcap.cli import main as cli  # noqa: E402
+from factorcap.compose import fill_gaps, map_labels, resample  # noqa: E402
+from factorcap.compose.bodypoints import foot_points, off_body_points  # noqa: E402
+from factorcap.compose.output import provenance_path  # noqa: E402
+from factorcap.compose.paper import params_from_paper  # noqa: E402
+from factorcap.io import read_motion, write_motion  # noqa: E402
+
+DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
+TUNE = ["cmu_hdm05/cmu_85_02_jumptwist.c3d", "cmu_hdm05/cmu_135_02_karate_empi.c3d",
+        "cmu_hdm05/hdm05_bd_05-01_01.c3d", "cmu_hdm05/hdm05_mm_01-02_03_hop_crawl_getup.c3d"]
+HELD = ["walking/bandai2_walk_normal_001.bvh", "arm_raise/bandai2_wave-right-hand_normal_001.bvh",
+        "arm_raise/ktk_tennis_serve.c3d", "sit_to_stand/opencap_STS1_sit_to_stand_x5.trc",
+        "walking/c3dorg_sample01_Eb015pi_gait.c3d", "arm_raise/pyomeca_box_lift_upper_limb.c3d"]
+GAPS = (15, 30, 60)
+N_CLIP = 300
+
+
+def load(rel):
+    m = map_labels(read_motion(DATA / rel))
+    m = m.select([x for x in m.labels if not x.startswith("*")])
+    if m.units != "mm":
+        m = m.to_units("mm")
+    return resample(m, 120.0) if abs(m.rate - 120.0) > 1e-6 else m
+
+
+def windows(m, g, n, seed):
+    lo, hi = N_CLIP, m.n_frames - N_CLIP - g
+    if hi <= lo:
+        return []
+    edges = np.linspace(lo, hi, n + 1)
+    rng = np.random.default_rng(seed)
+    return [int(a + rng.uniform(0, 1) * (b - a)) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def random_move(rng, up):
+    q = np.radians(rng.uniform(0, 180))
+    R = Rotation.from_rotvec(q * up).as_matrix()
+    d = rng.normal(size=3)
+    d -= up * (d @ up)
+    d *= rng.uniform(500, 3000) / np.linalg.norm(d)
+    return SimilarityTransform.from_parts(float(rng.uniform(0.7, 1.3)), R, d)
+
+
+def foot_slide(P, feet, up, rate):
+    """Horizontal slide (mm) per contact: contacts are runs of frames where a foot point is within
+    20 % of its clip's height range above its lowest level and slower than 0.2 m/s."""
+    out = []
+    for f in feet:
+        x = P[:, f]
+        h = x @ up
+        if not np.isfinite(h).any():
+            continue
+        lo, hi = np.nanpercentile(h, 2), np.nanpercentile(h, 98)
+        v = np.r_[np.inf, np.linalg.norm(np.diff(x, axis=0), axis=1) * rate]
+        c = (h < lo + 0.2 * max(hi - lo, 1.0)) & (v < 200.0)
+        k = 0
+        while k < len(c):
+            if not c[k]:
+                k += 1
+                continue
+            j = k
+            while j < len(c) and c[j]:
+                j += 1
+            if j - k >= 3:
+                seg = x[k:j] - (x[k:j] @ up)[:, None] * up
+                out.append(float(np.nansum(np.linalg.norm(np.diff(seg, axis=0), axis=1))))
+            k = j
+    return out
+
+
+def run_window(m, k, g, T, tmp):
+    A, truth, B = m.frames(k - N_CLIP, k), m.frames(k, k + g), m.frames(k + g, k + g + N_CLIP)
+    Bm = B.with_points(T(B.points))
+    pa, pb = tmp / "A.csv", tmp / "B.csv"
+    write_motion(A, pa)
+    write_motion(Bm, pb)
+    res = {}
+    for method in ("auto", "linear"):
+        out = tmp / f"out_{method}.csv"
+        with contextlib.redirect_stdout(io.StringIO()):
+            rc = cli(["connect", str(pa), str(pb), "-o", str(out), "--transition", method, "--length", str(g)])
+        if rc != 0:
+            raise RuntimeError(f"connect exited {rc}")
+        o = read_motion(out)
+        O = o.select(m.labels).points
+        br = O[N_CLIP:N_CLIP + g]
+        err = np.linalg.norm(br - truth.points, axis=-1)
+        rec = {"rmse": float(np.sqrt(np.nanmean(err ** 2)))}
+        if method == "auto":
+            import json
+            prov = json.loads(provenance_path(out).read_text())
+            seg = prov["segments"][2]
+            E = SimilarityTransform(params_from_paper(np.array(seg["transform_paper"]))) @ T
+            L = E.params[:3, :3] / E.scale
+            rec["rot_deg"] = float(np.degrees(Rotation.from_matrix(L).magnitude()))
+            rec["b_mm"] = float(np.nanmedian(np.linalg.norm(O[N_CLIP + g:] - B.points, axis=-1)))
+            hc = seg.get("placement", {}).get("heading_check", {})
+            rec["disagree"] = not hc.get("agree", True)
+            up = m.up_vector
+            feet = foot_points(m.labels)
+            span = slice(N_CLIP - 1, N_CLIP + g + 1)
+            rec["slide"] = foot_slide(O[span], feet, up, m.rate)
+            rec["slide_own"] = foot_slide(m.points[k - 1:k + g + 1], feet, up, m.rate)
+        res[method] = rec
+    return res
+
+
+def bench_connect(files, n_win):
+    print(f"\n== connect through the CLI: {n_win} windows per file and gap; RMSE over the bridge (mm) ==")
+    print(f"{'file':36s} {'g':>3s} {'auto':>7s} {'linear':>7s} {'better':>6s} {'rot deg':>7s} {'max':>6s} "
+          f"{'B mm':>7s} {'slide':>6s} {'own':>6s}")
+    allr = {g: [] for g in GAPS}
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        for fi, rel in enumerate(files):
+            m = load(rel)
+            for g in GAPS:
+                rng = np.random.default_rng(100 * fi + g)
+                rows = [run_window(m, k, g, random_move(rng, m.up_vector), tmp)
+                        for k in windows(m, g, n_win, 10 * fi + g)]
+                if not rows:
+                    continue
+                allr[g] += rows
+                a = np.array([r["auto"]["rmse"] for r in rows])
+                li = np.array([r["linear"]["rmse"] for r in rows])
+                rot = np.array([r["auto"]["rot_deg"] for r in rows])
+                sl = sum((r["auto"]["slide"] for r in rows), [])
+                so = sum((r["auto"]["slide_own"] for r in rows), [])
+                print(f"{Path(rel).stem[:36]:36s} {g:3d} {np.median(a):7.1f} {np.median(li):7.1f} "
+                      f"{int((a < li).sum()):3d}/{len(a):<2d} {np.median(rot):7.2f} {rot.max():6.1f} "
+                      f"{np.median([r['auto']['b_mm'] for r in rows]):7.1f} "
+                      f"{np.median(sl) if sl else np.nan:6.1f} {np.median(so) if so else np.nan:6.1f}")
+    print("  all files:")
+    for g, target in zip(GAPS, (2, 10, 40)):
+        rows = allr[g]
+        if not rows:
+            continue
+        a = np.array([r["auto"]["rmse"] for r in rows])
+        li = np.array([r["linear"]["rmse"] for r in rows])
+        rot = np.array([r["auto"]["rot_deg"] for r in rows])
+        sl = sum((r["auto"]["slide"] for r in rows), [])
+        so = sum((r["auto"]["slide_own"] for r in rows), [])
+        dis = sum(r["auto"]["disagree"] for r in rows)
+        print(f"  g={g:2d}: rebuild median {np.median(a):.1f} mm (target {target}), linear {np.median(li):.1f}; "
+              f"auto better in {int((a < li).sum())}/{len(a)}; rotation median {np.median(rot):.2f} deg, "
+              f"p90 {np.percentile(rot, 90):.2f}, max {rot.max():.1f}, flips (> 90 deg) {int((rot > 90).sum())}; "
+              f"heading check disagreed {dis}; foot slide per contact median {np.median(sl) if sl else np.nan:.1f} "
+              f"mm ({len(sl)} contacts) vs own {np.median(so) if so else np.nan:.1f} mm ({len(so)})")
+
+
+def bench_fill(files, n_win):
+    print(f"\n== gap fill: 5 markers (any point of the file) removed for 0.5 / 1 / 2 s, {n_win} windows, "
+          "median of per-window mean error (mm) ==")
+    out = {L: [] for L in (60, 120, 240)}
+    for fi, rel in enumerate(files):
+        m = load(rel)
+        off = set(off_body_points(m))
+        row = []
+        for L in (60, 120, 240):
+            rng = np.random.default_rng(7 * fi + L)
+            e = []
+            for _ in range(n_win):
+                if m.n_frames < L + 120:
+                    break
+                pts = rng.choice(m.n_points, 5, replace=False)
+                s = int(rng.integers(50, m.n_frames - L - 50))
+                P = m.points.copy()
+                P[s:s + L, pts] = np.nan
+                filled, _ = fill_gaps(m.with_points(P), check=True, exclude_neighbours=sorted(off))
+                err = np.linalg.norm(filled.points[s:s + L, pts] - m.points[s:s + L, pts], axis=-1)
+                e.append(np.nanmean(err))
+            out[L] += e
+            row.append(np.median(e) if e else np.nan)
+        print(f"{Path(rel).stem[:36]:36s} " + " ".join(f"{x:7.1f}" for x in row))
+    for L, target in zip((60, 120, 240), (5, 12, 20)):
+        print(f"  {L / 120:.1f} s: median {np.median(out[L]):.1f} mm (target {target}), "
+              f"mean {np.mean(out[L]):.1f}, worst window {np.max(out[L]):.1f}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--set", choices=("tune", "held", "all"), default="all")
+    ap.add_argument("--quick", action="store_true", help="3 windows instead of 6")
+    ap.add_argument("--no-fill", action="store_true")
+    ap.add_argument("--old-placement", action="store_true",
+                    help="the boundary similarity everywhere (the placement before issue 15), for comparison")
+    a = ap.parse_args(argv)
+    n = 3 if a.quick else 6
+    if a.old_placement:
+        sys.modules["factorcap.compose.connect"].UPRIGHT_TILT_DEG = -1.0
+    sets = {"tune": [TUNE], "held": [HELD], "all": [TUNE, HELD]}[a.set]
+    for files in sets:
+        print(f"\n######## {'tuning' if files is TUNE else 'held-out'} files ########")
+        bench_connect(files, n)
+        if not a.no_fill:
+            bench_fill(files, n)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
