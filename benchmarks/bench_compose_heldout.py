@@ -113,8 +113,8 @@ def run_window(m, k, g, T, tmp):
         out = tmp / f"out_{method}.csv"
         with contextlib.redirect_stdout(io.StringIO()):
             rc = cli(["connect", str(pa), str(pb), "-o", str(out), "--transition", method, "--length", str(g)])
-        if rc != 0:
-            raise RuntimeError(f"connect exited {rc}")
+        if rc != 0:  # refused (one-line error printed): counted, not hidden
+            return None
         o = read_motion(out)
         O = o.select(m.labels).points
         br = O[N_CLIP:N_CLIP + g]
@@ -144,14 +144,17 @@ def bench_connect(files, n_win):
     print(f"{'file':36s} {'g':>3s} {'auto':>7s} {'linear':>7s} {'better':>6s} {'rot deg':>7s} {'max':>6s} "
           f"{'B mm':>7s} {'slide':>6s} {'own':>6s}")
     allr = {g: [] for g in GAPS}
+    refused = {g: 0 for g in GAPS}
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         for fi, rel in enumerate(files):
             m = load(rel)
             for g in GAPS:
                 rng = np.random.default_rng(100 * fi + g)
-                rows = [run_window(m, k, g, random_move(rng, m.up_vector), tmp)
-                        for k in windows(m, g, n_win, 10 * fi + g)]
+                got = [run_window(m, k, g, random_move(rng, m.up_vector), tmp)
+                       for k in windows(m, g, n_win, 10 * fi + g)]
+                rows = [r for r in got if r is not None]
+                refused[g] += len(got) - len(rows)
                 if not rows:
                     continue
                 allr[g] += rows
@@ -178,7 +181,7 @@ def bench_connect(files, n_win):
         print(f"  g={g:2d}: rebuild median {np.median(a):.1f} mm (target {target}), linear {np.median(li):.1f}; "
               f"auto better in {int((a < li).sum())}/{len(a)}; rotation median {np.median(rot):.2f} deg, "
               f"p90 {np.percentile(rot, 90):.2f}, max {rot.max():.1f}, flips (> 90 deg) {int((rot > 90).sum())}; "
-              f"heading check disagreed {dis}; foot slide per contact median {np.median(sl) if sl else np.nan:.1f} "
+              f"heading check disagreed {dis}; refused {refused[g]}; foot slide per contact median {np.median(sl) if sl else np.nan:.1f} "
               f"mm ({len(sl)} contacts) vs own {np.median(so) if so else np.nan:.1f} mm ({len(so)})")
 
 

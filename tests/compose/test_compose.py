@@ -161,3 +161,13 @@ def test_provenance_is_strict_json_even_with_non_finite_values(tmp_path):
     data = json.loads(side.read_text(), parse_constant=refuse)
     assert data["segments"][0]["holdout_rms"] is None
     assert data["segments"][0]["scores"] == {"shrink": None, "w": 0.5}
+
+
+def test_resample_keeps_the_other_points_of_frames_with_a_missing_point():
+    from factorcap.compose import resample
+
+    P = np.random.default_rng(0).normal(size=(50, 3, 3))
+    P[10:13, 1] = np.nan
+    r = resample(Motion(P, ["a", "b", "c"], 50.0), 120.0)
+    miss = np.isnan(r.points[..., 0]).sum(0)
+    assert miss[0] == 0 and miss[2] == 0 and 7 <= miss[1] <= 10

@@ -22,7 +22,7 @@ _OFF_BODY = re.compile(
     r"^(joint_)?root$|(^|_)[lr]?(hjc|kjc|ajc|ejc|wjc|sjc)(_|$)|jc$|_jc_|^(centre|center)ofmass|^com$|"
     r"(angles?|force|moment|power)s?$|_reg$",
     re.IGNORECASE)
-_FOOT = re.compile(r"(toe|heel|hee$|ank|foot|calc|meta|mt[1-5]|5meta)", re.IGNORECASE)
+_FOOT = re.compile(r"(toe|heel|hee$|ank|foot|calc|meta|mt[1-5]|5meta|^[lr]ft\d)", re.IGNORECASE)
 
 
 def non_marker_labels(motion: Motion) -> list[str]:

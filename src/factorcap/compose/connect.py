@@ -18,10 +18,11 @@ from ..markersets import handedness_score
 from ..motion import Motion
 from .align import align_boundary
 from .rigid import rigid_pairs, scale_from_pairs
-from .bodypoints import marker_motion
+from .bodypoints import foot_points, marker_motion
+from .contacts import lock_contacts
 from .labels import expand_to_labels, union_labels
 from .paper import paper_from_params
-from .placement import choose_upright, heading_check, tilt_deg
+from .placement import choose_upright, heading_check, is_upright, tilt_deg
 from .points import fill_missing_points
 from .record import ComposedMotion
 from .transitions import (BRIDGES, TRANSITIONS, auto_bridge, best_transition, crossfade, hermite_bridge,
@@ -29,8 +30,8 @@ from .transitions import (BRIDGES, TRANSITIONS, auto_bridge, best_transition, cr
 
 __all__ = ["ComposedMotion", "Placement", "connect", "resample", "UPRIGHT_TILT_DEG"]
 
-# a boundary fit that tilts the second primitive by at most this much (degrees) means both are upright
-# in one up convention: the placement is then yaw-only (factorcap.compose.placement)
+# without up cues in the labels, a boundary fit that tilts the second primitive by at most this much
+# (degrees) means both are upright in one up convention: the placement is then yaw-only
 UPRIGHT_TILT_DEG = 30.0
 # a primitive lacking more than this fraction of the previous one's points (or the reverse) is another
 # skeleton: the composition keeps the common labels (at least MIN_COMMON_SKELETON) or refuses
@@ -49,7 +50,8 @@ class Placement:
 
 
 def resample(motion: Motion, rate: float) -> Motion:
-    """``motion`` resampled to ``rate`` Hz by linear interpolation per coordinate (NaN stays NaN)."""
+    """``motion`` resampled to ``rate`` Hz by linear interpolation per coordinate; a point is missing
+    (NaN) in the new frames next to its own missing samples, the other points of those frames are kept."""
     n = int(np.floor((motion.n_frames - 1) * rate / motion.rate + 1e-9)) + 1
     t_new = np.arange(n) / rate
     t_old = motion.times
@@ -58,9 +60,10 @@ def resample(motion: Motion, rate: float) -> Motion:
     for k in range(P.shape[1]):
         out[:, k] = np.interp(t_new, t_old, P[:, k])
     out = out.reshape(n, motion.n_points, 3)
-    miss = np.interp(t_new, t_old, motion.missing.any(1).astype(float)) > 0
     res = motion.with_points(out, rate=float(rate))
-    res.points[miss & np.isnan(out).any(axis=(1, 2))] = np.nan
+    for k in np.flatnonzero(motion.missing.any(0)):  # a point is missing next to its missing samples
+        miss = np.interp(t_new, t_old, motion.missing[:, k].astype(float)) > 0
+        res.points[miss, k] = np.nan
     res.metadata["resampled_from"] = motion.rate
     return res
 
@@ -122,7 +125,7 @@ def _seam_stats(fixed, moving, shared, fixed_info):
 def connect(motions, transition: str = "auto", length=None, *, names=None, placements=None,
             label_map: dict | None = None, resample_rates: bool = False, up_only: bool = False,
             auto_window: int | None = None, align: bool = True,
-            floor: bool = True, fill_points: bool = True) -> ComposedMotion:
+            floor: bool = True, fill_points: bool = True, lock_feet: bool = True) -> ComposedMotion:
     """Connect primitives one after another (paper section 4).
 
     Labels are matched through :func:`factorcap.compose.labels.map_labels` (prefixes, aliases, the
@@ -133,8 +136,9 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
     3-D way to make the number identical"; :mod:`factorcap.compose.points`), after alignment, and
     reported in ``segments[k]["filled_points"]`` and :attr:`ComposedMotion.filled`.
 
-    Placement: when the boundary fit tilts the second primitive by at most :data:`UPRIGHT_TILT_DEG`
-    (both upright in one up convention) or ``up_only``, the placement is yaw-only and checked against
+    Placement: when both primitives are upright (their labels' up cue within 45 deg of the up axis;
+    without such cues, the boundary fit tilting by at most :data:`UPRIGHT_TILT_DEG`) or ``up_only``,
+    the placement is yaw-only and checked against
     the previous primitive's heading and direction of travel
     (:func:`factorcap.compose.placement.choose_upright`; recorded in ``segments[k]["placement"]``).
     Points marked in a primitive's metadata as non-markers are left out; primitives that are
@@ -173,6 +177,9 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
         its lowest point at the seam (median over 5 frames) is as high as the previous one's.
     fill_points : bool
         Fill the points a primitive lacks (False: keep them missing, NaN, and still report them).
+    lock_feet : bool
+        Hold feet in contact with the floor at a seam on their footprints in the bridge
+        (:func:`factorcap.compose.contacts.lock_contacts`; recorded as ``feet_locked``).
 
     Returns
     -------
@@ -204,7 +211,7 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
     fill_rec = _fill_lacking(Y, frame, names, fill_points)
     # pass 3: primitives and transitions one after another
     starts = [m.metadata.get("source_start", 0) for m in motions]
-    return _assemble(Y, lo, hi, seams, frame, names, infos, fill_rec, starts)
+    return _assemble(Y, lo, hi, seams, frame, names, infos, fill_rec, starts, lock_feet)
 
 
 @dataclass
@@ -348,7 +355,7 @@ def _align_seam(frame: _Frame, i, cur, seam: _Seam, stats, prev_info, *, align, 
     al = align_boundary(prev_m, moving, offset=offset, up_only=up_only, labels=shared,
                         rigid_scale=s_rigid, mirrored=mirror)
     T, place = al.transform, {"method": "similarity"}
-    if not al.mirrored and (up_only or tilt_deg(T.params[:3, :3] / T.scale, up) <= UPRIGHT_TILT_DEG):
+    if not al.mirrored and (up_only or _both_upright(shared, prev_m.points[:, both], moving.points[:, both], up, T)):
         T, place = choose_upright(al.transform, prev_m.points[:, both], moving.points[:, both], offset, up,
                                   shared, rate)
     info = {"transform_paper": paper_from_params(T.params).tolist(),
@@ -359,8 +366,18 @@ def _align_seam(frame: _Frame, i, cur, seam: _Seam, stats, prev_info, *, align, 
         Bt = _to_floor(A, Bt, b0, up, info)
     if "heading_check" not in place:
         k = max(3, int(round(0.25 * rate)))
-        place["heading_check"] = heading_check(shared, prev_m.points[:, both], Bt[b0:b0 + 600][:, both], up, k)
+        place["heading_check"] = heading_check(shared, prev_m.points[:, both], Bt[b0:b0 + 600][:, both], up, k,
+                                               offset)
     return Bt, b0, a_stop, info
+
+
+def _both_upright(labels, A, B, up, T) -> bool:
+    """Both clips upright in the up convention (by their labels' up cues; without such cues, by the
+    boundary fit ``T`` tilting B by at most :data:`UPRIGHT_TILT_DEG`)."""
+    ua, ub = is_upright(labels, A, up), is_upright(labels, B, up)
+    if ua is not None and ub is not None:
+        return ua and ub
+    return tilt_deg(T.params[:3, :3] / T.scale, up) <= UPRIGHT_TILT_DEG
 
 
 def _to_floor(A, Bt, b0, up, info):
@@ -401,7 +418,7 @@ class _Pieces:
         self.fmask.append(np.broadcast_to(f, (len(points), self.n_points)))
 
 
-def _assemble(Y, lo, hi, seams, frame: _Frame, names, infos, fill_rec, starts) -> ComposedMotion:
+def _assemble(Y, lo, hi, seams, frame: _Frame, names, infos, fill_rec, starts, lock_feet) -> ComposedMotion:
     """Cut the aligned primitives, put the transitions between them and build the record."""
     out = _Pieces(len(frame.union))
 
@@ -428,6 +445,8 @@ def _assemble(Y, lo, hi, seams, frame: _Frame, names, infos, fill_rec, starts) -
         prim(i - 1, a_from, hi[i - 1])
         if seam.method != "none" and seam.n > 0:
             br, n, extra = _seam_bridge(seam, A, Bt, frame.rate)
+            if lock_feet:
+                br, extra["feet_locked"] = lock_contacts(A, br, Bt, foot_points(frame.own), frame.up, frame.rate)
             out.add(br, "transition", f"transition:{seam.method}", filled=derived, method=seam.method,
                     length=n, between=between, **extra)
         a_from = lo[i]

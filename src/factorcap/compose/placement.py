@@ -23,14 +23,28 @@ Convention: column vectors; ``up`` a unit vector shared by both point sets.
 
 from __future__ import annotations
 
+import functools
+import warnings
+
 import numpy as np
 
 from ..markersets import body_axes
 from ..transforms import SimilarityTransform
 
-__all__ = ["choose_upright", "upright_of", "upright_placement", "yaw_about", "heading_angles", "HEADING_TOLERANCE_DEG", "tilt_deg", "heading_check"]
+__all__ = ["is_upright", "choose_upright", "upright_of", "upright_placement", "yaw_about", "heading_angles", "HEADING_TOLERANCE_DEG", "tilt_deg", "heading_check"]
 
 HEADING_TOLERANCE_DEG = 60.0
+
+
+def quiet_nan(fn):
+    """Run ``fn`` without numpy's warnings about all-NaN slices (missing points give NaN there,
+    handled by the caller)."""
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with warnings.catch_warnings(), np.errstate(invalid="ignore", divide="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return fn(*args, **kwargs)
+    return wrapper
 
 
 def _basis(up):
@@ -116,6 +130,20 @@ def _floor_level(P, up) -> float:
     return float(np.percentile(low, 5)) if low.size else np.nan
 
 
+@quiet_nan
+def is_upright(labels, P, up, max_deg: float = 45.0) -> bool | None:
+    """True when the body's own up cue (upper body minus lower body,
+    :func:`factorcap.markersets.body_axes`) points within ``max_deg`` of ``up`` in most frames of
+    ``P`` (n_frames, n_points, 3); None when the labels give no up cue."""
+    u = body_axes(labels, P[np.linspace(0, len(P) - 1, min(len(P), 60)).astype(int)])["up"]
+    if u is None:
+        return None
+    c = (u @ up) / np.linalg.norm(u, axis=1)
+    c = c[np.isfinite(c)]
+    return None if c.size == 0 else bool(np.median(c) > np.cos(np.radians(max_deg)))
+
+
+@quiet_nan
 def heading_angles(labels, P, up, at_end, k):
     """Facing (from left/right cues) and travel direction angles (radians in the ground plane) at
     one end of a clip; None where the labels give no left/right cue or the body hardly moves."""
@@ -140,7 +168,9 @@ def _angle_diff(a, b) -> float:
     return float(np.degrees(abs((a - b + np.pi) % (2 * np.pi) - np.pi)))
 
 
-def upright_placement(A, B, gap: int, up, scale: float, labels, rate: float, floor: bool = True):
+@quiet_nan
+def upright_placement(A, B, gap: int, up, scale: float, labels, rate: float, floor: bool = True,
+                      yaw: float | None = None):
     """Yaw-only similarity putting upright ``B`` after upright ``A`` across ``gap`` frames.
 
     Parameters
@@ -161,6 +191,9 @@ def upright_placement(A, B, gap: int, up, scale: float, labels, rate: float, flo
         Frame rate (Hz): the end velocities are fitted over 0.1 s, the turning rates over 0.25 s.
     floor : bool
         Put B's floor level on A's (else its trunk centre's height follows the extrapolated one).
+    yaw : float, optional
+        The turn (radians) when already known (e.g. from the directions of travel); the trunk
+        heading then only places B on the ground plane.
 
     Returns
     -------
@@ -179,7 +212,7 @@ def upright_placement(A, B, gap: int, up, scale: float, labels, rate: float, flo
     if not np.isfinite(q0):
         q0 = 0.0
     omega = 0.5 * (_yaw_rate(A, w, up, True, kq) + _yaw_rate(B, w, up, False, kq))
-    q = q0 + omega * gap
+    q = q0 + omega * gap if yaw is None else float(yaw)
     R = yaw_about(up, q)
     ca, cb = _centre(A, w), _centre(B, w) @ (scale * R).T
     d = 0.5 * (_end_velocity(ca, True, kv) + _end_velocity(cb, False, kv)) * gap
@@ -188,23 +221,69 @@ def upright_placement(A, B, gap: int, up, scale: float, labels, rate: float, flo
     if np.isfinite(shift):
         t = t - up * (t @ up) + up * shift
     T = SimilarityTransform.from_parts(scale, R, t)
-    check = heading_check(labels, A, T(B), up, kq)
+    check = heading_check(labels, A, T(B), up, kq, gap)
     return T, {"method": "upright", "yaw_deg": float(np.degrees(q)),
                "turn_rate_deg_s": float(np.degrees(omega) * rate), "heading_check": check}
 
 
-def heading_check(labels, A, Bt, up, k) -> dict:
-    """Facing and travel directions of A's end against placed B's start (degrees apart)."""
+def _angle_series(labels, P, up, k):
+    """Per frame: facing angle (left/right cues) and travel angle (centre velocity over ``k``
+    frames, NaN where slower than half the body's size per ``k`` frames), radians."""
+    e1, e2 = _basis(up)
+    right = body_axes(labels, P)["right"]
+    face = np.full(len(P), np.nan)
+    if right is not None:
+        f = np.cross(up, right)
+        face = np.arctan2(f @ e2, f @ e1)
+    c = np.nanmean(P, axis=1)
+    size = float(np.sqrt(np.nanmean(np.sum((P - c[:, None]) ** 2, axis=2))))
+    d = np.full_like(c, np.nan)
+    d[k:] = c[k:] - c[:-k]
+    travel = np.arctan2(d @ e2, d @ e1)
+    travel[~(np.hypot(d @ e1, d @ e2) > 0.5 * size)] = np.nan
+    return face, travel
+
+
+def _natural_change(labels, clips, up, lag, k):
+    """How much the facing and travel directions of the clips themselves change over ``lag``
+    frames: the 90th percentile of the absolute change (degrees), per cue (NaN when unknown)."""
+    out = []
+    for cue in (0, 1):
+        ch = []
+        for P in clips:
+            a = _angle_series(labels, P, up, k)[cue]
+            if len(a) > lag:
+                ch.append(np.degrees(np.abs((a[lag:] - a[:-lag] + np.pi) % (2 * np.pi) - np.pi)))
+        ch = np.concatenate(ch) if ch else np.zeros(0)
+        ch = ch[np.isfinite(ch)]
+        out.append(float(np.percentile(ch, 90)) if ch.size else np.nan)
+    return out
+
+
+@quiet_nan
+def heading_check(labels, A, Bt, up, k, gap: int | None = None) -> dict:
+    """Facing and travel directions of A's end against placed B's start (degrees apart).
+
+    They agree when each is within :data:`HEADING_TOLERANCE_DEG`, or, given ``gap`` (frames), within
+    30 degrees more than the clips' own change over ``gap`` frames (90th percentile): a body that
+    turns fast may face another way after the gap.
+    """
     fa, ta = heading_angles(labels, A, up, True, k)
     fb, tb = heading_angles(labels, Bt, up, False, k)
     out = {"facing_diff_deg": None if fa is None or fb is None else _angle_diff(fa, fb),
            "travel_diff_deg": None if ta is None or tb is None else _angle_diff(ta, tb)}
-    diffs = [v for v in out.values() if v is not None]
-    out["agree"] = all(v <= HEADING_TOLERANCE_DEG for v in diffs)
-    out["checked"] = bool(diffs)
+    tol = [HEADING_TOLERANCE_DEG] * 2
+    if gap is not None and gap > 0:
+        nat = _natural_change(labels, [A[-300:], Bt[:300]], up, int(gap), k)
+        tol = [max(HEADING_TOLERANCE_DEG, n + 30.0) if np.isfinite(n) else HEADING_TOLERANCE_DEG for n in nat]
+    out["tolerance_deg"] = tol
+    pairs = [(v, t) for v, t in zip((out["facing_diff_deg"], out["travel_diff_deg"]), tol) if v is not None]
+    out["agree"] = all(v <= t for v, t in pairs)
+    out["checked"] = bool(pairs)
     return out
 
 
+@quiet_nan
 def upright_of(T: SimilarityTransform, src, up) -> SimilarityTransform:
     """``T`` without its tilt: the same scale, the turn of ``T`` about ``up`` only, and the
     translation that maps the centre of ``src`` (n, 3) where ``T`` maps it."""
@@ -217,30 +296,40 @@ def upright_of(T: SimilarityTransform, src, up) -> SimilarityTransform:
     return SimilarityTransform.from_parts(T.scale, Ry, t)
 
 
-def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate: float):
-    """The yaw-only placement of upright ``B`` after ``A``: the boundary fit ``T_fit`` without its
-    tilt, unless it faces B the wrong way where the trunk-heading placement
-    (:func:`upright_placement`) does not.
+def _travel_yaw(labels, A, B, up, k):
+    """Turn (radians) that makes B's direction of travel at its start A's at its end; None when
+    either hardly moves."""
+    _, ta = heading_angles(labels, A, up, True, k)
+    _, tb = heading_angles(labels, B, up, False, k)
+    return None if ta is None or tb is None else ta - tb
 
-    Returns ``(transform, record)``; the record holds ``method`` ("boundary-yaw" or "trunk-heading"),
-    both candidates' heading checks and, when the two candidates' turns disagree by more than
-    :data:`HEADING_TOLERANCE_DEG`, ``disagreement_deg``.
+
+@quiet_nan
+def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate: float):
+    """The yaw-only placement of upright ``B`` after ``A``.
+
+    Candidates: the boundary fit ``T_fit`` without its tilt; the trunk-heading placement
+    (:func:`upright_placement`); and, when both clips travel, the turn that lines up their directions
+    of travel. The boundary candidate is kept unless its heading check fails (B facing or travelling
+    against A by more than :data:`HEADING_TOLERANCE_DEG`); then the candidate whose check agrees best
+    (travel direction first, then facing) is used.
+
+    Returns ``(transform, record)``; the record holds ``method`` ("boundary-yaw", "trunk-heading" or
+    "travel"), ``heading_check`` of the chosen one and ``candidates`` (each candidate's check).
     """
     up = np.asarray(up, float) / np.linalg.norm(up)
     k = max(3, int(round(0.25 * rate)))
-    Tb = upright_of(T_fit, B[:k], up)
-    Th, rec = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False)
-    cb = heading_check(labels, A, Tb(B), up, k)
-    ch = rec["heading_check"]
-    e1, e2 = _basis(up)
-    r = Tb.params[:3, :3] @ e1
-    qb = float(np.arctan2(r @ e2, r @ e1))
-    qh = np.radians(rec["yaw_deg"])
-    apart = _angle_diff(qb, qh)
-    out = {"boundary_check": cb, "trunk_check": ch, "trunk_yaw_deg": rec["yaw_deg"]}
-    if apart > HEADING_TOLERANCE_DEG:
-        out["disagreement_deg"] = apart
-    wrong_b = cb["checked"] and not cb["agree"]
-    if wrong_b and (not ch["checked"] or ch["agree"]):
-        return Th, {"method": "trunk-heading", "heading_check": ch, **out}
-    return Tb, {"method": "boundary-yaw", "heading_check": cb, **out}
+    cands = {"boundary-yaw": upright_of(T_fit, B[:k], up)}
+    cands["trunk-heading"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False)[0]
+    q = _travel_yaw(labels, A, B, up, k)
+    if q is not None:
+        cands["travel"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False, yaw=q)[0]
+    checks = {name: heading_check(labels, A, T(B), up, k, gap) for name, T in cands.items()}
+    chosen = "boundary-yaw"
+    if checks[chosen]["checked"] and not checks[chosen]["agree"]:
+        def score(name):
+            c = checks[name]
+            return (not c["agree"], c["travel_diff_deg"] if c["travel_diff_deg"] is not None else 0.0,
+                    c["facing_diff_deg"] if c["facing_diff_deg"] is not None else 0.0)
+        chosen = min(checks, key=score)
+    return cands[chosen], {"method": chosen, "heading_check": checks[chosen], "candidates": checks}
