@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io import write_motion
-from ..io._atomic import atomic_text, output_group
+from ..io import atomic_text, output_group
 from ..motion import Motion
 from .bodypoints import off_body_points
 from .gaps import FillReport, fill_gaps
