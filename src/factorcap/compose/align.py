@@ -19,6 +19,7 @@ Convention: column vectors, ``x' = s R x + t``; the paper's row-vector matrices 
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -139,7 +140,8 @@ def end_velocity(points, at_end: bool, window: int = 6) -> np.ndarray:
         return np.zeros(P.shape[1:])
     seg = P[-k:] if at_end else P[:k]
     t = np.arange(k, dtype=float) - (k - 1) / 2.0
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a point unseen in the window: zeroed below
         v = np.einsum("t,tpc->pc", t, np.nan_to_num(seg - np.nanmean(seg, 0))) / (t @ t)
     v[~np.isfinite(seg).all(axis=(0, 2))] = 0.0
     return v
