@@ -51,7 +51,7 @@ def test_connect_seamless_and_recorded(cmu, rng):
     assert err < 60
     # no jump: the largest step at the seam is within the motion's own steps
     step = np.nanmax(np.linalg.norm(np.diff(c.motion.points, axis=0), axis=-1), axis=1)
-    assert step[495:520].max() <= np.nanmax(step[:495]) * 1.0 + 1e-9 or step[495:520].max() < 40
+    assert step[495:520].max() <= np.nanmax(step[:495])
     prov = c.provenance()
     assert prov["segments"][1]["kind"] == "transition" and len(prov["frames"]["segment"]) == c.motion.n_frames
     json.dumps(prov)
@@ -147,7 +147,7 @@ def test_composed_csv_reads_back_exactly_with_its_record(tmp_path):
 
 def test_provenance_is_strict_json_even_with_non_finite_values(tmp_path):
     """JSON has no NaN or Infinity (the browser's JSON.parse refuses them): they are written as null."""
-    from factorcap.compose.compose import ComposedMotion
+    from factorcap.compose.record import ComposedMotion
 
     m = Motion(np.zeros((3, 2, 3)), ["a", "b"], 100.0, "m", "+Y")
     seg = [{"kind": "primitive", "name": "p", "holdout_rms": float("nan"),
@@ -161,3 +161,13 @@ def test_provenance_is_strict_json_even_with_non_finite_values(tmp_path):
     data = json.loads(side.read_text(), parse_constant=refuse)
     assert data["segments"][0]["holdout_rms"] is None
     assert data["segments"][0]["scores"] == {"shrink": None, "w": 0.5}
+
+
+def test_resample_keeps_the_other_points_of_frames_with_a_missing_point():
+    from factorcap.compose import resample
+
+    P = np.random.default_rng(0).normal(size=(50, 3, 3))
+    P[10:13, 1] = np.nan
+    r = resample(Motion(P, ["a", "b", "c"], 50.0), 120.0)
+    miss = np.isnan(r.points[..., 0]).sum(0)
+    assert miss[0] == 0 and miss[2] == 0 and 7 <= miss[1] <= 10
