@@ -13,7 +13,37 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LabelInfo", "parse_label", "parse_labels", "travel_direction", "strip_prefix", "side_pairs", "body_axes", "handedness_score"]
+__all__ = ["LabelInfo", "parse_label", "parse_labels", "travel_direction", "strip_prefix", "side_pairs",
+           "body_axes", "handedness_score", "KEYPOINT_SETS"]
+
+# --- keypoint sets of 2-D body detectors, in each detector's output order ---------------------
+# Named in OpenPose's style (``LShoulder``) so that one keypoint has one label whatever the
+# detector, and the side / role rules below read every set: the front/back cues are ear -> eye /
+# nose and heel -> toe (``BigToe``, BlazePose's ``FootIndex``), up is the shoulders over the hips.
+_COCO17 = ["Nose", "LEye", "REye", "LEar", "REar", "LShoulder", "RShoulder", "LElbow", "RElbow",
+           "LWrist", "RWrist", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle"]
+_COCO18 = ["Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "RHip",
+           "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar"]
+_FEET = ["LBigToe", "LSmallToe", "LHeel", "RBigToe", "RSmallToe", "RHeel"]
+KEYPOINT_SETS = {
+    # OpenPose
+    "BODY_25B": _COCO17 + ["Neck", "Head"] + _FEET,
+    "BODY_25": _COCO18[:8] + ["MidHip"] + _COCO18[8:] + _FEET,
+    "COCO_18": _COCO18,
+    "COCO_17": _COCO17,
+    # HALPE-26 (AlphaPose, RTMPose body 26; Pose2Sim's default): COCO-17, head top, neck, mid-hip, feet
+    "HALPE_26": _COCO17 + ["Head", "Neck", "Hip", "LBigToe", "RBigToe", "LSmallToe", "RSmallToe",
+                           "LHeel", "RHeel"],
+    # COCO-WholeBody (RTMPose wholebody): 17 body + 6 feet, then 68 face, 21 + 21 hand keypoints
+    "COCO_WHOLEBODY_133": _COCO17 + _FEET + [f"Face{i}" for i in range(68)]
+                          + [f"LHand{i}" for i in range(21)] + [f"RHand{i}" for i in range(21)],
+    # BlazePose (MediaPipe Pose), 33 landmarks; FootIndex is the tip of the foot
+    "BLAZEPOSE_33": ["Nose", "LEyeInner", "LEye", "LEyeOuter", "REyeInner", "REye", "REyeOuter",
+                     "LEar", "REar", "LMouth", "RMouth", "LShoulder", "RShoulder", "LElbow",
+                     "RElbow", "LWrist", "RWrist", "LPinky", "RPinky", "LIndex", "RIndex", "LThumb",
+                     "RThumb", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle", "LHeel", "RHeel",
+                     "LFootIndex", "RFootIndex"],
+}
 
 _SIDE_PATTERNS = [
     # (regex, side) applied to the label without subject prefix; group 'role' is the rest
@@ -106,14 +136,14 @@ def side_pairs(labels) -> list[tuple[int, int]]:
 # --- body directions -------------------------------------------------------------------------
 # back -> front cues (role regexes); each pair is matched within one side (or on the midline)
 _FORWARD_CUES = [
-    (r"^(hee|heel|calc|fcc)$", r"^(toe|toes|toetip|bigtoe|mt5|met|meta|5meta|fm1|fm2|fm5|ft1)$"),
+    (r"^(hee|heel|calc|fcc)$", r"^(toe|toes|toetip|bigtoe|footindex|mt5|met|meta|5meta|fm1|fm2|fm5|ft1)$"),
     (r"^(psi|psis|bwt|ips|ips1)$", r"^(asi|asis|fwt|ias)$"),
     (r"^(bhd|lbhd|rbhd)$", r"^(fhd)$"),
     (r"^(ear)$", r"^(eye|nose)$"),
     (r"^(foot)$", r"^(toes|toe)$"),
 ]
 _UPPER = r"^(sho|shoulder|acromium|acromion|acro|fhd|bhd|head|ear|eye|neck|clav|c7|cv7|temple|tophead|nose|upperarm|uparm)$"
-_LOWER = r"^(asi|asis|psi|psis|hip|fwt|bwt|ias|ips|kne|knee|ank|ankle|hee|heel|toe|upperleg|lowerleg|thi|hjc)$"
+_LOWER = r"^(asi|asis|psi|psis|hip|midhip|fwt|bwt|ias|ips|kne|knee|ank|ankle|hee|heel|toe|bigtoe|footindex|upperleg|lowerleg|thi|hjc)$"
 
 
 def _role_mask(infos, pattern, side=None):

@@ -1,7 +1,7 @@
 """The ``factorcap`` command line: argument parsing and printing only; every command calls the library.
 
 Command groups live in their own modules (``capture``, ``formats``, ``compose``, ``view``,
-``batch``); each defines ``register(group)``. A user error (:class:`factorcap.errors.FactorcapError` or an OS error on
+``batch``, ``detect``); each defines ``register(group)``. A user error (:class:`factorcap.errors.FactorcapError` or an OS error on
 a named file) prints one line ``factorcap: error: ...`` and exits with status 2, without traceback.
 """
 
@@ -17,10 +17,10 @@ from ..errors import FactorcapError, InputWarning
 
 __all__ = ["main", "cli"]
 
-_COMMAND_MODULES = ("capture", "formats", "compose", "view", "batch")
+_COMMAND_MODULES = ("capture", "formats", "compose", "view", "batch", "detect")
 # optional dependencies -> the extra that installs them
 _OPTIONAL = {"matplotlib": "view", "imageio": "view", "aniposelib": "bench",
-             "distributed": "batch", "dask": "batch"}
+             "distributed": "batch", "dask": "batch", "mediapipe": "video"}
 
 
 class _Group(click.Group):

@@ -108,7 +108,8 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
     """Recover a 3-D motion from 2-D tracks of 3 or more uncalibrated cameras.
 
     TRACKS is one native tracks CSV (frame,camera,point,x,y[,confidence]), or one OpenPose JSON
-    folder or DeepLabCut CSV per camera.
+    folder or DeepLabCut CSV per camera, or one video per camera (or a folder of them): the body
+    is then detected first, as by ``factorcap detect`` (the video extra).
     """
     from ..capture import capture
 
@@ -165,7 +166,13 @@ def _read_recordings(tracks, extra_tracks, rate, image_size, videos):
     from ..io import read_tracks
 
     options = {"rate": rate} if rate else {}
-    tr = read_tracks(list(tracks), **options)
+    from ..detect import detect_videos, is_video_input
+
+    if is_video_input(tracks):  # videos in: detect first (the video extra; cached)
+        tr = detect_videos(list(tracks))
+        tr = replace(tr, rate=rate) if rate else tr
+    else:
+        tr = read_tracks(list(tracks), **options)
     extra = read_tracks(list(extra_tracks), **options) if extra_tracks else None
     sizes = None
     if videos:

@@ -4,8 +4,11 @@ Each file holds ``{"people": [{"pose_keypoints_2d": [x, y, c] * K, ...}, ...]}``
 by the last number in their name (``cam01.0012.json`` is frame 12) and aligned across cameras by
 index. A keypoint with confidence 0 is unobserved (NaN).
 
-Keypoint order (``model``): ``"BODY_25B"``, ``"BODY_25"``, ``"COCO_18"`` (OpenPose COCO) or
-``"COCO_17"`` (MS COCO); by default chosen by the keypoint count. 25 keypoints are ambiguous:
+Keypoint order (``model``, the sets of :data:`factorcap.markersets.KEYPOINT_SETS`): ``"BODY_25B"``,
+``"BODY_25"``, ``"COCO_18"`` (OpenPose COCO), ``"COCO_17"`` (MS COCO), ``"HALPE_26"`` (AlphaPose,
+RTMPose; Pose2Sim's default), ``"COCO_WHOLEBODY_133"`` (only its 23 body and foot keypoints are
+kept) or ``"BLAZEPOSE_33"`` (MediaPipe, ``factorcap detect``); by default chosen by the keypoint
+count. 25 keypoints are ambiguous:
 BODY_25 has the neck at index 1, midway between the shoulders (indices 2 and 5); BODY_25B has the
 left eye there. The reader measures ``|k1 - (k2 + k5) / 2| / |k2 - k5|`` over all detections (near
 0 for BODY_25, about 0.5 or more for BODY_25B) and records the guess in ``metadata["model"]``.
@@ -32,23 +35,17 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..errors import InputError
+from ..markersets import KEYPOINT_SETS
+from ._atomic import atomic_text, output_group
 from ._common import check_input
 from ._tracks_common import assemble_tracks
 
-__all__ = ["read_openpose", "KEYPOINT_ORDERS", "main_subject"]
+__all__ = ["read_openpose", "write_openpose", "KEYPOINT_ORDERS", "main_subject"]
 
-_COCO17 = ["Nose", "LEye", "REye", "LEar", "REar", "LShoulder", "RShoulder", "LElbow", "RElbow",
-           "LWrist", "RWrist", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle"]
-_COCO18 = ["Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "RHip",
-           "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar"]
-_FEET = ["LBigToe", "LSmallToe", "LHeel", "RBigToe", "RSmallToe", "RHeel"]
-KEYPOINT_ORDERS = {
-    "BODY_25B": _COCO17 + ["Neck", "Head"] + _FEET,
-    "BODY_25": _COCO18[:8] + ["MidHip"] + _COCO18[8:] + _FEET,
-    "COCO_18": _COCO18,
-    "COCO_17": _COCO17,
-}
-_BY_COUNT = {17: "COCO_17", 18: "COCO_18"}
+KEYPOINT_ORDERS = KEYPOINT_SETS
+_BY_COUNT = {17: "COCO_17", 18: "COCO_18", 26: "HALPE_26", 33: "BLAZEPOSE_33",
+             133: "COCO_WHOLEBODY_133"}
+_BODY_PART = {"COCO_WHOLEBODY_133": 23}  # sets whose leading keypoints are the body: kept alone
 _FRAME_NUMBER = re.compile(r"(\d+)(?!.*\d)")
 
 
@@ -162,7 +159,8 @@ def read_openpose(folders, *, model: str | None = None, rate: float | None = Non
     ----------
     folders : list of path-like
         One folder per camera (camera name = folder name), in camera order.
-    model : {"BODY_25B", "BODY_25", "COCO_18", "COCO_17"}, optional
+    model : str, optional
+        A name of :data:`factorcap.markersets.KEYPOINT_SETS` (``"BODY_25B"``, ``"HALPE_26"``...).
         Keypoint order; default from the keypoint count (see the module docstring).
     rate : float, optional
         Frame rate in Hz (OpenPose files have none; default 30, noted in the metadata).
@@ -203,8 +201,8 @@ def read_openpose(folders, *, model: str | None = None, rate: float | None = Non
     if model is None:
         model = _guess_25(all_kp) if k == 25 else _BY_COUNT.get(k)
         if model is None:
-            raise InputError(f"{k} keypoints per person match no known model; pass model=",
-                             cams[0][0])
+            raise InputError(f"{k} keypoints per person match no known model; pass model= (one of "
+                             f"{', '.join(KEYPOINT_ORDERS)})", cams[0][0])
     labels = KEYPOINT_ORDERS[model]
     if k and k != len(labels):
         raise InputError(f"model {model} has {len(labels)} keypoints, the files have {k}", cams[0][0])
@@ -219,7 +217,60 @@ def read_openpose(folders, *, model: str | None = None, rate: float | None = Non
                 xy[f, ok] = kp[ok, :2]
                 conf[f, ok] = kp[ok, 2]
         per_camera.append((folder, xy, conf))
+    keep = _BODY_PART.get(model, len(labels))
+    if keep < len(labels):
+        per_camera = [(f, xy[:, :keep], c[:, :keep]) for f, xy, c in per_camera]
+        labels = labels[:keep]
     meta = {"format": "openpose", "model": model + (" (guessed)" if guessed else ""),
             "subject": "per camera: the frame-to-frame tracklet with the largest summed "
                        "bounding-box area; " + "; ".join(chosen)}
     return assemble_tracks(per_camera, labels, rate=rate, image_sizes=image_sizes, metadata=meta)
+
+
+def write_openpose(tracks, folder) -> list[Path]:
+    """Write ``tracks`` as OpenPose-style JSON: one folder ``<camera>_json`` per camera in ``folder``.
+
+    Frame ``f`` of camera ``cam`` goes to ``folder/cam_json/cam.<f:06d>.json`` holding one person
+    (``pose_keypoints_2d`` = x, y, confidence per keypoint in the tracks' point order; 0, 0, 0 where
+    unobserved), or no person when nothing was observed in that frame. :func:`read_openpose` reads
+    the folders back (the keypoint set from the count, or ``model=``). Every file is written
+    atomically and all of them appear together.
+
+    Parameters
+    ----------
+    tracks : Tracks
+        Confidence 1 is written where ``tracks.confidence`` is None.
+    folder : path-like
+        Created if absent (its parent must exist).
+
+    Returns
+    -------
+    list of Path
+        The camera folders, in camera order.
+    """
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise InputError("exists and is not a folder; give a folder for the OpenPose JSON output",
+                         folder)
+    if not folder.parent.is_dir():
+        raise InputError("output folder does not exist; create it first", folder.parent)
+    conf = tracks.confidence if tracks.confidence is not None else np.where(tracks.observed, 1.0, 0.0)
+    folder.mkdir(exist_ok=True)
+    out = []
+    with output_group():
+        for c, cam in enumerate(tracks.camera_names):
+            sub = folder / f"{cam}_json"
+            sub.mkdir(exist_ok=True)
+            out.append(sub)
+            for f in range(tracks.n_frames):
+                seen = tracks.observed[c, f]
+                people = []
+                if seen.any():
+                    kp = np.zeros((tracks.n_points, 3))
+                    kp[seen, :2] = tracks.xy[c, f, seen]
+                    kp[seen, 2] = np.clip(np.nan_to_num(conf[c, f, seen], nan=1.0), 1e-3, 1.0)  # 0 = unobserved
+                    people.append({"person_id": [-1],
+                                   "pose_keypoints_2d": [round(float(v), 4) for v in kp.ravel()]})
+                with atomic_text(sub / f"{cam}.{f:06d}.json") as fh:
+                    json.dump({"version": 1.3, "people": people}, fh)
+    return out

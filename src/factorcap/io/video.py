@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import InputError
 from ._common import check_input
 
-__all__ = ["video_info", "videos_info"]
+__all__ = ["video_info", "videos_info", "video_header"]
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg")
 
@@ -26,6 +26,19 @@ def video_info(path) -> tuple[float, tuple[int, int]]:
     ------
     InputError
         The file is missing, is not a video ffmpeg can read, or imageio-ffmpeg is not installed.
+    """
+    meta = video_header(path)
+    return meta["fps"], meta["size"]
+
+
+def video_header(path) -> dict:
+    """imageio-ffmpeg's header of one video (``fps`` > 0, ``size`` = (width, height) px checked;
+    ``duration`` in s when the container gives it), without decoding a frame.
+
+    Raises
+    ------
+    InputError
+        As :func:`video_info`.
     """
     path = check_input(path)
     try:
@@ -45,7 +58,7 @@ def video_info(path) -> tuple[float, tuple[int, int]]:
     if not rate > 0 or len(size) != 2 or min(size) <= 0:
         raise InputError(f"the video header gives no frame rate or image size (fps {rate}, size "
                          f"{size})", path)
-    return rate, size
+    return dict(meta, fps=rate, size=size)
 
 
 def videos_info(paths, n_cameras: int):

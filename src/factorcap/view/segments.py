@@ -42,7 +42,7 @@ SIDED = {
               ("hee",), ("heel",)],
     "heel": [("hee",), ("heel",), ("calc",), ("fcc",)],
     "toe": [("toes",), ("toe",), ("bigtoe",), ("toetip",), ("fm1",), ("ft1",), ("met",),
-            ("toesend",)],
+            ("toesend",), ("footindex",)],
     "toe_b": [("mt5",), ("5meta",), ("smalltoe",), ("toelat",), ("fm5",)],
     "head_front": [("fhd",), ("temple",), ("eye",)],
     "head_back": [("bhd",), ("ear",)],

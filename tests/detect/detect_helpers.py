@@ -1,0 +1,41 @@
+"""Helpers of the detect tests: tiny clips cut from the real 4-camera videos (made here, never committed), and the video extra.
+
+The clips are the first frames of each camera's video of ../shared/data/multicam, downscaled 4x
+(270 or 272 x 480 px), re-encoded with ffmpeg (imageio-ffmpeg's). Tests that run the detector need
+the ``video`` extra (mediapipe); where it is absent they are skipped with a message saying so. CI
+runs them in the environment of that extra (``.ci/run``).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+from pathlib import Path
+
+import pytest
+
+DATA = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data").resolve()
+TRIAL = DATA / "multicam/pose2sim_S00_balancing/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
+VIDEOS = TRIAL / "videos"
+SCALE = 4
+
+HAS_MEDIAPIPE = importlib.util.find_spec("mediapipe") is not None
+needs_detector = pytest.mark.skipif(
+    not HAS_MEDIAPIPE, reason="the video extra is not installed (no mediapipe): pip install "
+                              "'factorcap[video]' (CI runs these tests in .venv-video)")
+
+
+def ffmpeg(*args) -> None:
+    import imageio_ffmpeg
+
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-loglevel", "error", "-y",
+                    *map(str, args)], check=True)
+
+
+def make_clip(source: Path, out: Path, n_frames: int, *extra) -> Path:
+    """The first ``n_frames`` of ``source`` downscaled SCALE times, every frame a key frame."""
+    ffmpeg("-i", source, "-frames:v", n_frames, "-vf", f"scale=iw/{SCALE}:ih/{SCALE}",
+           "-c:v", "libx264", "-g", 1, "-pix_fmt", "yuv420p", *extra, out)
+    return out
+
+
