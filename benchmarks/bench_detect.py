@@ -56,7 +56,7 @@ def main() -> None:
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "factorcap", "recover", *map(str, videos), "-o",
                         str(out), "--camera-model", "pinhole", "--quiet"], env=env, check=True,
-                       stderr=subprocess.DEVNULL)
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         whole = time.perf_counter() - t0
         motion, ref = read_motion(out), read_motion(REFERENCE)
     err = error_against_reference(motion, ref)

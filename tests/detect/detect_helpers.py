@@ -1,4 +1,5 @@
-"""Helpers of the detect tests: tiny clips cut from the real 4-camera videos (made here, never committed), and the video extra.
+"""Helpers of the detect tests: tiny clips cut from the real 4-camera videos (made here, never
+committed), and the video extra.
 
 The clips are the first frames of each camera's video of ../shared/data/multicam, downscaled 4x
 (270 or 272 x 480 px), re-encoded with ffmpeg (imageio-ffmpeg's). Tests that run the detector need
@@ -39,3 +40,18 @@ def make_clip(source: Path, out: Path, n_frames: int, *extra) -> Path:
     return out
 
 
+
+
+@pytest.fixture(scope="session")
+def clips(tmp_path_factory) -> list[Path]:
+    """Four 8-frame clips, one per camera, in a folder of their own (made once per session)."""
+    if not VIDEOS.is_dir():
+        pytest.skip(f"real data not available: {VIDEOS}")
+    pytest.importorskip("imageio_ffmpeg", reason="imageio-ffmpeg not installed")
+    folder = tmp_path_factory.getbasetemp() / "clips"
+    out = [folder / f"cam0{c}.mp4" for c in range(1, 5)]
+    if not all(p.exists() for p in out):  # imported by several test modules: made once
+        folder.mkdir(exist_ok=True)
+        for c, p in enumerate(out, start=1):
+            make_clip(VIDEOS / f"cam0{c}.mp4", p, 8)
+    return out

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from detect_helpers import HAS_MEDIAPIPE, VIDEOS, make_clip, needs_detector
+from detect_helpers import HAS_MEDIAPIPE, VIDEOS, clips, make_clip, needs_detector  # noqa: F401 (clips: a fixture)
 
 from factorcap.cli import main
 from factorcap.io import read_motion, read_tracks

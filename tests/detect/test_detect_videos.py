@@ -9,7 +9,7 @@ import shutil
 
 import numpy as np
 import pytest
-from detect_helpers import SCALE, TRIAL, ffmpeg, needs_detector
+from detect_helpers import SCALE, TRIAL, clips, ffmpeg, needs_detector  # noqa: F401 (clips: a fixture)
 
 import factorcap.detect.videos as videos
 from factorcap.detect.blazepose import BlazePose

@@ -7,7 +7,7 @@ import shutil
 import numpy as np
 import pytest
 
-from detect_helpers import VIDEOS, ffmpeg, make_clip
+from detect_helpers import VIDEOS, clips, ffmpeg, make_clip  # noqa: F401 (clips: a fixture)
 
 from factorcap.detect.frames import check_videos, count_frames, find_videos, probe_video, read_frames
 from factorcap.errors import InputError

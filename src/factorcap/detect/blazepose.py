@@ -13,7 +13,9 @@ are returned as unobserved (NaN).
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 
 import numpy as np
 
@@ -37,6 +39,26 @@ def _import_mediapipe():
     return mediapipe
 
 
+@contextlib.contextmanager
+def _quiet_stderr():
+    """Send what C++ code writes to file descriptor 2 to /dev/null for the block (mediapipe's
+    start-up log lines, which no Python setting silences)."""
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, ValueError, OSError):  # no real stderr: nothing to silence
+        yield
+        return
+    sys.stderr.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+
+
 class BlazePose:
     """One person's 33 BlazePose keypoints per frame of one video.
 
@@ -45,6 +67,10 @@ class BlazePose:
     min_confidence : float
         Person-detection and tracking confidence below which a frame has no person (MediaPipe's
         ``min_detection_confidence`` and ``min_tracking_confidence``).
+    smooth : bool
+        MediaPipe's own temporal filter of the keypoints over consecutive frames (its default in
+        video mode). Off by default: on the real 4-camera recording it made the calibrated
+        triangulation of the detections worse (48.7 / 40.6 mm against 46.8 / 38.5 mm).
 
     Notes
     -----
@@ -55,11 +81,12 @@ class BlazePose:
     model = "BLAZEPOSE_33"
     labels = KEYPOINT_SETS["BLAZEPOSE_33"]
 
-    def __init__(self, min_confidence: float = 0.5):
+    def __init__(self, min_confidence: float = 0.5, smooth: bool = False):
         if not 0.0 < min_confidence < 1.0:
             raise FactorcapError(f"min_confidence must be in (0, 1), got {min_confidence}")
         self._mp = _import_mediapipe()
         self.min_confidence = float(min_confidence)
+        self.smooth = bool(smooth)
         self._pose = None
         self.reset()
 
@@ -68,15 +95,17 @@ class BlazePose:
         """Everything that changes the output (for the cache key)."""
         return {"detector": "mediapipe-pose", "version": self._mp.__version__,
                 "model_complexity": 1, "min_confidence": self.min_confidence,
-                "smooth_landmarks": False}
+                "smooth_landmarks": self.smooth}
 
     def reset(self) -> None:
         """Forget the person followed so far (the next frame runs the person detector)."""
         self.close()
-        self._pose = self._mp.solutions.pose.Pose(
-            static_image_mode=False, model_complexity=1, smooth_landmarks=False,
-            enable_segmentation=False, min_detection_confidence=self.min_confidence,
-            min_tracking_confidence=self.min_confidence)
+        with _quiet_stderr():
+            self._pose = self._mp.solutions.pose.Pose(
+                static_image_mode=False, model_complexity=1, smooth_landmarks=self.smooth,
+                enable_segmentation=False, min_detection_confidence=self.min_confidence,
+                min_tracking_confidence=self.min_confidence)
+        self._fresh = True
 
     def __call__(self, image: np.ndarray) -> np.ndarray:
         """Keypoints of the person in one RGB image.
@@ -94,7 +123,12 @@ class BlazePose:
         """
         h, w = image.shape[:2]
         out = np.full((len(self.labels), 3), np.nan)
-        result = self._pose.process(image)
+        if self._fresh:  # the first call logs its set-up on stderr
+            with _quiet_stderr():
+                result = self._pose.process(image)
+            self._fresh = False
+        else:
+            result = self._pose.process(image)
         if result.pose_landmarks is None:
             return out
         lm = result.pose_landmarks.landmark
@@ -107,7 +141,8 @@ class BlazePose:
 
     def close(self) -> None:
         if self._pose is not None:
-            self._pose.close()
+            with _quiet_stderr():  # closing a graph logs its set-up too
+                self._pose.close()
             self._pose = None
 
 

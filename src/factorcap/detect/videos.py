@@ -82,7 +82,8 @@ def _detect_one(detector, info, indices, cache, every, bar):
 
 
 def detect_videos(paths, *, model: str = "blazepose", every: int = 1, frames=None,
-                  cache_dir=_NO_CACHE, min_confidence: float = 0.5, progress: bool = True):
+                  cache_dir=_NO_CACHE, min_confidence: float = 0.5, smooth: bool = False,
+                  progress: bool = True):
     """Detect one person's body keypoints in each camera's video.
 
     Parameters
@@ -102,6 +103,9 @@ def detect_videos(paths, *, model: str = "blazepose", every: int = 1, frames=Non
         :func:`~factorcap.detect.cache.default_cache_dir`; None keeps nothing.
     min_confidence : float
         Person detection / tracking confidence of the detector.
+    smooth : bool
+        The detector's own temporal filter over consecutive detected frames
+        (:class:`~factorcap.detect.blazepose.BlazePose`); off by default.
     progress : bool
         A progress bar per camera on stderr (tqdm; hidden when stderr is not a terminal).
 
@@ -125,7 +129,8 @@ def detect_videos(paths, *, model: str = "blazepose", every: int = 1, frames=Non
     if int(every) != every or every < 1:
         raise InputError(f"every must be a whole number >= 1, got {every}")
     every = int(every)
-    detector = DETECTORS[model](min_confidence=min_confidence)  # a missing extra fails here, first
+    # a missing extra fails here, first
+    detector = DETECTORS[model](min_confidence=min_confidence, smooth=smooth)
     try:
         files = find_videos(paths)
         digests = _distinct(files)
