@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from detect_helpers import HAS_MEDIAPIPE, VIDEOS, clips, make_clip, needs_detector  # noqa: F401 (clips: a fixture)
+from detect_helpers import (HAS_MEDIAPIPE, VIDEOS, clips, make_clip,  # noqa: F401 (a fixture)
+                            needs_detector)
 
 from factorcap.cli import main
 from factorcap.io import read_motion, read_tracks

@@ -268,7 +268,8 @@ def write_openpose(tracks, folder) -> list[Path]:
                 if seen.any():
                     kp = np.zeros((tracks.n_points, 3))
                     kp[seen, :2] = tracks.xy[c, f, seen]
-                    kp[seen, 2] = np.clip(np.nan_to_num(conf[c, f, seen], nan=1.0), 1e-3, 1.0)  # 0 = unobserved
+                    # confidence 0 would read back as unobserved
+                    kp[seen, 2] = np.clip(np.nan_to_num(conf[c, f, seen], nan=1.0), 1e-3, 1.0)
                     people.append({"person_id": [-1],
                                    "pose_keypoints_2d": [round(float(v), 4) for v in kp.ravel()]})
                 with atomic_text(sub / f"{cam}.{f:06d}.json") as fh:
