@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from multicam import REFERENCE, TRIAL, error_against_reference
+from factorcap.testing import REFERENCE, TRIAL, error_against_reference
 
 SAME = ["Nose", "LEye", "REye", "LEar", "REar", "LShoulder", "RShoulder", "LElbow", "RElbow",
         "LWrist", "RWrist", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle", "LHeel", "RHeel"]

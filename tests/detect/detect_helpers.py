@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-DATA = (Path(__file__).resolve().parents[2] / ".." / "shared" / "data").resolve()
-TRIAL = DATA / "multicam/pose2sim_S00_balancing/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial"
+from factorcap.testing import TRIAL
+
 VIDEOS = TRIAL / "videos"
 SCALE = 4
 

@@ -30,7 +30,8 @@ CAMERA_MODELS = ("auto", "weak-perspective", "orthographic", "pinhole")
 # auto: the pinhole model is kept when the affine model's misfit exceeds the noise floor, i.e. when
 # the affine residual is above sqrt(2) times the pinhole one (sigma_a^2 > 2 sigma_p^2)
 AUTO_RATIO = float(np.sqrt(2.0))
-DETECTOR_FORMATS = ("openpose", "deeplabcut")  # tracks of real video cameras, from a 2-D detector
+# tracks of real video cameras, from a 2-D detector (files, or factorcap.detect: "video")
+DETECTOR_FORMATS = ("openpose", "deeplabcut", "video")
 _INPUT_KEYS = ("format", "model", "subject", "rate_assumed", "frames_per_camera", "from_videos")
 
 

@@ -163,11 +163,10 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
 
 def _read_recordings(tracks, extra_tracks, rate, image_size, videos):
     """The tracks (and the extra recordings), with the rate and image sizes the options or videos give."""
+    from ..detect import detect_videos, is_video_input
     from ..io import read_tracks
 
     options = {"rate": rate} if rate else {}
-    from ..detect import detect_videos, is_video_input
-
     if is_video_input(tracks):  # videos in: detect first (the video extra; cached)
         tr = detect_videos(list(tracks))
         tr = replace(tr, rate=rate) if rate else tr
