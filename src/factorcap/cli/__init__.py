@@ -1,8 +1,8 @@
 """The ``factorcap`` command line: argument parsing and printing only; every command calls the library.
 
 Command groups live in their own modules (``capture``, ``formats``, ``compose``, ``view``,
-``batch``, ``detect``); each defines ``register(group)``. A user error (:class:`factorcap.errors.FactorcapError` or an OS error on
-a named file) prints one line ``factorcap: error: ...`` and exits with status 2, without traceback.
+``batch``, ``detect``); each defines ``register(group)``. A user error
+(:class:`factorcap.errors.FactorcapError` or an OS error on a named file) prints one line ``factorcap: error: ...`` and exits with status 2, without traceback.
 """
 
 from __future__ import annotations
