@@ -47,6 +47,8 @@ class Association:
         People seen by one camera only: ``camera``, ``first_frame``, ``last_frame``, ``n_frames``.
     info : dict
         Per person ``frames``, ``cameras``, ``reprojection_rms_px``; bootstrap and timings.
+    bootstrap : tuple (Tracks, Recovery) or None
+        The bootstrap person's tracks and self-calibrated recovery (None when cameras were given).
     """
 
     labels: np.ndarray
@@ -55,10 +57,12 @@ class Association:
     cameras: list
     single_view: list = field(default_factory=list)
     info: dict = field(default_factory=dict)
+    bootstrap: tuple | None = None
 
 
 def bootstrap_cameras(det: Detections, *, max_gap: int, progress=None):
-    """Pinhole cameras from the most consistent person, and the bootstrap's report entry."""
+    """The most consistent person's tracks, their self-calibrated recovery (whose cameras serve
+    everyone) and the bootstrap's report entry."""
     from ..pinhole import self_calibrate
     from ..recover import recover
 
@@ -67,7 +71,7 @@ def bootstrap_cameras(det: Detections, *, max_gap: int, progress=None):
     rec = recover(tracks, "weak-perspective", robust=True)
     rec = self_calibrate(tracks, rec, robust=True, progress=progress)
     info["self_calibration_rms_px"] = rec.report.get("reprojection_rms_px")
-    return rec.cameras, info
+    return tracks, rec, info
 
 
 def _group_all(det, xy, cameras, sizes):
@@ -126,7 +130,7 @@ def _person_info(det, slots, pose, cameras):
 
 
 def associate_people(det: Detections, cameras=None, *, max_gap_s: float = 0.5, min_frames_s=0.2,
-                     rounds: int = 2, progress=None) -> Association:
+                     rounds: int = 3, progress=None) -> Association:
     """Associate the detections of several people across cameras and over time.
 
     Parameters
@@ -141,7 +145,8 @@ def associate_people(det: Detections, cameras=None, *, max_gap_s: float = 0.5, m
     min_frames_s : float
         Shortest presence reported as a person (s).
     rounds : int
-        Re-assignment rounds (project every person, re-assign, re-triangulate).
+        Most re-assignment rounds (project every person, re-assign, re-triangulate); they stop
+        when the assignment no longer changes.
 
     Returns
     -------
@@ -150,9 +155,10 @@ def associate_people(det: Detections, cameras=None, *, max_gap_s: float = 0.5, m
     t0 = time.perf_counter()
     max_gap = max(1, int(round(max_gap_s * det.rate)))
     min_frames = max(3, int(round(min_frames_s * det.rate)))
-    info = {}
+    info, boot = {}, None
     if cameras is None:
-        cameras, info["bootstrap"] = bootstrap_cameras(det, max_gap=min(max_gap, 5), progress=progress)
+        *boot, info["bootstrap"] = bootstrap_cameras(det, max_gap=min(max_gap, 5), progress=progress)
+        cameras = boot[1].cameras
     elif len(cameras) != det.n_cameras:
         raise FactorcapError(f"{len(cameras)} cameras given for detections of {det.n_cameras}")
     t1 = time.perf_counter()
@@ -162,14 +168,16 @@ def associate_people(det: Detections, cameras=None, *, max_gap_s: float = 0.5, m
     people = link_groups(frames, groups, X, det.n_frames, max_gap, min_frames)
     poses = _poses_from_groups(people, frames, X, det.n_frames, max_gap)
     slots = np.full((0, det.n_cameras, det.n_frames), -1)
+    final = poses[:0]
     for _ in range(rounds):
-        slots = reassign(xy, sizes, cameras, poses)
-        keep = ((slots >= 0).sum(axis=1) >= 2).sum(axis=1) >= min_frames
-        slots, poses = slots[keep], poses[keep]
-        poses = np.stack([interpolate_gaps(p, max_gap) for p in
-                          triangulate_people(xy, det.confidence, cameras, slots)]) if len(slots) \
-            else poses
-    final = triangulate_people(xy, det.confidence, cameras, slots) if len(slots) else poses
+        new = reassign(xy, sizes, cameras, poses)
+        keep = ((new >= 0).sum(axis=1) >= 2).sum(axis=1) >= min_frames
+        if np.array_equal(new[keep], slots):
+            break
+        slots = new[keep]
+        final = (triangulate_people(xy, det.confidence, cameras, slots, robust=False) if len(slots)
+                 else poses[keep])
+        poses = np.stack([interpolate_gaps(p, max_gap) for p in final]) if len(slots) else final
     area = [np.nansum([sizes[c, t, slots[n, c, t]] ** 2 for c, t in zip(*np.nonzero(slots[n] >= 0))])
             for n in range(len(slots))]
     order = np.argsort(area)[::-1]
@@ -184,7 +192,8 @@ def associate_people(det: Detections, cameras=None, *, max_gap_s: float = 0.5, m
     info["seconds"] = {"bootstrap": round(t1 - t0, 3), "association": round(time.perf_counter() - t1, 3)}
     if det.ids is not None:
         info["detector_id_disagreements"] = _id_disagreements(det, labels)
-    return Association(labels, tracks, final, cameras, single, info)
+    return Association(labels, tracks, final, cameras, single, info,
+                       None if boot is None else tuple(boot))
 
 
 def _id_disagreements(det: Detections, labels: np.ndarray) -> int:

@@ -137,8 +137,8 @@ def reassign(xy, sizes, cameras, poses, threshold: float = ASSIGN) -> np.ndarray
     return slots
 
 
-def triangulate_people(xy, conf, cameras, slots) -> np.ndarray:
-    """Robust 3-D keypoints of each person from its assigned detections: (N, T, P, 3)."""
+def triangulate_people(xy, conf, cameras, slots, robust: bool = True) -> np.ndarray:
+    """3-D keypoints of each person from its assigned detections: (N, T, P, 3)."""
     N, F, T = slots.shape
     P = xy.shape[3]
     obs = np.full((F, N, T, P, 2), np.nan)
@@ -147,5 +147,5 @@ def triangulate_people(xy, conf, cameras, slots) -> np.ndarray:
         c, t = np.nonzero(slots[n] >= 0)
         obs[c, n, t] = xy[c, t, slots[n, c, t]]
         w[c, n, t] = np.nan_to_num(conf[c, t, slots[n, c, t]])
-    X, _, _ = triangulate_columns(cameras, obs.reshape(F, -1, 2), w.reshape(F, -1), robust=True)
+    X, _, _ = triangulate_columns(cameras, obs.reshape(F, -1, 2), w.reshape(F, -1), robust=robust)
     return X.reshape(N, T, P, 3)

@@ -12,8 +12,6 @@ triangulated and a view whose reprojection is far from its detection leaves the 
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
 from ..dlt import undistort_pixels
@@ -28,9 +26,14 @@ REPROJECTION = 0.1  # largest median reprojection distance of a view of a group,
 
 
 def _nanmedian(a, axis):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return np.nanmedian(a, axis=axis)
+    """Median over ``axis`` ignoring NaN (NaN where all are NaN); a sort, without numpy's slow
+    masked-array path for many small reductions."""
+    a = np.sort(np.moveaxis(a, axis, -1), axis=-1)  # NaN sort last
+    n = np.isfinite(a).sum(axis=-1)
+    lo = np.take_along_axis(a, np.maximum(n - 1, 0)[..., None] // 2, axis=-1)[..., 0]
+    hi = np.take_along_axis(a, (n // 2)[..., None], axis=-1)[..., 0] if a.shape[-1] else lo
+    out = 0.5 * (lo + np.where(n % 2 == 1, lo, hi))
+    return np.where(n > 0, out, np.nan)
 
 
 def undistorted(xy: np.ndarray, cameras) -> np.ndarray:
