@@ -94,9 +94,16 @@ POSE2SIM = {"confidence_threshold": 0.3, "threshold_px": 15.0, "steps": 0,
 @click.option("--report", "report_path", type=click.Path(path_type=Path), help="Write the report as JSON.")
 @click.option("--report-html", type=click.Path(path_type=Path), help="Write a visual HTML report.")
 @click.option("--quiet", is_flag=True, help="Do not print the report.")
+@click.option("--people", type=click.Choice(["main", "all"]), default=None,
+              help="Associate every detected person across the cameras; write the main one to "
+                   "OUTPUT and, with 'all', the others to OUTPUT_person2, ... (OpenPose, DeepLabCut).")
+@click.option("--person", type=int, default=None, help="Like --people, writing person N (1 = main).")
+@click.option("--individual", default=None, help="DeepLabCut multi-animal files: the individual to "
+                                                  "recover [default: the first].")
 def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, threshold_px, pose2sim,
                 known_length, height, units, up_axis, flip, confidence_threshold, robust, lowpass,
-                one_euro, rate, image_size, videos, report_path, report_html, quiet):
+                one_euro, rate, image_size, videos, report_path, report_html, quiet, people,
+                person, individual):
     """Recover a 3-D motion from 2-D tracks of 3 or more uncalibrated cameras.
 
     TRACKS is one native tracks CSV (frame,camera,point,x,y[,confidence]), or one OpenPose JSON
@@ -121,7 +128,17 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
         raise FactorcapError("--extra-tracks applies to the pinhole (or auto) model without --calibration")
     if rejection and calibration is not None:
         triangulation["rejection"] = rejection
-    tr, extra = _read_recordings(tracks, extra_tracks, rate, image_size, videos)
+    from .people import check_people_options, recover_people_files
+
+    who = check_people_options(people, person, calibration, extra_tracks)
+    tr, extra = _read_recordings(tracks, extra_tracks, rate, image_size, videos, individual)
+    if who is not None:
+        return recover_people_files(list(tracks), output, tr, people=who, model=model, robust=robust,
+                                    confidence_threshold=confidence_threshold, known_length=known_length,
+                                    height=height, units=units,
+                                    up_axis=up_axis or FORMAT_UP[output.suffix.lower()],
+                                    lowpass=lowpass, one_euro=one_euro, report_path=report_path,
+                                    report_html=report_html, quiet=quiet)
     cams = None
     if calibration is not None:
         from ..io.calibration import read_calibration
@@ -144,11 +161,13 @@ def recover_cmd(tracks, output, model, calibration, rejection, extra_tracks, thr
                f"{rec.motion.units}, up {rec.motion.up_axis}) and {cameras_path(output)}")
 
 
-def _read_recordings(tracks, extra_tracks, rate, image_size, videos):
+def _read_recordings(tracks, extra_tracks, rate, image_size, videos, individual=None):
     """The tracks (and the extra recordings), with the rate and image sizes the options or videos give."""
     from ..io import read_tracks
+    from .people import individual_option
 
     options = {"rate": rate} if rate else {}
+    options.update(individual_option(individual, tracks))
     tr = read_tracks(list(tracks), **options)
     extra = read_tracks(list(extra_tracks), **options) if extra_tracks else None
     sizes = None
