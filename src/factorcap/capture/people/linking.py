@@ -121,7 +121,8 @@ def reassign(xy, sizes, cameras, poses, threshold: float = ASSIGN) -> np.ndarray
     for c, cam in enumerate(cameras):
         proj = cam.project(poses)  # (N, T, P, 2)
         d = np.linalg.norm(xy[c][:, :, None] - np.swapaxes(proj, 0, 1)[:, None], axis=-1)
-        cost = _nanmedian(d, -1) / sizes[c][:, :, None]  # (T, D, N)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cost = _nanmedian(d, -1) / sizes[c][:, :, None]  # (T, D, N)
         cost = np.where(np.isfinite(cost), cost, np.inf)
         ok = cost < threshold
         for t in np.flatnonzero(ok.any(axis=(1, 2))):

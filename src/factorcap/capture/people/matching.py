@@ -55,7 +55,8 @@ def _line_distance(lines: np.ndarray, pts: np.ndarray) -> np.ndarray:
     num = (lines[:, :, None, :, 0] * pts[:, None, :, :, 0] + lines[:, :, None, :, 1]
            * pts[:, None, :, :, 1] + lines[:, :, None, :, 2])
     den = np.hypot(lines[..., 0], lines[..., 1])[:, :, None]
-    return np.abs(num) / den
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.abs(num) / den
 
 
 def pair_costs(und: np.ndarray, cameras, sizes: np.ndarray) -> dict:
@@ -87,7 +88,8 @@ def pair_costs(und: np.ndarray, cameras, sizes: np.ndarray) -> dict:
             d = 0.5 * (d_b + np.swapaxes(d_a, 1, 2))
             n = np.isfinite(d).sum(axis=-1)
             size = 0.5 * (sizes[a][:, :, None] + sizes[b][:, None, :])
-            cost = _nanmedian(d, -1) / size
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cost = _nanmedian(d, -1) / size
             cost[(n < 3) | ~np.isfinite(cost)] = np.inf
             out[a, b] = cost
     return out
@@ -170,7 +172,7 @@ def verify_groups(xy, cameras, sizes, frames, groups, threshold: float = REPROJE
         X, err = triangulate_groups(xy, cameras, frames, groups)
         for g, (t, grp) in enumerate(zip(frames, groups)):
             for c, d in grp.items():
-                err[g, c] /= sizes[c, t, d]
+                err[g, c] /= max(sizes[c, t, d], 1e-9)
         bad = [g for g, grp in enumerate(groups)
                if len(grp) >= 3 and np.nanmax(err[g]) > threshold]
         if not bad or _ == rounds:

@@ -17,7 +17,7 @@ from ...errors import FactorcapError
 from ...motion import Motion
 from .detections import Detections
 
-__all__ = ["PeopleScene", "people_scene", "place_on_paths"]
+__all__ = ["PeopleScene", "people_scene", "place_on_paths", "true_slots", "assignment_accuracy"]
 
 
 @dataclass
@@ -72,7 +72,8 @@ def _distances(truth):
 
 def people_scene(motions: list, n_cameras: int = 4, *, path_length: float = 5.0,
                  noise_px: float = 2.0, missing_keypoints: float = 0.03,
-                 missing_people: float = 0.02, swapped_ids: float = 0.05, seed=0) -> PeopleScene:
+                 missing_people: float = 0.02, swapped_ids: float = 0.05, placed: bool = False,
+                 seed=0) -> PeopleScene:
     """Several real motions filmed by a virtual pinhole rig, as a detector would report them.
 
     Parameters
@@ -82,6 +83,8 @@ def people_scene(motions: list, n_cameras: int = 4, *, path_length: float = 5.0,
     n_cameras : int
     path_length : float
         Length of each person's straight path (m).
+    placed : bool
+        The motions are already where they should be: no paths (``path_length`` unused).
     noise_px : float
         Gaussian keypoint noise (px).
     missing_keypoints, missing_people, swapped_ids : float
@@ -95,7 +98,7 @@ def people_scene(motions: list, n_cameras: int = 4, *, path_length: float = 5.0,
     labels = motions[0].labels
     if any(m.labels != labels for m in motions):
         raise FactorcapError("every motion of a scene needs the same point labels")
-    truth = place_on_paths(motions, path_length)
+    truth = list(motions) if placed else place_on_paths(motions, path_length)
     flat = np.concatenate([m.points.reshape(-1, 3) for m in truth])
     flat = flat[np.isfinite(flat).all(axis=1)]
     centre = flat.mean(axis=0)
@@ -127,3 +130,27 @@ def people_scene(motions: list, n_cameras: int = 4, *, path_length: float = 5.0,
             "swapped_ids": int(swap.sum()), "missing_people": int(drop.sum()),
             "detections": int((person >= 0).sum())}
     return PeopleScene(truth, rig, det, person, info)
+
+
+def true_slots(scene: PeopleScene, k: int) -> np.ndarray:
+    """Slot of person ``k``'s detection per camera and frame (-1 where not detected): (F, T)."""
+    hit = scene.person == k
+    return np.where(hit.any(axis=2), np.argmax(hit, axis=2), -1)
+
+
+def assignment_accuracy(scene: PeopleScene, labels: np.ndarray) -> tuple[float, dict]:
+    """Fraction of the true detections given to the right person, and the found-to-true mapping.
+
+    Each found person is mapped to the true person most of its detections belong to; a detection
+    left unassigned (-1) counts as wrong.
+    """
+    mapping = {}
+    for p in range(int(labels.max()) + 1):
+        who = scene.person[labels == p]
+        who = who[who >= 0]
+        mapping[p] = int(np.bincount(who).argmax()) if who.size else -1
+    truth = scene.person >= 0
+    pred = np.full(labels.shape, -2)
+    for p, k in mapping.items():
+        pred[labels == p] = k
+    return float((pred[truth] == scene.person[truth]).mean()), mapping

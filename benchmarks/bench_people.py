@@ -1,0 +1,154 @@
+"""Several people: association accuracy, per-person 3-D accuracy against recovering each alone,
+speed, and the real 4-camera recording with its bystander.
+
+Synthetic scenes (:func:`factorcap.capture.people.scene.people_scene`): real motions of
+../shared/data (CMU karate, HDM05 gestures, HDM05 hop/crawl; 22 of their markers as the
+"keypoints", 60 Hz) kept in place and walked along straight paths that cross, filmed by 3 or 4
+virtual pinhole cameras (f 1000-1500 px, 1920 x 1080) with 2 px noise, 3 % missing keypoints,
+2 % missing people, 5 % of detections carrying another person's identity and the order of the
+detections in each frame shuffled. The association never reads the identities.
+
+- ``right``: share of the true detections assigned to the right person (each found person mapped
+  to the true person most of its detections belong to; unassigned counts as wrong);
+- ``together``: RMSE (mm, similarity-aligned per person) of each person from ``recover_people``
+  (the main person self-calibrated with the others in the bundle adjustment, the others
+  triangulated with those cameras); ``alone``: the same person's correctly assigned tracks through
+  the single-person pipeline (``recover`` + ``self_calibrate``); ``ratio`` = together / alone.
+
+Seeds 11-14 are reported; the thresholds of the association were set on seed 1.
+Run: ``python benchmarks/bench_people.py [--frames 300] [--skip-real] [--skip-speed]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from real_motions import load  # noqa: E402
+
+from factorcap.capture import recover  # noqa: E402
+from factorcap.capture.people import associate_people  # noqa: E402
+from factorcap.capture.people.recover import recover_people  # noqa: E402
+from factorcap.capture.people.scene import assignment_accuracy, people_scene, true_slots  # noqa: E402
+from factorcap.capture.pinhole import self_calibrate  # noqa: E402
+from factorcap.evaluate import aligned_error  # noqa: E402
+from factorcap.markersets import strip_prefix  # noqa: E402
+from factorcap.motion import Motion  # noqa: E402
+
+KEYPOINTS = ["LFHD", "RFHD", "C7", "CLAV", "LSHO", "RSHO", "LELB", "RELB", "LWRA", "RWRA", "LFWT",
+             "RFWT", "LBWT", "RBWT", "LKNE", "RKNE", "LANK", "RANK", "LTOE", "RTOE", "LHEE", "RHEE"]
+FILES = ["cmu_hdm05/cmu_135_02_karate_empi.c3d", "cmu_hdm05/hdm05_bd_05-01_01.c3d",
+         "cmu_hdm05/hdm05_mm_01-02_03_hop_crawl_getup.c3d"]
+CASES = {"2p 3c": (2, 3), "2p 4c": (2, 4), "3p 3c": (3, 3), "3p 4c": (3, 4)}
+
+
+def scene_motions(n_people: int, n_frames: int, start: int = 500) -> list:
+    """``n_people`` real motions, 22 shared markers, 120 Hz decimated to 60 Hz, m, +Y."""
+    out = []
+    for f in FILES[:n_people]:
+        m = load(f)
+        labels = [strip_prefix(x) for x in m.labels]
+        idx = [labels.index(k) for k in KEYPOINTS]
+        pts = m.points[start:start + 2 * n_frames:2][:, idx]
+        out.append(Motion(pts, KEYPOINTS, rate=m.rate / 2, units="m", up_axis="+Y"))
+    return out
+
+
+def alone(tracks):
+    rec = recover(tracks, "weak-perspective", robust=True)
+    return self_calibrate(tracks, rec, robust=True).motion
+
+
+def run_case(name, n_people, n_cameras, n_frames, seed):
+    scene = people_scene(scene_motions(n_people, n_frames), n_cameras, seed=seed)
+    t = time.perf_counter()
+    res = recover_people(scene.detections, "pinhole", people="all")
+    seconds = time.perf_counter() - t
+    right, mapping = assignment_accuracy(scene, res.association.labels)
+    rows = []
+    for p, rec in enumerate(res.recoveries):
+        k = mapping.get(p, -1)
+        if rec is None or k < 0:
+            continue
+        together = aligned_error(rec.motion, scene.truth[k]).rmse * 1000
+        solo = aligned_error(alone(scene.detections.tracks_of(true_slots(scene, k))),
+                             scene.truth[k]).rmse * 1000
+        rows.append((p + 1, k, together, solo))
+    extra = len(res.recoveries) - n_people
+    print(f"{name} seed {seed}: {scene.info['detections']} detections, closest {scene.info['closest_m']:.2f} m,"
+          f" median {scene.info['median_distance_m']:.2f} m apart, {scene.info['swapped_ids']} swapped ids,"
+          f" {scene.info['missing_people']} missing | right {100 * right:.2f} % | people found "
+          f"{len(res.recoveries)} (extra {extra}), single-view {len(res.association.single_view)} | "
+          f"{seconds:.1f} s")
+    for p, k, tog, solo in rows:
+        print(f"    person {p} = truth {k}: together {tog:6.1f} mm, alone {solo:6.1f} mm, ratio {tog / solo:.3f}")
+    return right, [r[2] / r[3] for r in rows]
+
+
+def speed():
+    scene = people_scene(scene_motions(3, 1000), 4, seed=21)
+    t = time.perf_counter()
+    assoc = associate_people(scene.detections)
+    total = time.perf_counter() - t
+    t = time.perf_counter()
+    again = associate_people(scene.detections, cameras=assoc.cameras)
+    given = time.perf_counter() - t
+    right, _ = assignment_accuracy(scene, again.labels)
+    print(f"speed, 4 cameras x 1000 frames x 3 people: association {given:.2f} s with the bootstrap's "
+          f"cameras (right {100 * right:.2f} %); bootstrap (tracklets, rank-3 search, "
+          f"self-calibration) {assoc.info['seconds']['bootstrap']:.1f} s; all {total:.1f} s")
+
+
+def real():
+    from multicam import TRIAL, error_against_reference, load_multicam
+
+    from factorcap.capture.people.recover import format_people
+    from factorcap.io.people import read_detections
+
+    det = read_detections(sorted((TRIAL / "pose").glob("cam0*_json")), rate=60,
+                          image_sizes=(1088, 1920))
+    res = recover_people(det, "pinhole", people="all")
+    tracks, ref = load_multicam()
+    e = error_against_reference(res.recoveries[0].motion, ref)
+    same = np.isclose(res.association.people[0].xy, tracks.xy, equal_nan=True).all(axis=(2, 3))
+    single = alone(tracks)
+    e1 = error_against_reference(single, ref)
+    print("real 4-camera recording (pose2sim S00 balancing), pinhole:")
+    print("  " + format_people(res.report).replace("\n", "\n  "))
+    print(f"  main person vs reference TRC: {1000 * e.rmse:.1f} / {1000 * e.median:.1f} mm (RMSE / median); "
+          f"single-person pipeline on the reader's main subject: {1000 * e1.rmse:.1f} / "
+          f"{1000 * e1.median:.1f} mm; main person's detection = the reader's choice in "
+          f"{int(same.sum())}/{same.size} camera-frames")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--frames", type=int, default=300)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[11])
+    ap.add_argument("--cases", nargs="+", default=list(CASES))
+    ap.add_argument("--skip-real", action="store_true")
+    ap.add_argument("--skip-speed", action="store_true")
+    args = ap.parse_args()
+    rights, ratios = [], []
+    for seed in args.seeds:
+        for name in args.cases:
+            r, q = run_case(name, *CASES[name], args.frames, seed)
+            rights.append(r)
+            ratios += q
+    if rights:
+        print(f"worst: right {100 * min(rights):.2f} % (target >= 99 %), ratio {max(ratios):.3f} "
+              "(target <= 1.1)")
+    if not args.skip_speed:
+        speed()
+    if not args.skip_real:
+        real()
+
+
+if __name__ == "__main__":
+    main()
