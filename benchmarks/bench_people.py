@@ -22,51 +22,28 @@ Run: ``python benchmarks/bench_people.py [--frames 300] [--skip-real] [--skip-sp
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from factorcap.capture import capture
+from factorcap.capture.people import associate_people
+from factorcap.capture.people.recover import format_people, recover_people
+from factorcap.capture.people.scene import (assignment_accuracy, people_scene, real_scene_motions,
+                                            true_slots)
+from factorcap.evaluate import aligned_error
+from factorcap.io import read_detections
+from factorcap.testing import TRIAL, error_against_reference, load_multicam
 
-from real_motions import load  # noqa: E402
-
-from factorcap.capture import recover  # noqa: E402
-from factorcap.capture.people import associate_people  # noqa: E402
-from factorcap.capture.people.recover import recover_people  # noqa: E402
-from factorcap.capture.people.scene import assignment_accuracy, people_scene, true_slots  # noqa: E402
-from factorcap.capture.pinhole import self_calibrate  # noqa: E402
-from factorcap.evaluate import aligned_error  # noqa: E402
-from factorcap.markersets import strip_prefix  # noqa: E402
-from factorcap.motion import Motion  # noqa: E402
-
-KEYPOINTS = ["LFHD", "RFHD", "C7", "CLAV", "LSHO", "RSHO", "LELB", "RELB", "LWRA", "RWRA", "LFWT",
-             "RFWT", "LBWT", "RBWT", "LKNE", "RKNE", "LANK", "RANK", "LTOE", "RTOE", "LHEE", "RHEE"]
-FILES = ["cmu_hdm05/cmu_135_02_karate_empi.c3d", "cmu_hdm05/hdm05_bd_05-01_01.c3d",
-         "cmu_hdm05/hdm05_mm_01-02_03_hop_crawl_getup.c3d"]
 CASES = {"2p 3c": (2, 3), "2p 4c": (2, 4), "3p 3c": (3, 3), "3p 4c": (3, 4)}
 
 
-def scene_motions(n_people: int, n_frames: int, start: int = 500) -> list:
-    """``n_people`` real motions, 22 shared markers, 120 Hz decimated to 60 Hz, m, +Y."""
-    out = []
-    for f in FILES[:n_people]:
-        m = load(f)
-        labels = [strip_prefix(x) for x in m.labels]
-        idx = [labels.index(k) for k in KEYPOINTS]
-        pts = m.points[start:start + 2 * n_frames:2][:, idx]
-        out.append(Motion(pts, KEYPOINTS, rate=m.rate / 2, units="m", up_axis="+Y"))
-    return out
-
-
 def alone(tracks):
-    rec = recover(tracks, "weak-perspective", robust=True)
-    return self_calibrate(tracks, rec, robust=True).motion
+    return capture(tracks, model="pinhole", robust=True).motion
 
 
 def run_case(name, n_people, n_cameras, n_frames, seed):
-    scene = people_scene(scene_motions(n_people, n_frames), n_cameras, seed=seed)
+    scene = people_scene(real_scene_motions(n_people, n_frames), n_cameras, seed=seed)
     t = time.perf_counter()
     res = recover_people(scene.detections, "pinhole", people="all")
     seconds = time.perf_counter() - t
@@ -92,7 +69,7 @@ def run_case(name, n_people, n_cameras, n_frames, seed):
 
 
 def speed():
-    scene = people_scene(scene_motions(3, 1000), 4, seed=21)
+    scene = people_scene(real_scene_motions(3, 1000), 4, seed=21)
     t = time.perf_counter()
     assoc = associate_people(scene.detections)
     total = time.perf_counter() - t
@@ -106,11 +83,6 @@ def speed():
 
 
 def real():
-    from multicam import TRIAL, error_against_reference, load_multicam
-
-    from factorcap.capture.people.recover import format_people
-    from factorcap.io.people import read_detections
-
     det = read_detections(sorted((TRIAL / "pose").glob("cam0*_json")), rate=60,
                           image_sizes=(1088, 1920))
     res = recover_people(det, "pinhole", people="all")

@@ -13,7 +13,7 @@ from pathlib import Path
 import click
 
 from ..errors import FactorcapError
-from ..io._atomic import output_group
+from ..io import output_group
 from ..io.results import cameras_path, write_cameras, write_json
 
 __all__ = ["person_path", "recover_people_files", "check_people_options", "individual_option"]
@@ -25,8 +25,8 @@ def person_path(output: Path, index: int) -> Path:
 
 
 def _filtered(motion, lowpass, one_euro):
-    from ..capture.filters import butterworth
-    from ..capture.filters import one_euro as one_euro_filter
+    from ..filters import butterworth
+    from ..filters import one_euro as one_euro_filter
 
     if lowpass is not None:
         motion = butterworth(motion, lowpass)
@@ -46,23 +46,21 @@ def recover_people_files(inputs, output: Path, tracks, *, people, model, robust,
     """
     from ..capture import format_report
     from ..capture.people.recover import format_people, recover_people
-    from ..io import write_motion
-    from ..io.people import read_detections
-    from .capture import _to_up
+    from ..io import read_detections, write_motion
 
     det = read_detections(inputs, rate=tracks.rate, image_sizes=tracks.image_sizes)
     res = recover_people(det, model, people=people, robust=True if robust is None else robust,
                          confidence_threshold=confidence_threshold, known_length=known_length,
-                         height=height, units=units)
+                         height=height, units=units, up_axis=up_axis)
     chosen = [k for k, r in enumerate(res.recoveries) if r is not None]
     if isinstance(people, int):
         chosen = [people - 1]
-    main = _to_up(res.recoveries[0], up_axis)
+    main = res.recoveries[0]
     report = dict(main.report, people=res.report)
     written = []
     with output_group():
         for n, k in enumerate(chosen):
-            motion = _filtered(res.recoveries[k].motion.to_up_axis(up_axis), lowpass, one_euro)
+            motion = _filtered(res.recoveries[k].motion, lowpass, one_euro)
             path = person_path(output, 1 if isinstance(people, int) else k + 1)
             write_motion(motion, path)
             written.append((path, k + 1, motion))
@@ -101,9 +99,9 @@ def individual_option(individual, inputs) -> dict:
     """``{"individual": name}`` for DeepLabCut inputs, {} when not given; refused for other inputs."""
     if individual is None:
         return {}
-    from ..io._registry import _tracks_kind
+    from ..io import tracks_kind
 
-    kinds = {_tracks_kind(Path(p)) for p in inputs}
+    kinds = {tracks_kind(p) for p in inputs}
     if kinds != {"deeplabcut"}:
         raise FactorcapError(f"--individual applies to DeepLabCut CSV files; the input is "
                              f"{', '.join(sorted(kinds))}")

@@ -22,7 +22,7 @@ from ..motion import Motion
 from ..tracks import Tracks
 
 __all__ = ["read_motion", "write_motion", "read_tracks", "write_tracks", "MOTION_READERS",
-           "MOTION_WRITERS"]
+           "MOTION_WRITERS", "read_detections", "tracks_kind"]
 
 MOTION_READERS = {".c3d": ("c3d", "read_c3d"), ".trc": ("trc", "read_trc"),
                   ".bvh": ("bvh", "read_bvh"), ".csv": ("motion_csv", "read_motion_csv")}
@@ -153,3 +153,33 @@ def write_tracks(tracks: Tracks, path) -> Path:
     """Write ``tracks`` as a native long CSV (atomic); see :mod:`.tracks_csv`."""
     path = Path(path)
     return _function(TRACK_WRITERS, path, "tracks output")(tracks, path)
+
+
+def read_detections(paths, **options):
+    """Every person of OpenPose JSON folders or DeepLabCut CSV files, one input per camera.
+
+    Returns
+    -------
+    Detections
+        See :func:`factorcap.io.openpose.read_openpose_people` and
+        :func:`factorcap.io.deeplabcut.read_deeplabcut_people`.
+    """
+    paths = [Path(p) for p in ([paths] if isinstance(paths, (str, Path)) else paths)]
+    if not paths:
+        raise InputError("no tracks input given")
+    kinds = {_tracks_kind(p) for p in paths}
+    if kinds == {"openpose"}:
+        from .openpose import read_openpose_people
+
+        return read_openpose_people(paths, **options)
+    if kinds == {"deeplabcut"}:
+        from .deeplabcut import read_deeplabcut_people
+
+        return read_deeplabcut_people(paths, **options)
+    raise InputError("several people are read from OpenPose JSON folders or DeepLabCut CSV files "
+                     f"(one per camera); got {', '.join(sorted(kinds))}", paths[0])
+
+
+def tracks_kind(path) -> str:
+    """The kind of a tracks input: ``"openpose"`` (a folder), ``"deeplabcut"`` or ``"native"`` (CSV)."""
+    return _tracks_kind(Path(path))

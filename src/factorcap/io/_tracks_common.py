@@ -9,9 +9,22 @@ import numpy as np
 from ..errors import InputError
 from ..tracks import Tracks
 
-__all__ = ["assemble_tracks", "DEFAULT_RATE"]
+__all__ = ["assemble_tracks", "image_sizes_array", "DEFAULT_RATE"]
 
 DEFAULT_RATE = 30.0
+
+
+def image_sizes_array(image_sizes, n_cameras: int):
+    """Image sizes as an array (n_cameras, 2) px from None, one (w, h) for all, or one per camera."""
+    if image_sizes is None:
+        return None
+    sizes = np.asarray(image_sizes, dtype=np.float64)
+    if sizes.shape == (2,):
+        sizes = np.tile(sizes, (n_cameras, 1))
+    if sizes.shape != (n_cameras, 2):
+        raise InputError(f"image_sizes must be (w, h) or one (w, h) per camera ({n_cameras}), got "
+                         f"shape {sizes.shape}")
+    return sizes
 
 
 def assemble_tracks(per_camera: list[tuple[Path, np.ndarray, np.ndarray]], labels: list[str], *,
@@ -53,14 +66,7 @@ def assemble_tracks(per_camera: list[tuple[Path, np.ndarray, np.ndarray]], label
     if rate is None:
         rate = DEFAULT_RATE
         meta["rate_assumed"] = f"the files give no frame rate; {DEFAULT_RATE:g} Hz assumed"
-    sizes = None
-    if image_sizes is not None:
-        sizes = np.asarray(image_sizes, dtype=np.float64)
-        if sizes.shape == (2,):
-            sizes = np.tile(sizes, (len(names), 1))
-        if sizes.shape != (len(names), 2):
-            raise InputError(f"image_sizes must be (w, h) or one (w, h) per camera "
-                             f"({len(names)}), got shape {sizes.shape}")
+    sizes = image_sizes_array(image_sizes, len(names))
     try:
         return Tracks(xy, names, labels, rate=rate, image_sizes=sizes, confidence=conf,
                       metadata=meta)

@@ -22,11 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
+from ..detections import Detections, detections_from_lists
 from ..errors import InputError
 from ._common import parse_float, read_text
-from ._tracks_common import assemble_tracks
+from ._tracks_common import DEFAULT_RATE, assemble_tracks, image_sizes_array
 
-__all__ = ["read_deeplabcut"]
+__all__ = ["read_deeplabcut", "read_deeplabcut_people", "deeplabcut_individuals"]
 
 
 def _read_one(path: Path, individual: str | None):
@@ -112,3 +113,61 @@ def read_deeplabcut(paths, *, individual: str | None = None, rate: float | None 
     if chosen:
         meta["individual"] = chosen
     return assemble_tracks(per_camera, labels, rate=rate, image_sizes=image_sizes, metadata=meta)
+
+
+def deeplabcut_individuals(path) -> list[str] | None:
+    """The individuals of a DeepLabCut CSV in file order, or None for a single-animal file."""
+    path = Path(path)
+    rows = list(csv.reader(io.StringIO(read_text(path))))
+    for row in rows[:5]:
+        if row and row[0].strip() == "individuals":
+            return list(dict.fromkeys(c.strip() for c in row[1:] if c.strip()))
+    return None
+
+
+def read_deeplabcut_people(paths, *, rate: float | None = None, image_sizes=None) -> Detections:
+    """Read DeepLabCut CSV files, one per camera, every individual a person.
+
+    Parameters
+    ----------
+    paths : list of path-like
+    rate, image_sizes
+        As in :func:`factorcap.io.deeplabcut.read_deeplabcut`.
+
+    Returns
+    -------
+    Detections
+        Detection ``i`` of a frame is individual ``i`` of the file (its ``ids`` entry is ``i``;
+        DeepLabCut's identities may swap: the association repairs them). Single-animal files give
+        one detection per frame.
+    """
+    paths = [Path(p) for p in paths]
+    per_camera, ids, labels = [], [], None
+    for path in paths:
+        names = deeplabcut_individuals(path) or [None]
+        reads = [_read_one(path, name) for name in names]
+        if labels is None:
+            labels = reads[0][0]
+        elif reads[0][0] != labels:
+            raise InputError(f"body parts differ from {paths[0]}; use one DeepLabCut model for all "
+                             "cameras", path)
+        n_frames = len(reads[0][1])
+        frames, frame_ids = [], []
+        for t in range(n_frames):
+            dets, who = [], []
+            for i, (_, xy, conf, _) in enumerate(reads):
+                if np.isfinite(xy[t, :, 0]).any():
+                    dets.append(np.concatenate([np.nan_to_num(xy[t]),
+                                                np.nan_to_num(conf[t])[:, None]], axis=1))
+                    who.append(i)
+            frames.append(dets)
+            frame_ids.append(np.array(who, dtype=np.int64))
+        per_camera.append(frames)
+        ids.append(frame_ids)
+    meta = {"format": "deeplabcut", "source": [str(p) for p in paths],
+            "people": "every individual of every file"}
+    if rate is None:
+        meta["rate_assumed"] = f"the files give no frame rate; {DEFAULT_RATE:g} Hz assumed"
+    return detections_from_lists(per_camera, [p.stem for p in paths], labels,
+                                 rate=rate or DEFAULT_RATE, image_sizes=image_sizes_array(image_sizes, len(paths)),
+                                 ids=ids, metadata=meta)

@@ -31,11 +31,12 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from ..detections import Detections, detections_from_lists
 from ..errors import InputError
 from ._common import check_input
-from ._tracks_common import assemble_tracks
+from ._tracks_common import DEFAULT_RATE, assemble_tracks, image_sizes_array
 
-__all__ = ["read_openpose", "KEYPOINT_ORDERS", "main_subject"]
+__all__ = ["read_openpose", "read_openpose_people", "KEYPOINT_ORDERS", "main_subject"]
 
 _COCO17 = ["Nose", "LEye", "REye", "LEar", "REar", "LShoulder", "RShoulder", "LElbow", "RElbow",
            "LWrist", "RWrist", "LHip", "RHip", "LKnee", "RKnee", "LAnkle", "RAnkle"]
@@ -219,3 +220,70 @@ def read_openpose(folders, *, model: str | None = None, rate: float | None = Non
             "subject": "per camera: the frame-to-frame tracklet with the largest summed "
                        "bounding-box area; " + "; ".join(chosen)}
     return assemble_tracks(per_camera, labels, rate=rate, image_sizes=image_sizes, metadata=meta)
+
+
+def _person_ids(path: Path) -> list:
+    doc = json.loads(check_input(path).read_text(encoding="utf-8"))
+    out = []
+    for person in doc.get("people", []):
+        if np.asarray(person.get("pose_keypoints_2d", [])).size == 0:
+            continue
+        pid = person.get("person_id", -1)
+        pid = pid[0] if isinstance(pid, list) and pid else pid
+        out.append(int(pid) if isinstance(pid, (int, float)) and pid >= 0 else -1)
+    return out
+
+
+def read_openpose_people(folders, *, model: str | None = None, rate: float | None = None,
+                         image_sizes=None) -> Detections:
+    """Read OpenPose JSON folders, one per camera, keeping every person of every frame.
+
+    Parameters
+    ----------
+    folders : list of path-like
+        One folder per camera (camera name = folder name), in camera order.
+    model, rate, image_sizes
+        As in :func:`factorcap.io.openpose.read_openpose`.
+
+    Returns
+    -------
+    Detections
+        ``xy`` (n_cameras, n_frames, max_people, K, 2) px; ``ids`` from ``person_id`` where set. The
+        order of the people in a frame means nothing (OpenPose gives no identity unless
+        ``person_id`` is set); :mod:`factorcap.capture.people` associates them.
+    """
+    if model is not None and model not in KEYPOINT_ORDERS:
+        raise InputError(f"unknown OpenPose model {model!r}; use one of {', '.join(KEYPOINT_ORDERS)}")
+    folders = [Path(f) for f in folders]
+    per_camera, ids, counts = [], [], set()
+    for folder in folders:
+        check_input(folder, directory=True)
+        files = _frame_files(folder)
+        frames = [_load_people(p) for p in files]
+        per_camera.append(frames)
+        ids.append([np.array(_person_ids(p), dtype=np.int64) for p in files])
+        counts |= {len(kp) for people in frames for kp in people}
+    if len(counts) > 1:
+        raise InputError(f"people have different keypoint counts {sorted(counts)}; use the same "
+                         "OpenPose model for every camera", folders[0])
+    if not counts:
+        raise InputError("no person detected in any frame of any camera", folders[0])
+    k = counts.pop()
+    guessed = model is None
+    if model is None:
+        every = [kp for frames in per_camera for people in frames for kp in people]
+        model = _guess_25(every) if k == 25 else _BY_COUNT.get(k)
+        if model is None:
+            raise InputError(f"{k} keypoints per person match no known model; pass model=",
+                             folders[0])
+    labels = KEYPOINT_ORDERS[model]
+    if k != len(labels):
+        raise InputError(f"model {model} has {len(labels)} keypoints, the files have {k}", folders[0])
+    has_ids = any((a >= 0).any() for cam in ids for a in cam if a.size)
+    meta = {"format": "openpose", "model": model + (" (guessed)" if guessed else ""),
+            "source": [str(f) for f in folders], "people": "every detection of every frame"}
+    if rate is None:
+        meta["rate_assumed"] = f"the files give no frame rate; {DEFAULT_RATE:g} Hz assumed"
+    return detections_from_lists(per_camera, [f.name for f in folders], labels,
+                                 rate=rate or DEFAULT_RATE, image_sizes=image_sizes_array(image_sizes, len(folders)),
+                                 ids=ids if has_ids else None, metadata=meta)

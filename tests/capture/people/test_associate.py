@@ -1,29 +1,22 @@
 """Association of several people: real motions seen by virtual pinhole cameras, detector-like errors."""
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "benchmarks"))
-
-from bench_people import scene_motions  # noqa: E402
-from real_motions import DATA  # noqa: E402
-
-from factorcap.capture.people import Detections, associate_people  # noqa: E402
-from factorcap.capture.people.bootstrap import bootstrap_person  # noqa: E402
-from factorcap.capture.people.recover import recover_people  # noqa: E402
-from factorcap.capture.people.scene import assignment_accuracy, people_scene  # noqa: E402
-from factorcap.errors import FactorcapError  # noqa: E402
-from factorcap.motion import Motion  # noqa: E402
+from factorcap.capture.people import Detections, associate_people
+from factorcap.capture.people.bootstrap import bootstrap_person
+from factorcap.capture.people.recover import recover_people
+from factorcap.capture.people.scene import assignment_accuracy, people_scene, real_scene_motions
+from factorcap.errors import FactorcapError
+from factorcap.motion import Motion
+from factorcap.testing import DATA
 
 pytestmark = pytest.mark.skipif(not (DATA / "cmu_hdm05").is_dir(), reason="real data not available")
 
 
 @pytest.fixture(scope="module")
 def motions():
-    return scene_motions(3, 180)
+    return real_scene_motions(3, 180)
 
 
 def test_three_crossing_people_are_told_apart_with_known_cameras(motions):

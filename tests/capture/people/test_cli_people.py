@@ -1,27 +1,20 @@
 """recover --people / --person / --individual end to end, and the readers of every person."""
 
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from people_helpers import write_dlc_multi
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[3] / "benchmarks"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from bench_people import scene_motions  # noqa: E402
-from multicam import CALIBRATION, TRIAL, load_multicam  # noqa: E402
-from people_helpers import write_dlc_multi  # noqa: E402
-from real_motions import DATA  # noqa: E402
-
-from factorcap.capture.people import associate_people  # noqa: E402
-from factorcap.capture.people.scene import people_scene  # noqa: E402
-from factorcap.cli import main  # noqa: E402
-from factorcap.evaluate import aligned_error  # noqa: E402
-from factorcap.io import read_motion, read_tracks  # noqa: E402
-from factorcap.io.calibration import read_calibration  # noqa: E402
-from factorcap.io.people import read_deeplabcut_people, read_openpose_people  # noqa: E402
+from factorcap.capture.people import associate_people
+from factorcap.capture.people.scene import people_scene, real_scene_motions
+from factorcap.cli import main
+from factorcap.evaluate import aligned_error
+from factorcap.io import read_motion, read_tracks
+from factorcap.io.calibration import read_calibration
+from factorcap.io.deeplabcut import read_deeplabcut_people
+from factorcap.io.openpose import read_openpose_people
+from factorcap.testing import CALIBRATION, DATA, TRIAL, load_multicam
 
 pytestmark = pytest.mark.skipif(not (DATA / "cmu_hdm05").is_dir() or not TRIAL.is_dir(),
                                 reason="real data not available")
@@ -37,7 +30,7 @@ def _fails(capsys, argv, match):
 
 @pytest.fixture(scope="module")
 def scene():
-    return people_scene(scene_motions(2, 150), 3, seed=8)
+    return people_scene(real_scene_motions(2, 150), 3, seed=8)
 
 
 def test_people_all_writes_one_motion_per_person(tmp_path, scene, capsys):

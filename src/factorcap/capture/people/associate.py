@@ -22,7 +22,7 @@ import numpy as np
 from ...errors import FactorcapError
 from ...tracks import Tracks
 from .bootstrap import bootstrap_person
-from .detections import Detections
+from ...detections import Detections
 from .linking import interpolate_gaps, link_groups, reassign, triangulate_people
 from .matching import group_frame, pair_costs, undistorted, verify_groups
 from .tracklets import detection_sizes, tracklet_spans, tracklets_2d
@@ -63,13 +63,11 @@ class Association:
 def bootstrap_cameras(det: Detections, *, max_gap: int, progress=None):
     """The most consistent person's tracks, their self-calibrated recovery (whose cameras serve
     everyone) and the bootstrap's report entry."""
-    from ..pinhole import self_calibrate
-    from ..recover import recover
+    from ..pipeline import capture
 
     slots, info = bootstrap_person(det, max_gap=max_gap)
     tracks = det.tracks_of(slots)
-    rec = recover(tracks, "weak-perspective", robust=True)
-    rec = self_calibrate(tracks, rec, robust=True, progress=progress)
+    rec = capture(tracks, model="pinhole", robust=True, progress=progress)
     info["self_calibration_rms_px"] = rec.report.get("reprojection_rms_px")
     return tracks, rec, info
 

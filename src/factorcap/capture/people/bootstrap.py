@@ -17,7 +17,7 @@ from itertools import combinations, product
 import numpy as np
 
 from ...errors import FactorcapError
-from .detections import Detections
+from ...detections import Detections
 from .tracklets import detection_sizes, tracklet_spans, tracklets_2d
 
 __all__ = ["bootstrap_person", "rank3_misfit"]

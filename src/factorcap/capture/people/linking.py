@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from ..triangulate import triangulate_columns
+from ..calibrated import triangulate_columns
 from .matching import _nanmedian
 
 __all__ = ["LINK", "ASSIGN", "link_groups", "interpolate_gaps", "reassign", "triangulate_people"]

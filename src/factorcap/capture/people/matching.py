@@ -14,8 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..dlt import undistort_pixels
-from ..triangulate import triangulate_columns
+from ..calibrated import triangulate_columns, undistort_pixels
 from .tracklets import detection_sizes
 
 __all__ = ["EPIPOLAR", "REPROJECTION", "undistorted", "pair_costs", "group_frame", "verify_groups",

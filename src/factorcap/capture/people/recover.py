@@ -1,9 +1,8 @@
 """One motion per person: the main person recovered as a single person is, the others placed with
 its cameras.
 
-The main person's tracks go through the single-person pipeline (:func:`factorcap.capture.recover`
-and, for the pinhole model, :func:`factorcap.capture.pinhole.self_calibrate`, where the other
-people's tracks join the bundle adjustment as ``extra_tracks``). Every other person seen by two or
+The main person's tracks go through the single-person pipeline (:func:`factorcap.capture.capture`;
+with the pinhole model the other people's tracks join the bundle adjustment as ``extra_tracks``). Every other person seen by two or
 more cameras is triangulated with those cameras, so that all motions share one frame, scale and up
 axis and can be shown together.
 """
@@ -14,9 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...cameras import PinholeCamera
 from ...errors import FactorcapError
-from ..cameras import PinholeCamera
-from ..recover import Recovery, triangulate_affine
+from ..affine import triangulate_affine
+from ..recovery import Recovery
 from .associate import Association, associate_people
 
 __all__ = ["PeopleRecovery", "recover_people", "person_motion", "people_report", "format_people"]
@@ -56,7 +56,7 @@ def person_motion(tracks, recovery: Recovery, robust: bool = True) -> Recovery:
     Recovery
         ``motion`` (T, P, 3) in the recovery's frame; ``report`` with ``reprojection_rms_px``.
     """
-    from ..triangulate import triangulate
+    from ..calibrated import triangulate
 
     cams = recovery.cameras
     if all(isinstance(c, PinholeCamera) for c in cams):
@@ -124,8 +124,7 @@ def recover_people(detections, model: str = "pinhole", *, association: Associati
     PeopleRecovery
         ``recoveries[k]`` is None for a person not asked for.
     """
-    from ..pinhole import self_calibrate
-    from ..recover import recover
+    from ..pipeline import capture
 
     assoc = association if association is not None else associate_people(detections, progress=progress)
     n = len(assoc.people)
@@ -141,15 +140,13 @@ def recover_people(detections, model: str = "pinhole", *, association: Associati
     boot = assoc.bootstrap
     if (boot is not None and model == "pinhole" and not others and robust
             and confidence_threshold == 0 and known_length is None and height is None
-            and up_axis == "+Y" and np.array_equal(boot[0].xy, main.xy, equal_nan=True)):
-        rec = boot[1]  # the bootstrap already recovered and self-calibrated these very tracks
+            and np.array_equal(boot[0].xy, main.xy, equal_nan=True)):
+        rec = boot[1].to_up_axis(up_axis)  # the bootstrap already self-calibrated these tracks
     else:
-        affine = "weak-perspective" if model == "pinhole" else model
-        rec = recover(main, affine, robust=robust, confidence_threshold=confidence_threshold,
-                      known_length=known_length, height=height, units=units, up_axis=up_axis)
-        if model == "pinhole":
-            rec = self_calibrate(main, rec, robust=robust, confidence_threshold=confidence_threshold,
-                                 extra_tracks=others or None, progress=progress)
+        rec = capture(main, model=model, robust=robust, confidence_threshold=confidence_threshold,
+                      known_length=known_length, height=height, units=units, up_axis=up_axis,
+                      extra_tracks=(others or None) if model == "pinhole" else None,
+                      progress=progress)
     wanted = (range(n) if people == "all" else [0] if people == "main" else [0, people - 1])
     recs = [None] * n
     recs[0] = rec

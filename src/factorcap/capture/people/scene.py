@@ -15,9 +15,36 @@ import numpy as np
 
 from ...errors import FactorcapError
 from ...motion import Motion
-from .detections import Detections
+from ...detections import Detections
 
-__all__ = ["PeopleScene", "people_scene", "place_on_paths", "true_slots", "assignment_accuracy"]
+__all__ = ["PeopleScene", "people_scene", "place_on_paths", "true_slots", "assignment_accuracy",
+           "real_scene_motions", "SCENE_KEYPOINTS", "SCENE_FILES"]
+
+
+SCENE_KEYPOINTS = ["LFHD", "RFHD", "C7", "CLAV", "LSHO", "RSHO", "LELB", "RELB", "LWRA", "RWRA",
+                   "LFWT", "RFWT", "LBWT", "RBWT", "LKNE", "RKNE", "LANK", "RANK", "LTOE", "RTOE",
+                   "LHEE", "RHEE"]
+SCENE_FILES = ["cmu_hdm05/cmu_135_02_karate_empi.c3d", "cmu_hdm05/hdm05_bd_05-01_01.c3d",
+               "cmu_hdm05/hdm05_mm_01-02_03_hop_crawl_getup.c3d"]
+
+
+def real_scene_motions(n_people: int, n_frames: int, start: int = 500) -> list:
+    """``n_people`` (<= 3) different real motions of ``../shared/data`` (CMU karate, HDM05 gestures,
+    HDM05 hop/crawl), 22 markers they share as the "keypoints", 120 Hz decimated to 60 Hz, m, +Y.
+
+    Frames ``start, start + 2, ...`` of each recording; see :mod:`factorcap.testing` for the data.
+    """
+    from ...markersets import strip_prefix
+    from ...testing import load
+
+    out = []
+    for f in SCENE_FILES[:n_people]:
+        m = load(f)
+        labels = [strip_prefix(x) for x in m.labels]
+        idx = [labels.index(k) for k in SCENE_KEYPOINTS]
+        pts = m.points[start:start + 2 * n_frames:2][:, idx]
+        out.append(Motion(pts, SCENE_KEYPOINTS, rate=m.rate / 2, units="m", up_axis="+Y"))
+    return out
 
 
 @dataclass

@@ -1,11 +1,12 @@
 """Several people per camera and frame: the detections container of the multi-person path.
 
-A detector sees a variable number of people in each image. They are kept here in padded arrays:
+A detector sees a variable number of people in each image (:mod:`factorcap.capture.people`
+associates them). They are kept here in padded arrays:
 ``xy`` of shape ``(n_cameras, n_frames, max_people, n_points, 2)`` px (x right, y down), NaN where a
 keypoint is unobserved or where the slot holds no detection, with the confidences
 ``(n_cameras, n_frames, max_people, n_points)`` and optional detector identities
 ``(n_cameras, n_frames, max_people)`` (an integer per detection, -1 where unknown). The order of the
-detections within a frame means nothing: association (:mod:`.associate`) decides who is who.
+detections within a frame means nothing: association decides who is who.
 """
 
 from __future__ import annotations
@@ -14,8 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...errors import FactorcapError
-from ...tracks import Tracks
+from .errors import FactorcapError
+from .tracks import Tracks
 
 __all__ = ["Detections", "detections_from_lists"]
 
