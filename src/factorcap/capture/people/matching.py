@@ -165,20 +165,37 @@ def triangulate_groups(xy: np.ndarray, cameras, frames, groups, weights=None):
 def verify_groups(xy, cameras, sizes, frames, groups, threshold: float = REPROJECTION, rounds=2):
     """Groups after removing, round by round, the worst view of each group of 3+ views that
     reprojects further than ``threshold`` body sizes from its detection (removed views become
-    groups of their own). Returns (frames, groups, X (G, P, 3), err (G, F) in body sizes)."""
+    groups of their own; only the changed groups are triangulated again).
+
+    Returns
+    -------
+    frames, groups : lists
+    X : ndarray, shape (G, P, 3)
+        NaN for single-view groups.
+    err : ndarray, shape (G, F)
+        Median reprojection distance of each view, in body sizes (NaN outside the group).
+    """
     frames, groups = list(frames), [dict(g) for g in groups]
-    for _ in range(rounds + 1):
-        X, err = triangulate_groups(xy, cameras, frames, groups)
-        for g, (t, grp) in enumerate(zip(frames, groups)):
-            for c, d in grp.items():
-                err[g, c] /= max(sizes[c, t, d], 1e-9)
-        bad = [g for g, grp in enumerate(groups)
-               if len(grp) >= 3 and np.nanmax(err[g]) > threshold]
-        if not bad or _ == rounds:
-            return frames, groups, X, err
+    F, P = xy.shape[0], xy.shape[3]
+    X = np.full((len(groups), P, 3), np.nan)
+    err = np.full((len(groups), F), np.nan)
+    todo = [g for g, grp in enumerate(groups) if len(grp) >= 2]
+    for r in range(rounds + 1):
+        if todo:
+            Xt, et = triangulate_groups(xy, cameras, [frames[g] for g in todo],
+                                        [groups[g] for g in todo])
+            for i, g in enumerate(todo):
+                for c, d in groups[g].items():
+                    et[i, c] /= max(sizes[c, frames[g], d], 1e-9)
+            X[todo], err[todo] = Xt, et
+        bad = [g for g in todo if len(groups[g]) >= 3 and np.nanmax(err[g]) > threshold]
+        if not bad or r == rounds:
+            break
         for g in bad:
             c = int(np.nanargmax(err[g]))
-            d = groups[g].pop(c)
             frames.append(frames[g])
-            groups.append({c: d})
+            groups.append({c: groups[g].pop(c)})
+        X = np.concatenate([X, np.full((len(bad), P, 3), np.nan)])
+        err = np.concatenate([err, np.full((len(bad), F), np.nan)])
+        todo = bad
     return frames, groups, X, err
