@@ -22,6 +22,7 @@ Run: ``python benchmarks/bench_people.py [--frames 300] [--skip-real] [--skip-sp
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -73,13 +74,19 @@ def speed():
     t = time.perf_counter()
     assoc = associate_people(scene.detections)
     total = time.perf_counter() - t
-    t = time.perf_counter()
-    again = associate_people(scene.detections, cameras=assoc.cameras)
-    given = time.perf_counter() - t
+    walls, cpus = [], []
+    for _ in range(3):
+        t, c = time.perf_counter(), time.process_time()
+        again = associate_people(scene.detections, cameras=assoc.cameras)
+        walls.append(time.perf_counter() - t)
+        cpus.append(time.process_time() - c)
     right, _ = assignment_accuracy(scene, again.labels)
-    print(f"speed, 4 cameras x 1000 frames x 3 people: association {given:.2f} s with the bootstrap's "
-          f"cameras (right {100 * right:.2f} %); bootstrap (tracklets, rank-3 search, "
-          f"self-calibration) {assoc.info['seconds']['bootstrap']:.1f} s; all {total:.1f} s")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"speed, 4 cameras x 1000 frames x 3 people: association {min(walls):.2f} s wall, "
+          f"{min(cpus):.2f} s CPU (best of 3; load average {load:.1f} on {os.cpu_count()} cores) with "
+          f"the bootstrap's cameras (right {100 * right:.2f} %); bootstrap (tracklets, rank-3 "
+          f"search, self-calibration) {assoc.info['seconds']['bootstrap']:.1f} s wall; all "
+          f"{total:.1f} s wall")
 
 
 def real():

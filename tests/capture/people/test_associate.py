@@ -81,6 +81,13 @@ def _side_by_side(motions, rate):
 def test_two_people_overlapping_in_every_view_for_a_second_keep_their_identity(motions):
     placed, overlap = _side_by_side(motions, motions[0].rate)
     scene = people_scene(placed, 3, placed=True, seed=6)
+    # the two people's image boxes do overlap in every camera over that second
+    for cam in scene.rig:
+        boxes = [cam.project(m.points[overlap]) for m in placed]
+        lo = [np.nanmin(b, axis=1) for b in boxes]
+        hi = [np.nanmax(b, axis=1) for b in boxes]
+        inter = np.minimum(hi[0], hi[1]) - np.maximum(lo[0], lo[1])
+        assert (inter > 0).all()
     assoc = associate_people(scene.detections, cameras=scene.rig)
     assert len(assoc.people) == 2
     # outside the second of overlap everything is right, so identities survive it
