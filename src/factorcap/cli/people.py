@@ -65,7 +65,8 @@ def recover_people_files(inputs, output: Path, tracks, *, people, model, robust,
             write_motion(motion, path)
             written.append((path, k + 1, motion))
         cam_file = write_cameras(main.cameras, cameras_path(output),
-                                 {"units": main.motion.units, "up_axis": up_axis, "model": model})
+                                 {"units": main.motion.units, "up_axis": up_axis,
+                                  "model": main.report.get("model", model)})
         if report_path:
             write_json(report, report_path)
         if report_html:

@@ -100,7 +100,7 @@ def format_people(report: dict) -> str:
     return "\n".join(lines)
 
 
-def recover_people(detections, model: str = "pinhole", *, association: Association | None = None,
+def recover_people(detections, model: str = "auto", *, association: Association | None = None,
                    people="main", robust: bool = True, confidence_threshold: float = 0.0,
                    known_length=None, height=None, units: str = "m", up_axis: str = "+Y",
                    progress=None) -> PeopleRecovery:
@@ -109,8 +109,9 @@ def recover_people(detections, model: str = "pinhole", *, association: Associati
     Parameters
     ----------
     detections : Detections
-    model : {"pinhole", "weak-perspective", "orthographic"}
-        Camera model of the main person's recovery (the association always uses pinhole cameras).
+    model : {"auto", "pinhole", "weak-perspective", "orthographic"}
+        Camera model of the main person's recovery, as in :func:`factorcap.capture.capture` (the
+        association always uses the pinhole self-calibration).
     association : Association, optional
         From :func:`associate_people` (computed when omitted).
     people : "main", "all" or int
@@ -145,7 +146,7 @@ def recover_people(detections, model: str = "pinhole", *, association: Associati
     else:
         rec = capture(main, model=model, robust=robust, confidence_threshold=confidence_threshold,
                       known_length=known_length, height=height, units=units, up_axis=up_axis,
-                      extra_tracks=(others or None) if model == "pinhole" else None,
+                      extra_tracks=(others or None) if model in ("pinhole", "auto") else None,
                       progress=progress)
     wanted = (range(n) if people == "all" else [0] if people == "main" else [0, people - 1])
     recs = [None] * n
