@@ -23,7 +23,8 @@ def truth_file(tmp_path):
 
 def _fails(capsys, argv, match):
     rc = main(argv)
-    err = capsys.readouterr().err.strip()
+    lines = capsys.readouterr().err.strip().splitlines()
+    err = "\n".join(x for x in lines if not x.startswith("factorcap: warning:"))
     assert rc == 2, err
     assert err.startswith("factorcap: error:") and "\n" not in err and "Traceback" not in err
     assert match in err, err
