@@ -119,7 +119,7 @@ def read_deeplabcut(paths, *, individual: str | None = None, rate: float | None 
 def deeplabcut_individuals(path) -> list[str] | None:
     """The individuals of a DeepLabCut CSV in file order, or None for a single-animal file."""
     path = Path(path)
-    rows = list(csv.reader(io.StringIO(read_text(path))))
+    rows = list(csv_rows(read_text(path), path))
     for row in rows[:5]:
         if row and row[0].strip() == "individuals":
             return list(dict.fromkeys(c.strip() for c in row[1:] if c.strip()))

@@ -131,7 +131,7 @@ def people_scene(motions: list, n_cameras: int = 4, *, path_length: float = 5.0,
     centre = flat.mean(axis=0)
     reach = float(np.max(np.hypot(flat[:, 0] - centre[0], flat[:, 2] - centre[2])))
     rig = virtual_rig(n_cameras, "perspective", target=centre, min_distance=reach + 1.5, seed=rng)
-    n, P = len(truth), len(labels)
+    n = len(truth)
     xy = np.stack([np.stack([cam.project(m.points) for m in truth], axis=1) for cam in rig])
     xy = xy + rng.normal(0.0, noise_px, xy.shape)  # (F, T, n, P, 2)
     w, h = rig[0].size
