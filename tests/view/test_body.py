@@ -15,7 +15,7 @@ from factorcap.view.body import body_model, load_segments_file
 from conftest import data_path
 from view_helpers import PIG, standing_points
 
-FULL = {"head", "torso", "upper_arm_L", "upper_arm_R", "lower_arm_L", "lower_arm_R", "hand_L",
+FULL = {"head", "neck", "torso", "upper_arm_L", "upper_arm_R", "lower_arm_L", "lower_arm_R", "hand_L",
         "hand_R", "thigh_L", "thigh_R", "shank_L", "shank_R", "foot_L", "foot_R"}
 
 BODY_25 = ["Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist",
@@ -39,8 +39,9 @@ def _labels(relative):
     ("arm_raise/bandai2_raise-up-right-hand_normal_001.bvh", FULL),    # Bandai BVH joints
     ("multicam/pose2sim_S00_balancing/S00_P00_SingleParticipant/S00_P00_T01_BalancingTrial/"
      "pose-3d/S00_P00_T01_BalancingTrial_0-100.trc", FULL),            # BODY_25B subset
-    ("sit_to_stand/opencap_STS1_sit_to_stand_x5.trc", (FULL - {"head"}) | {"pelvis"}),  # no head
-    ("walking/opensim_rajagopal_motion_capture_walk.trc", (FULL - {"head"}) | {"pelvis"}),
+    ("sit_to_stand/opencap_STS1_sit_to_stand_x5.trc", FULL | {"pelvis"}),  # head above the torso
+    ("walking/opensim_rajagopal_motion_capture_walk.trc", FULL | {"pelvis"}),
+    ("occlusion/numediart_03_rolling.c3d", FULL | {"pelvis"}),  # one-letter subject code "L..."
     ("walking/opensim_gait2354_subject01_walk1.trc", FULL | {"pelvis"}),
 ])
 def test_known_sets_in_real_data_get_all_segments(relative, expected):
@@ -64,36 +65,95 @@ def test_prefix_and_side_conventions_match_the_same_segments():
         [(s.name, s.vertices) for s in prefixed.segments]
 
 
-def test_torso_and_head_are_the_markers_themselves():
+def _edges_closed(faces) -> bool:
+    """Every edge of the faces is shared by exactly two faces: a closed solid."""
+    from collections import Counter
+
+    edges = Counter()
+    for f in faces:
+        for a, b in zip(f, f[1:] + f[:1]):
+            edges[frozenset((a, b))] += 1
+    return bool(edges) and set(edges.values()) == {2}
+
+
+def test_every_segment_is_a_closed_solid():
+    model = body_model(PIG, standing_points(2))
+    assert {s.name for s in model.segments} == FULL | {"pelvis"}
+    for seg in model.segments:
+        assert _edges_closed([tuple(f) for f in seg.faces]), seg.name
+        assert {v for f in seg.faces for v in f} == set(seg.vertices)
+
+
+def test_torso_is_the_markers_extruded_along_their_normal():
     pts = standing_points(5)
     model = body_model(PIG)
     v = model.vertices(pts)
     torso = next(s for s in model.segments if s.name == "torso")
+    c = v[:, list(torso.vertices)]  # one face (4 corners) then the other (4)
     idx = [PIG.index(x) for x in ("LSHO", "RSHO", "RASI", "LASI")]
-    np.testing.assert_array_equal(v[:, list(torso.vertices)], pts[:, idx])
-    head = next(s for s in model.segments if s.name == "head")
-    assert [PIG[i] for i in head.vertices] == ["LFHD", "RFHD", "RBHD", "LBHD"]
+    np.testing.assert_allclose(0.5 * (c[:, :4] + c[:, 4:]), pts[:, idx], atol=1e-12)
+    size = np.median((pts.max(axis=1) - pts.min(axis=1)).max(axis=1))
+    np.testing.assert_allclose(np.linalg.norm(c[:, 4:] - c[:, :4], axis=-1), 0.11 * size, rtol=1e-9)
+    # the extrusion is through the torso (front-back): no component along the shoulders
+    along = c[:, 4:] - c[:, :4]
+    side = pts[:, PIG.index("RSHO")] - pts[:, PIG.index("LSHO")]
+    assert (np.abs(np.einsum("ijk,ik->ij", along, side)) < 0.05 * np.linalg.norm(side, axis=1)[:, None]
+            * np.linalg.norm(along, axis=-1)).all()
 
 
-def test_ribbon_corners_ground_truth():
-    """Upper-arm ribbon: corners at half-width from shoulder and elbow, across the bone, and in the
-    plane of the upper-arm marker (LUPA)."""
+def test_limb_box_ground_truth():
+    """Upper arm: a box along shoulder -> elbow, 0.055 x 0.05 of the body height, centred on the
+    bone at both ends, its width axis in the plane of the upper-arm marker (LUPA)."""
     pts = standing_points(3)
     model = body_model(PIG)
     v = model.vertices(pts)
     seg = next(s for s in model.segments if s.name == "upper_arm_L")
     c = v[:, list(seg.vertices)]
     sho, elb, upa = (pts[:, PIG.index(k)] for k in ("LSHO", "LELB", "LUPA"))
-    ext = pts.max(axis=1) - pts.min(axis=1)
-    half = 0.5 * 0.065 * np.median(ext.max(axis=1))
-    for a, b, centre in ((0, 1, sho), (3, 2, elb)):
-        np.testing.assert_allclose(0.5 * (c[:, a] + c[:, b]), centre, atol=1e-12)
-        np.testing.assert_allclose(np.linalg.norm(c[:, a] - centre, axis=1), half, rtol=1e-9)
-        across = c[:, b] - c[:, a]
-        bone = elb - sho
-        np.testing.assert_allclose(np.einsum("ij,ij->i", across, bone), 0.0, atol=1e-12)
-    normal = np.cross(c[:, 1] - c[:, 0], c[:, 3] - c[:, 0])
+    size = np.median((pts.max(axis=1) - pts.min(axis=1)).max(axis=1))
+    bone = elb - sho
+    for end, centre in ((c[:, :4], sho), (c[:, 4:], elb)):
+        np.testing.assert_allclose(end.mean(axis=1), centre, atol=1e-12)
+        width = np.linalg.norm(end[:, 1] - end[:, 0], axis=-1)
+        depth = np.linalg.norm(end[:, 2] - end[:, 1], axis=-1)
+        np.testing.assert_allclose(width, 0.055 * size, rtol=1e-9)
+        np.testing.assert_allclose(depth, 0.05 * size, rtol=1e-9)
+        for k in range(3):  # every cross-section edge is perpendicular to the bone
+            np.testing.assert_allclose(np.einsum("ij,ij->i", end[:, k + 1] - end[:, k], bone), 0.0,
+                                       atol=1e-12)
+    u = c[:, 1] - c[:, 0]  # width axis
+    normal = np.cross(u, bone)
     np.testing.assert_allclose(np.einsum("ij,ij->i", normal, upa - sho), 0.0, atol=1e-9)
+
+
+def test_head_box_sits_on_a_neck():
+    """The head box holds the head markers' centre, reaches above them and down to a neck box
+    from C7 (a head, not a horizontal plate through the four markers)."""
+    pts = standing_points(2)
+    model = body_model(PIG)
+    v = model.vertices(pts)
+    head = next(s for s in model.segments if s.name == "head")
+    neck = next(s for s in model.segments if s.name == "neck")
+    hv, nv = v[:, list(head.vertices)], v[:, list(neck.vertices)]
+    centre = pts[:, [PIG.index(k) for k in ("LFHD", "RFHD", "LBHD", "RBHD")]].mean(axis=1)
+    assert (hv[..., 2].max(axis=1) > centre[:, 2] + 0.05).all()   # top above the markers
+    assert (hv[..., 2].min(axis=1) < centre[:, 2] - 0.08).all()   # chin below them
+    np.testing.assert_allclose(nv[:, :4].mean(axis=1), pts[:, PIG.index("C7")], atol=1e-12)
+    np.testing.assert_allclose(nv[:, 4:].mean(axis=1), hv[:, :4].mean(axis=1), atol=1e-12)
+
+
+def test_bvh_end_sites_on_their_joints_are_ignored():
+    """Bandai BVH end sites have zero offsets: hands and head are built from the joints."""
+    from factorcap.io import read_motion
+
+    m = read_motion(data_path("arm_raise/bandai2_raise-up-right-hand_normal_001.bvh"))
+    model = body_model(m.labels, m.points)
+    v = model.vertices(m.points)
+    for seg in model.segments:
+        assert np.isfinite(v[:, list(seg.vertices)]).all(), seg.name
+    head = next(s for s in model.segments if s.name == "head")
+    top = v[:, list(head.vertices)][..., 1].max(axis=1)  # +Y up, cm
+    assert (top > m.points[:, m.index("Head"), 1] + 15).all()
 
 
 def test_missing_point_hides_only_the_polygons_that_use_it():
@@ -154,14 +214,16 @@ def test_user_segments_file_toml_and_json(tmp_path):
     model = body_model(["S:a", "b", "c", "d"], pts, segments=segs)
     assert model.kind == "planes"
     assert [s.name for s in model.segments] == ["box", "limb_L"]  # "absent" skipped
-    assert model.segments[0].vertices == (0, 1, 2)
     v = model.vertices(pts)
-    assert len(model.segments[1].vertices) == 4 and model.segments[1].side == "L"
-    mid = 0.5 * (v[:, model.segments[1].vertices[0]] + v[:, model.segments[1].vertices[1]])
-    np.testing.assert_allclose(mid, 0.5 * (pts[:, 0] + pts[:, 1]), atol=1e-12)
+    prism = v[:, list(model.segments[0].vertices)]
+    np.testing.assert_allclose(0.5 * (prism[:, :3] + prism[:, 3:]), pts[:, :3], atol=1e-12)
+    assert len(model.segments[1].vertices) == 8 and model.segments[1].side == "L"
+    box = v[:, list(model.segments[1].vertices)]
+    np.testing.assert_allclose(box[:, :4].mean(axis=1), 0.5 * (pts[:, 0] + pts[:, 1]), atol=1e-12)
+    np.testing.assert_allclose(box[:, 4:].mean(axis=1), pts[:, 3], atol=1e-12)
     js = tmp_path / "segs.json"
     js.write_text(json.dumps({"segments": {"box": ["a", "b", "c"]}}))
-    assert body_model(["a", "b", "c"], segments=load_segments_file(js)).segments[0].vertices == (0, 1, 2)
+    assert len(body_model(["a", "b", "c"], segments=load_segments_file(js)).segments[0].faces) == 5
 
 
 @pytest.mark.parametrize("text, match", [

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 from factorcap.cli import main
 
@@ -54,3 +55,21 @@ def test_errors_are_one_line_exit_2(tmp_path, capsys):
         err = capsys.readouterr().err.strip()
         assert err.startswith("factorcap: error: ") and message in err and "\n" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.json"]
+
+
+def test_view_reads_the_composers_own_provenance_record(tmp_path, capsys):
+    """`connect` writes {"frames": {"segment": [...], "source_frame": [...]}, "segments": [...]};
+    `view` of its output finds that record beside it and marks the transition frames."""
+    src = data_path(BVH)
+    out = tmp_path / "joined.c3d"
+    assert main(["connect", str(src), str(src), "-o", str(out), "--transition", "linear",
+                 "--length", "6"]) == 0
+    record = json.loads((tmp_path / "joined.provenance.json").read_text())
+    trans = [i for i, s in enumerate(record["frames"]["segment"])
+             if record["segments"][s]["kind"] == "transition"]
+    assert len(trans) == 6
+    page = tmp_path / "v.html"
+    assert main(["view", str(out), "-o", str(page), "--no-open"]) == 0, capsys.readouterr().err
+    text = page.read_text()
+    assert f'[{trans[0]},{trans[-1] + 1},"transition (linear)",true]' in text or \
+        re.search(rf'\[{trans[0]},{trans[-1] + 1},"[^"]*",true\]', text)

@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import base64
+import gzip
 import json
 import re
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from factorcap import Motion
 from factorcap.errors import InputError
-from factorcap.view.html import quantise, viewer_html, write_viewer_html
+from factorcap.view.html import pack_series, quantise, unpack_series, viewer_html, write_viewer_html
 from factorcap.view.scene import prepare_scene, provenance_runs
 
 from view_helpers import PIG, pig_motion, standing_points  # noqa: F401  (fixture)
@@ -23,10 +26,14 @@ def _page_data(page: str) -> dict:
 
 
 def _decode(data, k):
+    """The page's points decoded as the page does it, written out independently of html.py:
+    base64 -> gzip -> int16 frame differences per (point, axis) series -> running sums (int16)."""
     m = data["motions"][k]
-    q = np.frombuffer(base64.b64decode(m["data"]), dtype="<i2").reshape(m["n_frames"],
-                                                                       m["n_vertices"], 3)
-    v = np.asarray(data["offset"]) + q * np.asarray(data["scale"])
+    d = np.frombuffer(gzip.decompress(base64.b64decode(m["data"])), dtype="<i2")
+    n, p = m["n_frames"], m["n_points"]
+    series = np.cumsum(d.reshape(p, 3, n).astype(np.int64), axis=2).astype(np.int16)  # wraps
+    q = np.moveaxis(series, 2, 0)  # (frames, points, 3)
+    v = np.asarray(m["offset"]) + q * np.asarray(m["scale"])
     v[q[..., 0] == -32768] = np.nan
     return v
 
@@ -43,7 +50,7 @@ def test_page_is_self_contained_and_its_data_decode_to_the_motion(tmp_path):
     assert not re.search(r'(src|href)\s*=\s*["\']?(https?:)?//', page)  # no network
     data = _page_data(page)
     v = _decode(data, 0)[:, :len(PIG)]
-    step = max(data["scale"])
+    step = max(data["motions"][0]["scale"])
     assert np.isnan(v[7, 3]).all() and np.isfinite(np.delete(v[7], 3, axis=0)).all()
     ok = np.isfinite(pts_m)
     np.testing.assert_allclose(v[ok], pts_m[ok], atol=step)
@@ -53,10 +60,20 @@ def test_page_is_self_contained_and_its_data_decode_to_the_motion(tmp_path):
 
 def test_quantise_keeps_missing_and_bounds():
     v = np.array([[[0.0, 0.0, 0.0], [np.nan] * 3, [10.0, -3.0, 2.0]]])
-    (blob,), off, scale = quantise([v])
-    q = np.frombuffer(blob, "<i2").reshape(1, 3, 3)
-    assert (q[0, 1] == -32768).all()
+    q, off, scale = quantise(v)
+    assert q.dtype == np.int16 and (q[0, 1] == -32768).all()
     np.testing.assert_allclose(off + q[0, [0, 2]] * scale, v[0, [0, 2]], atol=scale.max())
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 40), st.integers(1, 6), st.integers(0, 2**32 - 1))
+def test_packed_series_round_trip_exactly(n_frames, n_points, seed):
+    """Frame differences in int16 wrap around; unpacking gives the very same array back,
+    missing samples and jumps across the whole int16 range included."""
+    rng = np.random.default_rng(seed)
+    q = rng.integers(-32768, 32768, (n_frames, n_points, 3)).astype(np.int16)
+    q[rng.random((n_frames, n_points)) < 0.2] = -32768
+    np.testing.assert_array_equal(unpack_series(pack_series(q), q.shape), q)
 
 
 def test_write_is_atomic_and_reports_a_missing_folder(tmp_path, pig_motion):

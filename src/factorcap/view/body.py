@@ -29,17 +29,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..markersets import parse_label, strip_prefix
+from ..markersets import parse_label, parse_labels, strip_prefix
+from .segments import HEAD_SIZES as _HEAD_SIZES
 from .segments import MIDLINE as _MIDLINE
 from .segments import SEGMENTS as _SEGMENTS
 from .segments import SIDED as _SIDED
 from .segments import load_segments_file
 
-__all__ = ["Segment", "BodyModel", "body_model", "load_segments_file"]
+__all__ = ["Segment", "BodyModel", "BodySolids", "body_model", "body_solids", "body_size",
+           "load_segments_file"]
 
 @dataclass(frozen=True)
 class Segment:
-    """One plane of the body.
+    """One closed solid of the body.
 
     Attributes
     ----------
@@ -47,30 +49,39 @@ class Segment:
         ``"torso"``, ``"upper_arm_L"``, ...
     vertices : tuple of int
         Indices into the vertex array of :meth:`BodyModel.vertices` (motion points first, then
-        derived vertices), in drawing order around the polygon.
+        derived vertices): every corner of the solid.
     side : str
-        ``"L"``, ``"R"`` or ``""``; the viewer tints the sides differently.
+        ``"L"``, ``"R"`` or ``""``; the viewer colours the sides differently.
+    faces : tuple of tuple of int
+        The planes that close the solid, each a polygon of vertex indices (a box has 6 quads, a
+        prism over an n-gon 2 n-gons and n quads). Empty for a user segment of two labels only.
     """
 
     name: str
     vertices: tuple[int, ...]
     side: str = ""
+    faces: tuple = ()
+
+
+# vertices made by each derived op (see BodyModel.vertices)
+_OP_SIZE = {"mean": lambda op: 1, "extend": lambda op: 1, "along": lambda op: 1,
+            "box": lambda op: 8, "prism": lambda op: 2 * len(op[1])}
 
 
 @dataclass
 class BodyModel:
-    """Planes, sticks and derived vertices that draw a person from one label set.
+    """Solids, sticks and derived vertices that draw a person from one label set.
 
     Attributes
     ----------
     n_points : int
         Number of the motion's own points (vertices ``0 .. n_points - 1``).
     segments : list of Segment
-        Filled polygons (the planes).
+        Closed solids (boxes and prisms of planes).
     lines : list of (int, int)
         Stick-figure edges (used when too few segments match).
     kind : str
-        ``"planes"``, ``"stick"`` or ``"points"``.
+        ``"planes"`` (solids of planes), ``"stick"`` or ``"points"``.
     used : set of int
         Motion points that some segment or line uses.
     """
@@ -85,17 +96,37 @@ class BodyModel:
 
     @property
     def n_vertices(self) -> int:
-        return self.n_points + len(self._ops)
+        return self.n_points + sum(_OP_SIZE[op[0]](op) for op in self._ops)
 
-    def vertices(self, points, up=(0.0, 0.0, 1.0)) -> np.ndarray:
-        """Motion points followed by the derived vertices.
+    @property
+    def ops(self) -> list:
+        """The derived-vertex recipe, in order (JSON-able; the viewer's JavaScript replays it).
+
+        ``["mean", [i, ...]]``, ``["extend", a, b, f]`` (``v_b + f (v_b - v_a)``),
+        ``["along", a, p, q, s]`` (``v_a + s * size * unit(v_p - v_q)``),
+        ``["box", a, b, width, depth, r0, r1]`` (8 corners, width axis toward ``v_r1 - v_r0``, see
+        :func:`_box`) and ``["prism", [i, ...], thickness]`` (2 n corners); sizes are fractions of
+        the body height; ``r0 = -1`` means the body's right.
+        """
+        return [[op[0], *[list(x) if isinstance(x, tuple) else x for x in op[1:]]]
+                for op in self._ops]
+
+    @property
+    def side_refs(self) -> list:
+        """Left/right landmark pairs ``(left, right)`` whose difference is the body's right."""
+        return [list(p) for p in self._side_refs]
+
+    def vertices(self, points, up=(0.0, 0.0, 1.0), size=None) -> np.ndarray:
+        """Motion points followed by the derived vertices (the solids' corners).
 
         Parameters
         ----------
         points : ndarray, shape (n_frames, n_points, 3)
             The motion's points (any units); NaN = missing.
         up : array-like, shape (3,)
-            The up direction of ``points`` (used to orient ribbons when the torso is not visible).
+            The up direction of ``points`` (the body's right is taken across it).
+        size : float, optional
+            Body height in the units of ``points`` (default :func:`body_size` of ``points``).
 
         Returns
         -------
@@ -106,27 +137,29 @@ class BodyModel:
         if pts.ndim != 3 or pts.shape[1:] != (self.n_points, 3):
             raise InputError(f"body model expects points of shape (n_frames, {self.n_points}, 3), "
                              f"got {pts.shape}")
-        out = np.empty((pts.shape[0], self.n_vertices, 3))
+        out = np.full((pts.shape[0], self.n_vertices, 3), np.nan)
         out[:, :self.n_points] = pts
-        size = _body_size(pts)
-        fwd, right = None, None
-        k = self.n_points
-        for op in self._ops:
-            kind = op[0]
-            if kind == "mean":
-                out[:, k] = out[:, list(op[1])].mean(axis=1)
-            elif kind == "extend":
-                _, a, b, factor = op
-                out[:, k] = out[:, b] + factor * (out[:, b] - out[:, a])
-            else:  # ribbon corner
-                _, a, b, width, sign, end, ref = op
-                if fwd is None:
-                    fwd, right = self._body_frame(out, np.asarray(up, float))
-                d = out[:, b] - out[:, a]
-                w = _ribbon_dir(d, fwd, right, np.asarray(up, float),
-                                None if ref is None else out[:, ref] - out[:, a])
-                out[:, k] = out[:, b if end else a] + (0.5 * sign * width * size) * w
-            k += 1
+        size = body_size(pts) if size is None else float(size)
+        up = np.asarray(up, float) / np.linalg.norm(up)
+        starts = np.cumsum([self.n_points] + [_OP_SIZE[op[0]](op) for op in self._ops])[:-1]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            # boxes feed no other op: every other vertex first, then the body's right, then boxes
+            for k, op in zip(starts, self._ops):
+                kind = op[0]
+                if kind == "mean":
+                    out[:, k] = out[:, list(op[1])].mean(axis=1)
+                elif kind == "extend":
+                    _, a, b, f = op
+                    out[:, k] = out[:, b] + f * (out[:, b] - out[:, a])
+                elif kind == "along":
+                    _, a, p, q, s = op
+                    out[:, k] = out[:, a] + s * size * _unit(out[:, p] - out[:, q])
+                elif kind == "prism":
+                    out[:, k:k + 2 * len(op[1])] = _prism(out[:, list(op[1])], op[2] * size)
+            right = self._body_frame(out, up)[1]
+            for k, op in zip(starts, self._ops):
+                if op[0] == "box":
+                    out[:, k:k + 8] = _box(out, op, size, right, up)
         return out
 
     def facing(self, vertices, up=(0.0, 0.0, 1.0)) -> np.ndarray:
@@ -135,13 +168,17 @@ class BodyModel:
         ``vertices`` is the output of :meth:`vertices`; without left/right landmarks the result is an
         arbitrary horizontal direction.
         """
-        fwd, _ = self._body_frame(np.asarray(vertices, float), np.asarray(up, float))
+        fwd = self._body_frame(np.asarray(vertices, float), np.asarray(up, float))[0]
         med = np.median(fwd, axis=0)
         n = np.linalg.norm(med)
         return med / n if n > 0 else fwd[0]
 
+    def right_fallback(self, vertices, up=(0.0, 0.0, 1.0)) -> np.ndarray:
+        """The body's median right (unit, (3,)): used in frames where no left/right pair is seen."""
+        return self._body_frame(np.asarray(vertices, float), np.asarray(up, float))[2]
+
     def _body_frame(self, verts, up):
-        """Per-frame unit forward and right directions of the body, shape (n_frames, 3) each."""
+        """Per-frame unit forward and right directions (n_frames, 3) and the fallback right (3,)."""
         n = verts.shape[0]
         up = up / np.linalg.norm(up)
         right = np.full((n, 3), np.nan)
@@ -161,12 +198,11 @@ class BodyModel:
             fallback /= np.linalg.norm(fallback)
         right[~ok] = fallback
         fwd = np.cross(up, right)  # right = forward x up  =>  forward = up x right
-        return fwd, right
+        return fwd, right, fallback
 
 
-
-def _body_size(pts) -> float:
-    """Typical body height of ``pts`` (median per-frame extent), 1.0 when undefined."""
+def body_size(pts) -> float:
+    """Typical body height of ``pts`` (n_frames, n_points, 3): median per-frame extent, 1.0 if none."""
     if pts.shape[1] < 2:
         return 1.0
     with np.errstate(invalid="ignore"), _quiet():
@@ -187,24 +223,63 @@ class _quiet:
         return self._w.__exit__(*exc)
 
 
-def _ribbon_dir(d, fwd, right, up, toward=None):
-    """Unit width direction of a ribbon along bone ``d`` (n, 3).
+def _unit(d):
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
-    Across the bone, in the plane of ``toward`` (n, 3: a marker on the segment minus the bone's
-    start) when given and not collinear with the bone, else facing the body's front.
+
+def _box(v, op, size, right, up):
+    """Corners (n, 8, 3) of a box along ``v[a] -> v[b]``: at each end the corners
+    ``(-u -w), (+u -w), (+u +w), (-u +w)`` at half width along ``u`` and half depth along ``w``.
+
+    ``u`` is ``v[r1] - v[r0]`` made perpendicular to the bone; where that is short (under 5 % of
+    the bone) or not given (``r0 < 0``), the body's ``right`` made perpendicular, and where the bone
+    runs along the right, the body's forward (``up x right``). ``w`` is bone x ``u``.
     """
-    with np.errstate(invalid="ignore", divide="ignore"):
-        dn = d / np.linalg.norm(d, axis=1, keepdims=True)
-        w = np.cross(dn, fwd) + 0.3 * np.cross(dn, right)
-        nw = np.linalg.norm(w, axis=1, keepdims=True)
-        alt = np.cross(dn, np.broadcast_to(up, dn.shape))
-        w = np.where(nw > 0.2, w / nw, alt / np.linalg.norm(alt, axis=1, keepdims=True))
-        if toward is not None:
-            t = toward - np.einsum("ij,ij->i", toward, dn)[:, None] * dn
-            nt = np.linalg.norm(t, axis=1, keepdims=True)
-            lim = 0.05 * np.linalg.norm(d, axis=1, keepdims=True)
-            w = np.where(nt > lim, t / nt, w)
-    return w
+    _, a, b, width, depth, r0, r1 = op
+    bone = v[:, b] - v[:, a]
+    e = _unit(bone)
+
+    def perp(x):
+        return x - np.einsum("ij,ij->i", x, e)[:, None] * e
+
+    u = perp(right)
+    weak = np.linalg.norm(u, axis=1) < 0.2
+    if weak.any():
+        u = np.where(weak[:, None], perp(np.cross(np.broadcast_to(up, right.shape), right)), u)
+    if r0 >= 0:
+        ref = perp(v[:, r1] - v[:, r0])
+        strong = np.linalg.norm(ref, axis=1) >= 0.05 * np.linalg.norm(bone, axis=1)
+        u = np.where(strong[:, None], ref, u)
+    u = _unit(u)
+    w = np.cross(e, u)
+    hu, hw = 0.5 * width * size, 0.5 * depth * size
+    corners = [(-hu, -hw), (hu, -hw), (hu, hw), (-hu, hw)]
+    return np.stack([v[:, end] + su * u + sw * w for end in (a, b) for su, sw in corners], axis=1)
+
+
+def _prism(poly, thickness):
+    """Corners (n, 2 m, 3) of the polygon ``poly`` (n, m, 3) extruded by ``thickness`` along its
+    Newell normal: the ``-`` face first, then the ``+`` face, centred on the polygon."""
+    nxt = np.roll(poly, -1, axis=1)
+    normal = np.stack([((poly[..., 1] - nxt[..., 1]) * (poly[..., 2] + nxt[..., 2])).sum(1),
+                       ((poly[..., 2] - nxt[..., 2]) * (poly[..., 0] + nxt[..., 0])).sum(1),
+                       ((poly[..., 0] - nxt[..., 0]) * (poly[..., 1] + nxt[..., 1])).sum(1)], axis=1)
+    half = 0.5 * thickness * _unit(normal)[:, None]
+    return np.concatenate([poly - half, poly + half], axis=1)
+
+
+def _box_faces(first):
+    """The 6 quads of a box of :func:`_box`, wound counter-clockwise seen from outside."""
+    c = [first + i for i in range(8)]
+    return ((c[3], c[2], c[1], c[0]), (c[4], c[5], c[6], c[7]), (c[1], c[5], c[4], c[0]),
+            (c[2], c[6], c[5], c[1]), (c[3], c[7], c[6], c[2]), (c[0], c[4], c[7], c[3]))
+
+
+def _prism_faces(first, m):
+    """The faces of a prism of :func:`_prism`, wound counter-clockwise seen from outside."""
+    lo, hi = list(range(first, first + m)), list(range(first + m, first + 2 * m))
+    sides = tuple((lo[i], lo[(i + 1) % m], hi[(i + 1) % m], hi[i]) for i in range(m))
+    return (tuple(reversed(lo)), tuple(hi)) + sides
 
 
 def _norm_role(role: str) -> str:
@@ -214,24 +289,37 @@ def _norm_role(role: str) -> str:
 class _Resolver:
     """Looks landmarks up among labels and records derived vertices."""
 
-    def __init__(self, labels, model: BodyModel):
+    def __init__(self, labels, model: BodyModel, points=None):
         self.model = model
+        self.points = points
         self.by_role: dict[tuple[str, str], int] = {}
-        for i, lab in enumerate(labels):
-            core = strip_prefix(lab)
-            end = re.match(r"^(.+?)[_\-]?(?:End|end|END|Site|site)$", core)
+        index = {x: i for i, x in enumerate(labels)}
+        for i, (lab, info) in enumerate(zip(labels, parse_labels(labels))):
+            end = re.match(r"^(.+?)[_\-]?(?:End|end|END|Site|site)$", strip_prefix(lab))
             if end:  # a BVH end site, "Hand_L_End": the role of the joint plus "end"
+                joint = index.get(lab[:len(lab) - len(strip_prefix(lab))] + end.group(1))
+                if joint is not None and self.distance(i, joint) == 0.0:
+                    continue  # an end site on its joint (zero offset) says nothing
                 info = parse_label(end.group(1))
                 self.by_role.setdefault((info.side, _norm_role(info.role) + "end"), i)
                 continue
-            info = parse_label(lab)
             self.by_role.setdefault((info.side, _norm_role(info.role)), i)
         self.cache: dict[str, int | None] = {}
         self.mean_cache: dict[tuple, int] = {}
 
+    def distance(self, a: int, b: int) -> float | None:
+        """Median distance between motion points ``a`` and ``b`` (None without points)."""
+        if self.points is None or a >= self.model.n_points or b >= self.model.n_points:
+            return None
+        with np.errstate(invalid="ignore"), _quiet():
+            d = np.nanmedian(np.linalg.norm(self.points[:, a] - self.points[:, b], axis=-1))
+        return float(d) if np.isfinite(d) else None
+
     def add_op(self, op) -> int:
+        """Append a derived op; returns the index of its first vertex."""
+        first = self.model.n_vertices
         self.model._ops.append(op)
-        return self.model.n_points + len(self.model._ops) - 1
+        return first
 
     def mean(self, idx: tuple[int, ...]) -> int:
         if len(idx) == 1:
@@ -261,39 +349,92 @@ class _Resolver:
         self.cache[name] = result
         return result
 
+    def box(self, a, b, width, depth, r0=-1, r1=-1) -> tuple[tuple[int, ...], tuple]:
+        first = self.add_op(("box", a, b, float(width), float(depth), r0, r1))
+        return tuple(range(first, first + 8)), _box_faces(first)
+
+    def prism(self, idx, thickness) -> tuple[tuple[int, ...], tuple]:
+        first = self.add_op(("prism", tuple(idx), float(thickness)))
+        return tuple(range(first, first + 2 * len(idx))), _prism_faces(first, len(idx))
+
 
 def _instantiate(alt, resolver: _Resolver):
-    """Vertex indices of one segment alternative, or None when a landmark is absent."""
+    """``(vertices, faces)`` of one segment alternative, or None when a landmark is absent."""
     kind = alt[0]
-    if kind == "poly":
-        idx = [resolver.landmark(n) for n in alt[1:]]
+    if kind == "prism":
+        idx = [resolver.landmark(n) for n in alt[2:]]
         if any(i is None for i in idx) or len(set(idx)) < 3:
             return None
-        return tuple(idx)
-    a, b, width = (resolver.landmark(alt[1]), resolver.landmark(alt[2]), alt[3])
-    ref = resolver.landmark(alt[4]) if len(alt) > 4 else None
-    if a is None or b is None or a == b or (len(alt) > 4 and ref in (None, a, b)):
+        return resolver.prism(idx, alt[1])
+    a, b = resolver.landmark(alt[1]), resolver.landmark(alt[2])
+    ref = resolver.landmark(alt[5]) if len(alt) > 5 else None
+    if a is None or b is None or a == b or (len(alt) > 5 and ref in (None, a, b)):
         return None
     if kind == "hand":  # a hand beyond the wrist, 40 % of the forearm long
         a, b = b, resolver.add_op(("extend", a, b, 0.4))
-    return _ribbon(resolver, a, b, width, ref)
+    return resolver.box(a, b, alt[3], alt[4], *((a, ref) if ref is not None else (-1, -1)))
 
 
-def _ribbon(resolver, a, b, width, ref=None):
-    c = [resolver.add_op(("ribbon", a, b, width, s, e, ref))
-         for s, e in ((-1, 0), (1, 0), (1, 1), (-1, 1))]
-    return tuple(c)
+def _head(resolver: _Resolver) -> list[Segment]:
+    """Head box and neck box from the head landmarks there are (or above the torso if none)."""
+    L = resolver.landmark
+    hs = _HEAD_SIZES
+    sho = [L("shoulder_L"), L("shoulder_R")]
+    hips = [L("torso_hip_L"), L("torso_hip_R")]
+    neck = L("neck")
+    if neck is None and None not in sho:
+        neck = resolver.mean(tuple(sho))
+    refs = [(L("head_front_L"), L("head_front_R")), (L("head_back_L"), L("head_back_R"))]
+    ears = (L("head_back_L"), L("head_back_R"))
+    r0, r1 = next(((a, b) for a, b in refs if a is not None and b is not None),
+                  (sho[0], sho[1]) if None not in sho else (-1, -1))
+    four = [x for pair in refs for x in pair]
+    top, base = L("head_top"), L("head_base")
+    if None not in four or (None not in ears and L("nose") is not None):
+        centre = resolver.mean(tuple(four) if None not in four else ears)
+        if neck is None:
+            return []
+        bottom = resolver.add_op(("along", centre, neck, centre, hs["below"]))
+        top = resolver.add_op(("along", centre, centre, neck, hs["above"]))
+    elif top is not None and neck is not None and top != neck:
+        gap = resolver.distance(top, neck)
+        if gap is not None and gap < 0.07 * body_size(resolver.points):
+            # a skeleton's head joint (the skull's base, BVH) rather than the top of the head
+            bottom = top
+            top = resolver.add_op(("along", top, top, neck, hs["above"] + hs["below"]))
+        else:
+            bottom = base if base not in (None, top, neck) else \
+                resolver.add_op(("extend", top, neck, -0.35))
+    elif neck is not None and None not in hips:
+        hip = resolver.mean(tuple(hips))
+        bottom = resolver.add_op(("along", neck, neck, hip, 0.03))
+        top = resolver.add_op(("along", neck, neck, hip, 0.03 + hs["above"] + hs["below"]))
+    else:
+        return []
+    v, f = resolver.box(bottom, top, hs["width"], hs["depth"], r0, r1)
+    out = [Segment("head", v, "", f)]
+    if neck is not None and neck != bottom:
+        v, f = resolver.box(neck, bottom, hs["neck"], hs["neck"], r0, r1)
+        out.append(Segment("neck", v, "", f))
+    return out
 
 
 def _sources(model: BodyModel, v: int) -> set[int]:
     """Motion points that vertex ``v`` depends on."""
     if v < model.n_points:
         return {v}
-    op = model._ops[v - model.n_points]
-    if op[0] == "mean":
+    k = model.n_points
+    for op in model._ops:
+        n = _OP_SIZE[op[0]](op)
+        if k <= v < k + n:
+            break
+        k += n
+    if op[0] in ("mean", "prism"):
         deps = op[1]
+    elif op[0] == "box":
+        deps = [d for d in op[1:3] + op[5:7] if d >= 0]
     else:
-        deps = (op[1], op[2])
+        deps = [d for d in op[1:4] if isinstance(d, int)]
     out: set[int] = set()
     for d in deps:
         out |= _sources(model, d)
@@ -301,7 +442,7 @@ def _sources(model: BodyModel, v: int) -> set[int]:
 
 
 def body_model(labels, points=None, segments=None) -> BodyModel:
-    """Build the planes that draw a person with these labels.
+    """Build the solids that draw a person with these labels.
 
     Parameters
     ----------
@@ -311,8 +452,8 @@ def body_model(labels, points=None, segments=None) -> BodyModel:
         Used only to build a stick figure when the labels are not recognised.
     segments : dict of str to list, optional
         User segments (see :func:`load_segments_file`) replacing the built-in ones: a name maps to a
-        list of labels (or lists of labels, averaged); two entries make a ribbon, three or more a
-        polygon.
+        list of labels (or lists of labels, averaged); two entries make a box along them, three or
+        more a prism through them.
 
     Returns
     -------
@@ -320,7 +461,10 @@ def body_model(labels, points=None, segments=None) -> BodyModel:
     """
     labels = [str(x) for x in labels]
     model = BodyModel(n_points=len(labels))
-    resolver = _Resolver(labels, model)
+    pts = None if points is None else np.asarray(points, dtype=np.float64)
+    if pts is not None and (pts.ndim != 3 or pts.shape[1:] != (len(labels), 3)):
+        pts = None
+    resolver = _Resolver(labels, model, pts)
     if segments is not None:
         _user_segments(model, labels, resolver, segments)
     else:
@@ -329,10 +473,13 @@ def body_model(labels, points=None, segments=None) -> BodyModel:
                 for alt in alts:
                     concrete = tuple(a.replace("_X", f"_{side}") if isinstance(a, str) else a
                                      for a in alt)
-                    idx = _instantiate(concrete, resolver)
-                    if idx is not None:
-                        model.segments.append(Segment(name.replace("_X", f"_{side}"), idx, side))
+                    made = _instantiate(concrete, resolver)
+                    if made is not None:
+                        model.segments.append(Segment(name.replace("_X", f"_{side}"), made[0],
+                                                      side, made[1]))
                         break
+        if len(model.segments) >= 3:
+            model.segments[:0] = _head(resolver)
     for pair in (("shoulder_L", "shoulder_R"), ("torso_hip_L", "torso_hip_R"), ("hip_L", "hip_R")):
         a, b = resolver.landmark(pair[0]), resolver.landmark(pair[1])
         if a is not None and b is not None:
@@ -372,8 +519,9 @@ def _user_segments(model, labels, resolver, segments):
         if any(i is None for i in idx):
             continue  # this motion lacks a label of the segment: skip it, draw the rest
         side = parse_label(name).side
-        verts = _ribbon(resolver, idx[0], idx[1], width) if len(idx) == 2 else tuple(idx)
-        model.segments.append(Segment(name, verts, side))
+        made = resolver.box(idx[0], idx[1], width, width) if len(idx) == 2 else \
+            resolver.prism(idx, 0.6 * width)
+        model.segments.append(Segment(name, made[0], side, made[1]))
 
 
 def _stick_lines(points) -> list[tuple[int, int]]:
@@ -393,3 +541,65 @@ def _stick_lines(points) -> list[tuple[int, int]]:
     np.fill_diagonal(dist, 0.0)
     tree = minimum_spanning_tree(dist).tocoo()
     return sorted((int(ok[min(a, b)]), int(ok[max(a, b)])) for a, b in zip(tree.row, tree.col))
+
+
+@dataclass
+class BodySolids:
+    """The body of one motion as closed solids: one mesh, moving per frame.
+
+    Attributes
+    ----------
+    vertices : ndarray, shape (n_frames, n_vertices, 3), float64
+        The motion's points (``vertices[:, :n_points]``) then the solids' corners, in the motion's
+        own frame and units; NaN where a point a vertex depends on is missing.
+    faces : list of tuple of int
+        Planar polygons (quads, and the n-gon caps of prisms), wound counter-clockwise seen from
+        outside the solid (outward normals by the right-hand rule).
+    face_segment : ndarray of int, shape (n_faces,)
+        Index into ``segments`` of each face.
+    segments : list of Segment
+        Names and sides (``"L"``, ``"R"``, ``""``) of the solids.
+    n_points : int
+    """
+
+    vertices: np.ndarray
+    faces: list
+    face_segment: np.ndarray
+    segments: list
+    n_points: int
+
+    def triangles(self) -> np.ndarray:
+        """The faces as triangles (fans), shape (n_triangles, 3), outward winding kept."""
+        tris = [(f[0], f[i], f[i + 1]) for f in self.faces for i in range(1, len(f) - 1)]
+        return np.asarray(tris, dtype=np.int64).reshape(-1, 3)
+
+
+def body_solids(motion, segments=None) -> BodySolids:
+    """The solids that draw ``motion``'s body (the viewer's and the renders'; for exporters).
+
+    Parameters
+    ----------
+    motion : Motion
+        Any motion with labels of a known marker or keypoint set; its own frame, units and up axis
+        are kept.
+    segments : dict, optional
+        User segment definitions (:func:`load_segments_file`).
+
+    Returns
+    -------
+    BodySolids
+        No faces when the labels are not recognised (a stick figure or points).
+
+    Examples
+    --------
+    >>> solids = body_solids(read_motion("walk.c3d"))        # doctest: +SKIP
+    >>> solids.vertices.shape, solids.triangles().shape       # doctest: +SKIP
+    """
+    model = body_model(motion.labels, motion.points, segments=segments)
+    verts = model.vertices(motion.points, up=motion.up_vector)
+    faces, owner = [], []
+    for k, seg in enumerate(model.segments):
+        faces += [tuple(f) for f in seg.faces]
+        owner += [k] * len(seg.faces)
+    return BodySolids(verts, faces, np.asarray(owner, dtype=np.int64), list(model.segments),
+                      model.n_points)

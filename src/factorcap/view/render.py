@@ -1,6 +1,7 @@
-"""Headless rendering of the body planes to a still (PNG) or a video (MP4, GIF).
+"""Headless rendering of the body solids to a still (PNG) or a video (MP4, GIF).
 
-The drawing is the viewer's (:mod:`factorcap.view.html`): flat-shaded planes sorted back to front,
+The drawing is the viewer's (:mod:`factorcap.view.html`): the closed solids of
+:mod:`factorcap.view.body`, back faces culled, flat-shaded faces sorted back to front,
 markers on top, a floor grid, seen by a perspective camera orbiting the subject. It uses matplotlib's
 Agg canvas directly (one figure, collections updated per frame; no pyplot, no display) and
 imageio-ffmpeg for MP4. Both are imported only when a render is asked for.
@@ -27,7 +28,6 @@ from .scene import HUES, grid_step, prepare_scene
 __all__ = ["render", "render_frames", "render_filmstrip", "DEFAULT_MAX_RENDER_FRAMES"]
 
 DEFAULT_MAX_RENDER_FRAMES = 20_000
-_LIGHT = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
 _FOV = 0.6
 
 
@@ -83,6 +83,48 @@ def _grid_lines(lo, hi, step, cam):
         (ax, ay, ad), (bx, by, bd) = cam.project(np.array(a)), cam.project(np.array(b))
         if ad > cam.near and bd > cam.near:
             out.append([(ax, ay), (bx, by)])
+    return out
+
+
+def _colour(hue, side, shade):
+    """Fill and edge colours of a face: the viewer's (left: the motion's hue, right: +150 deg)."""
+    h = hue if side != "R" else (hue + 150) % 360
+    sat = 0.62 if side else 0.14
+    return _hsl(h, sat, 0.28 + 0.48 * shade, 0.96), _hsl(h, sat, 0.18)
+
+
+def _solid_faces(m, v, sx, sy, depth, cam, hue):
+    """The visible faces of one motion's solids in one frame: (depth, polygon, fill, edge) each.
+
+    Back faces are culled (normals turned outward from each solid's centre), faces are lit by a
+    light from behind the viewer's left shoulder, as in the viewer's JavaScript.
+    """
+    light = -0.6 * cam.f + 0.6 * cam.u - 0.45 * cam.r
+    light /= np.linalg.norm(light)
+    out = []
+    for seg in m.body.segments:
+        idx = list(seg.vertices)
+        if not np.isfinite(v[idx]).all() or (depth[idx] <= cam.near).any():
+            continue
+        centre = v[idx].mean(axis=0)
+        for face in seg.faces:
+            f = list(face)
+            p = v[f]
+            nxt = np.roll(p, -1, axis=0)
+            normal = np.array([((p[:, 1] - nxt[:, 1]) * (p[:, 2] + nxt[:, 2])).sum(),
+                               ((p[:, 2] - nxt[:, 2]) * (p[:, 0] + nxt[:, 0])).sum(),
+                               ((p[:, 0] - nxt[:, 0]) * (p[:, 1] + nxt[:, 1])).sum()])
+            nn = np.linalg.norm(normal)
+            if nn == 0:
+                continue
+            normal /= nn
+            mid = p.mean(axis=0)
+            if normal @ (mid - centre) < 0:
+                normal = -normal
+            if normal @ (cam.eye - mid) <= 0:
+                continue  # facing away
+            fill, edge = _colour(hue, seg.side, max(0.0, float(normal @ light)))
+            out.append((float(depth[f].mean()), np.column_stack([sx[f], sy[f]]), fill, edge))
     return out
 
 
@@ -180,19 +222,7 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
             v = m.placed(layout, j)
             sx, sy, depth = cam.project(v)
             if planes:
-                for seg in m.body.segments:
-                    idx = list(seg.vertices)
-                    if not np.isfinite(depth[idx]).all() or (depth[idx] <= cam.near).any():
-                        continue
-                    p = v[idx]
-                    normal = np.cross(p[1] - p[0], p[-1] - p[0]) if len(idx) == 3 else \
-                        np.cross(p[2] - p[0], p[3] - p[1])
-                    nn = np.linalg.norm(normal)
-                    shade = abs(normal @ _LIGHT) / nn if nn > 0 else 0.5
-                    hue = hue_of[k] + {"L": -18, "R": 18}.get(seg.side, 0)
-                    sat = {"L": 0.55, "R": 0.70}.get(seg.side, 0.45)
-                    verts.append((float(depth[idx].mean()), np.column_stack([sx[idx], sy[idx]]),
-                                  _hsl(hue, sat, 0.38 + 0.40 * shade, 0.92), _hsl(hue, sat, 0.22)))
+                verts += _solid_faces(m, v, sx, sy, depth, cam, hue_of[k])
             for p, q in m.body.lines:
                 if depth[p] > cam.near and depth[q] > cam.near and np.isfinite(sx[[p, q]]).all():
                     segs.append([(sx[p], sy[p]), (sx[q], sy[q])])

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..motion import Motion
-from .body import BodyModel, body_model
+from .body import BodyModel, body_model, body_size
 
 __all__ = ["SceneMotion", "Scene", "prepare_scene", "provenance_runs", "provenance_of",
            "DEFAULT_MAX_FRAMES", "HUES", "grid_step"]
@@ -52,6 +52,10 @@ class SceneMotion:
     runs : list of (int, int, str, bool)
         Provenance runs ``(start, stop, label, is_transition)`` in decimated frames, stop exclusive.
     units : str
+    size : float
+        Body height (scene units) that the solids' sizes are fractions of.
+    cameras : list
+        Cameras of the recovery, in the upright scene frame (:func:`factorcap.view.cameras.scene_cameras`).
     """
 
     name: str
@@ -66,6 +70,8 @@ class SceneMotion:
     runs: list = field(default_factory=list)
     units: str = "unknown"
     turn_side: float = 0.0
+    size: float = 1.0
+    cameras: list = field(default_factory=list)
 
     @property
     def n_frames(self) -> int:
@@ -73,7 +79,11 @@ class SceneMotion:
 
     def placed(self, layout: str, frames=slice(None)) -> np.ndarray:
         """Vertices of ``frames`` as drawn in ``layout`` ("side" or "overlay"), shape (..., 3)."""
-        v = self.vertices[frames]
+        return self.placed_points(layout, self.vertices[frames])
+
+    def placed_points(self, layout: str, v) -> np.ndarray:
+        """Points ``v`` (..., 3) of this motion's upright frame as drawn in ``layout``."""
+        v = np.asarray(v, dtype=np.float64)
         if layout == "overlay":
             return v + self.offset_overlay
         c, s = math.cos(self.turn_side), math.sin(self.turn_side)
@@ -92,8 +102,9 @@ class Scene:
     notes: list = field(default_factory=list)
     size: float = 1.0  # typical body height in scene units
 
-    def extent(self, layout: str) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper corners ``(3,)`` of everything drawn in ``layout``."""
+    def extent(self, layout: str, cameras: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper corners ``(3,)`` of the motions drawn in ``layout`` (and their
+        cameras' frusta when ``cameras``)."""
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
         for m in self.motions:
             flat = m.placed(layout)[:, :m.body.n_points].reshape(-1, 3)
@@ -101,6 +112,10 @@ class Scene:
             if flat.size:
                 lo = np.minimum(lo, np.percentile(flat, 1.0, axis=0))
                 hi = np.maximum(hi, np.percentile(flat, 99.0, axis=0))
+            if cameras and m.cameras:
+                f = m.placed_points(layout, np.array([c["frustum"] for c in m.cameras]))
+                f = f.reshape(-1, 3)
+                lo, hi = np.minimum(lo, f.min(axis=0)), np.maximum(hi, f.max(axis=0))
         if not np.isfinite(lo).all():
             return np.array([-0.5, -0.5, 0.0]), np.array([0.5, 0.5, 1.0])
         return lo, hi
@@ -145,6 +160,8 @@ def provenance_runs(provenance, n_frames: int) -> list[tuple[int, int, str, bool
             isinstance(v, (list, tuple)) and len(v) == 2 for v in provenance.values()):
         # phases {name: [start, stop]} as in synth.demo_motion's metadata
         provenance = [{"start": v[0], "stop": v[1], "source": k} for k, v in provenance.items()]
+    if isinstance(provenance, dict) and isinstance(provenance.get("frames"), dict):
+        provenance = _composer_frames(provenance)
     if isinstance(provenance, dict):
         provenance = provenance.get("frames", provenance.get("runs", provenance.get("segments")))
         if provenance is None:
@@ -167,6 +184,20 @@ def provenance_runs(provenance, n_frames: int) -> list[tuple[int, int, str, bool
         else:
             runs.append((i, i + 1, label, trans))
     return runs
+
+
+def _composer_frames(record: dict) -> list:
+    """Per-frame entries of the composer's own record (:meth:`ComposedMotion.provenance`):
+    ``{"segments": [{"kind", "name", ...}], "frames": {"segment": [...], "source_frame": [...]}}``."""
+    segs, idx = record.get("segments"), record["frames"].get("segment")
+    if not isinstance(segs, list) or not isinstance(idx, list):
+        raise InputError("provenance record has 'frames' as a table but no 'frames.segment' list "
+                         "and 'segments' list (as factorcap connect/compose write them)")
+    try:
+        return [segs[int(k)] for k in idx]
+    except (IndexError, TypeError, ValueError):
+        raise InputError(f"provenance record: 'frames.segment' holds indices outside the "
+                         f"{len(segs)} segments") from None
 
 
 def _entry(e) -> tuple[str, bool]:
@@ -196,7 +227,7 @@ def _decimate_runs(runs, step, first, n):
 
 
 def prepare_scene(motions, names=None, provenance=None, max_frames: int = DEFAULT_MAX_FRAMES,
-                  segments=None) -> Scene:
+                  segments=None, cameras=None) -> Scene:
     """Make motions drawable.
 
     Parameters
@@ -212,6 +243,9 @@ def prepare_scene(motions, names=None, provenance=None, max_frames: int = DEFAUL
         so; the viewer stays responsive instead of embedding hundreds of megabytes.
     segments : dict, optional
         User segment definitions for every motion (see :func:`factorcap.view.segments.load_segments_file`).
+    cameras : list of CameraSet or None, optional
+        The cameras of each motion (:func:`factorcap.view.cameras.read_cameras`), re-expressed in
+        the upright scene frame (:func:`factorcap.view.cameras.scene_cameras`).
 
     Returns
     -------
@@ -232,10 +266,13 @@ def prepare_scene(motions, names=None, provenance=None, max_frames: int = DEFAUL
     provenance = list(provenance) if provenance is not None else [None] * len(motions)
     if len(provenance) != len(motions):
         raise InputError(f"{len(provenance)} provenance records given for {len(motions)} motions")
+    cameras = list(cameras) if cameras is not None else [None] * len(motions)
+    if len(cameras) != len(motions):
+        raise InputError(f"{len(cameras)} camera sets given for {len(motions)} motions")
     if max_frames < 1:
         raise InputError(f"max_frames must be >= 1, got {max_frames}")
     notes, out = [], []
-    for m, name, prov in zip(motions, names, provenance):
+    for m, name, prov, cams in zip(motions, names, provenance, cameras):
         step = max(1, math.ceil(m.n_frames / max_frames))
         src = m.points[::step]
         if step > 1:
@@ -250,7 +287,8 @@ def prepare_scene(motions, names=None, provenance=None, max_frames: int = DEFAUL
             notes.append(f"{name}: labels not recognised as a known marker set; drawn as a "
                          f"{'stick figure' if body.kind == 'stick' else 'cloud of points'} "
                          "(define segments with --segments FILE.toml)")
-        verts = body.vertices(upright.points, up=(0.0, 0.0, 1.0))
+        size = body_size(upright.points)
+        verts = body.vertices(upright.points, up=(0.0, 0.0, 1.0), size=size)
         if m.n_frames and not np.isfinite(m.points).any():
             notes.append(f"{name}: every sample is missing; nothing to draw")
         prov = provenance_of(m) if prov is None else prov
@@ -258,10 +296,24 @@ def prepare_scene(motions, names=None, provenance=None, max_frames: int = DEFAUL
         out.append(SceneMotion(name=name, vertices=verts, body=body, labels=list(m.labels),
                                rate=m.rate / step, step=step, first_frame=0,
                                offset_side=np.zeros(3), offset_overlay=np.zeros(3), runs=runs,
-                               units=upright.units))
+                               units=upright.units, size=size,
+                               cameras=_cameras(cams, m, upright, size)))
     scene = Scene(out, notes)
     _layout(scene)
     return scene
+
+
+def _cameras(cams, motion, upright, size) -> list:
+    if cams is None:
+        return []
+    from .cameras import scene_cameras
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        centre = np.nanmedian(upright.points.reshape(-1, 3), axis=0)
+    if not np.isfinite(centre).all():
+        centre = np.zeros(3)
+    return scene_cameras(cams, motion.units, motion.up_axis, size, centre)
 
 
 def _layout(scene: Scene) -> None:

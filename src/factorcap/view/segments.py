@@ -3,7 +3,7 @@
 - :data:`SIDED` and :data:`MIDLINE`: each landmark of a person and the marker roles that can stand
   for it, tried in order (roles as :func:`factorcap.markersets.parse_label` reads them);
 - :data:`SEGMENTS`: each drawn segment (paper section 3, Fig. 3: the body as planes) and its
-  alternatives, a polygon through landmarks or a ribbon along a bone;
+  alternatives, each a closed solid: a box along a bone or a polygon through landmarks extruded;
 - :func:`load_segments_file`: segment definitions of any other marker set from a TOML/JSON file.
 """
 
@@ -13,13 +13,13 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["SIDED", "MIDLINE", "SEGMENTS", "load_segments_file"]
+__all__ = ["SIDED", "MIDLINE", "SEGMENTS", "HEAD_SIZES", "load_segments_file"]
 
 # landmark -> alternatives; each alternative is a tuple of roles averaged together. "X" landmarks are
 # looked up on each side; the others on the midline (side '') first, then on any side averaged.
 SIDED = {
     "shoulder": [("upperarm",), ("sho",), ("shoulder",), ("acromium",), ("acromion",), ("acro",),
-                 ("should",), ("acrotip",)],
+                 ("should",), ("acrotip",), ("ac",)],
     "elbow": [("lowerarm",), ("elb",), ("elbow",), ("elbowlat", "elbowmed"), ("lelbow", "melbow"),
               ("epicl", "epicm"), ("hle", "hme")],
     "wrist": [("hand",), ("wra", "wrb"), ("wrist",), ("wristradius", "wristulna"),
@@ -49,38 +49,43 @@ SIDED = {
 }
 MIDLINE = {
     "head_top": [("tophead",), ("headend",), ("head",)],
+    "head_base": [("head",)],
     "nose": [("nose",)],
     "neck": [("neck",), ("c7",), ("cv7",), ("clav",)],
     "sacrum": [("sacrum",), ("vsacral",), ("s2",), ("midhip",), ("hips",)],
 }
 
-# segment -> alternatives: ("poly", landmarks...) | ("ribbon", a, b, width[, ref]) |
-# ("hand", elbow, wrist, width). A ribbon is a quadrilateral along a -> b; with a reference marker
-# on the segment (Plug-in Gait's LUPA, LTHI, ...) its plane contains that marker, else it faces the
-# body's front. Landmark names ending in "_X" are sided; width is a fraction of the body height.
+# segment -> alternatives, each a closed solid (paper section 3, Fig. 3: the body as planes; here
+# every segment is a solid of planes, so that it never degenerates to a line seen edge-on):
+#   ("limb", a, b, width, depth[, ref])  a box along the bone a -> b, ``width`` across and ``depth``
+#                                         through; its across axis points to the marker ``ref`` on the
+#                                         segment (Plug-in Gait's LUPA, LTHI, ...), else to the body's right;
+#   ("hand", elbow, wrist, width, depth)  a box beyond the wrist, 40 % of the forearm long;
+#   ("prism", thickness, landmarks...)    the polygon through the landmarks, extruded along its normal.
+# Landmark names ending in "_X" are sided; sizes are fractions of the body height. The head and neck
+# are built by :func:`factorcap.view.body` from whatever head landmarks there are (HEAD_SIZES).
 SEGMENTS = [
-    ("head", [("poly", "head_front_L", "head_front_R", "head_back_R", "head_back_L"),
-              ("poly", "nose", "head_back_L", "head_back_R"),
-              ("poly", "head_front_L", "head_front_R", "head_top"),
-              ("ribbon", "neck", "head_top", 0.09)]),
-    ("torso", [("poly", "shoulder_L", "shoulder_R", "torso_hip_R", "torso_hip_L")]),
-    ("pelvis", [("poly", "asis_L", "asis_R", "psis_R", "psis_L"),
-                ("poly", "asis_L", "asis_R", "sacrum")]),
-    ("upper_arm_X", [("ribbon", "shoulder_X", "elbow_X", 0.065, "upper_arm_marker_X"),
-                     ("ribbon", "shoulder_X", "elbow_X", 0.065)]),
-    ("lower_arm_X", [("ribbon", "elbow_X", "wrist_X", 0.05, "wrist_a_X"),
-                     ("ribbon", "elbow_X", "wrist_X", 0.05)]),
-    ("hand_X", [("poly", "wrist_a_X", "finger_X", "wrist_b_X"),
-                ("ribbon", "wrist_X", "finger_X", 0.05),
-                ("hand", "elbow_X", "wrist_X", 0.05)]),
-    ("thigh_X", [("ribbon", "hip_X", "knee_X", 0.09, "thigh_marker_X"),
-                 ("ribbon", "hip_X", "knee_X", 0.09)]),
-    ("shank_X", [("ribbon", "knee_X", "ankle_X", 0.065, "shank_marker_X"),
-                 ("ribbon", "knee_X", "ankle_X", 0.065)]),
-    ("foot_X", [("poly", "heel_X", "toe_b_X", "toe_X"),
-                ("poly", "ankle_X", "heel_X", "toe_X"),
-                ("ribbon", "ankle_X", "toe_X", 0.04)]),
+    ("torso", [("prism", 0.11, "shoulder_L", "shoulder_R", "torso_hip_R", "torso_hip_L")]),
+    ("pelvis", [("prism", 0.05, "asis_L", "asis_R", "psis_R", "psis_L"),
+                ("prism", 0.05, "asis_L", "asis_R", "sacrum")]),
+    ("upper_arm_X", [("limb", "shoulder_X", "elbow_X", 0.055, 0.05, "upper_arm_marker_X"),
+                     ("limb", "shoulder_X", "elbow_X", 0.055, 0.05)]),
+    ("lower_arm_X", [("limb", "elbow_X", "wrist_X", 0.045, 0.04, "wrist_a_X"),
+                     ("limb", "elbow_X", "wrist_X", 0.045, 0.04)]),
+    ("hand_X", [("prism", 0.018, "wrist_a_X", "finger_X", "wrist_b_X"),
+                ("limb", "wrist_X", "finger_X", 0.05, 0.018),
+                ("hand", "elbow_X", "wrist_X", 0.05, 0.018)]),
+    ("thigh_X", [("limb", "hip_X", "knee_X", 0.085, 0.08, "thigh_marker_X"),
+                 ("limb", "hip_X", "knee_X", 0.085, 0.08)]),
+    ("shank_X", [("limb", "knee_X", "ankle_X", 0.06, 0.055, "shank_marker_X"),
+                 ("limb", "knee_X", "ankle_X", 0.06, 0.055)]),
+    ("foot_X", [("prism", 0.03, "heel_X", "toe_b_X", "toe_X"),
+                ("prism", 0.05, "ankle_X", "heel_X", "toe_X"),
+                ("limb", "ankle_X", "toe_X", 0.055, 0.03)]),
 ]
+# head box: width (left-right), depth (front-back), and how far the top and the chin lie above and
+# below the head markers' centre, as fractions of the body height; neck width.
+HEAD_SIZES = {"width": 0.085, "depth": 0.105, "above": 0.055, "below": 0.075, "neck": 0.05}
 
 
 def load_segments_file(path) -> dict:

@@ -1,0 +1,171 @@
+"""The recovered cameras in the scene, the 2-D tracks they saw, and their videos, for the viewer.
+
+``factorcap recover`` writes ``OUT.cameras.toml`` beside every motion: affine cameras
+(``x = A X + b``, Eq. 6 of the paper) or pinhole cameras (``x ~ K (R X + t)``), in the motion's own
+frame and units (its ``[metadata]`` says which). The viewer draws the motion upright (+Z) and in
+metres (:func:`factorcap.view.scene.prepare_scene`), so the cameras are re-expressed the same way
+(:func:`scene_cameras`): with ``X_scene = k R_up X`` a pinhole camera becomes ``R R_up^T``,
+``k t`` and an affine camera ``A R_up^T / k``, ``b`` (the same pixels for the same points).
+
+Each camera gets a frustum to draw: a pinhole camera's apex is its centre and its base the image
+corners at 25 % of the body height in front of it; an affine camera has no centre (its rays are
+parallel), so its frustum is placed on its viewing axis 1.5 body heights before the subject,
+the distance drawn is a convention and the page says so.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..motion import up_rotation, unit_scale
+
+__all__ = ["CameraSet", "read_cameras", "scene_cameras", "read_view_tracks", "read_video_frames"]
+
+
+@dataclass
+class CameraSet:
+    """Cameras of one recovery and the frame they are expressed in.
+
+    Attributes
+    ----------
+    cameras : list of AffineCamera or PinholeCamera
+    units : str or None
+        Units of the world frame (``None``: those of the motion).
+    up_axis : str or None
+        Up axis of the world frame (``None``: that of the motion).
+    source : str
+    """
+
+    cameras: list
+    units: str | None = None
+    up_axis: str | None = None
+    source: str = ""
+    names: list = field(default_factory=list)
+
+
+def read_cameras(path) -> CameraSet:
+    """Read a cameras TOML (affine as ``recover`` writes them, or pinhole/anipose/Pose2Sim)."""
+    from ..io.calibration import read_affine_cameras, read_calibration
+
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise InputError(f"cannot read cameras: {e.strerror}", path) from None
+    except tomllib.TOMLDecodeError as e:
+        raise InputError(f"cameras file is not valid TOML: {e}", path) from None
+    tables = [v for k, v in doc.items() if k != "metadata" and isinstance(v, dict)]
+    if not tables:
+        raise InputError("no camera tables ([cam_N]) in the cameras file", path)
+    affine = any(t.get("model") == "affine" for t in tables)
+    cams = read_affine_cameras(path) if affine else read_calibration(path)
+    meta = doc.get("metadata", {}) if isinstance(doc.get("metadata"), dict) else {}
+    units = meta.get("units") if meta.get("units") in ("m", "cm", "mm", "unknown") else None
+    up = meta.get("up_axis") if isinstance(meta.get("up_axis"), str) else None
+    return CameraSet(cams, units, up, str(path), [c.name for c in cams])
+
+
+def scene_cameras(cameras: CameraSet, motion_units: str, motion_up: str, size: float,
+                  centre) -> list[dict]:
+    """Cameras re-expressed in the viewer's upright frame, with a frustum each (JSON-able).
+
+    Parameters
+    ----------
+    cameras : CameraSet
+    motion_units, motion_up : str
+        Units and up axis of the motion as read (used when the cameras file does not say).
+    size : float
+        Body height in scene units (frustum size).
+    centre : array-like, shape (3,)
+        Median position of the subject in the scene frame (where affine frusta look at).
+
+    Returns
+    -------
+    list of dict
+        ``name``, ``kind`` ("pinhole" or "affine"), ``size`` [w, h] px, the projection
+        (``K``, ``R``, ``t``, ``dist`` or ``A``, ``b``) and ``frustum``: 5 points (apex, then the
+        image corners top-left, top-right, bottom-right, bottom-left), scene frame.
+    """
+    from ..capture.cameras import AffineCamera
+
+    R_up = up_rotation(cameras.up_axis or motion_up, "+Z")
+    units = cameras.units or motion_units
+    k = unit_scale(units, "m") if units in ("cm", "mm") else 1.0
+    centre = np.asarray(centre, float)
+    out = []
+    for i, c in enumerate(cameras.cameras):
+        if isinstance(c, AffineCamera):
+            A, b = c.A @ R_up.T / k, c.b
+            w, h = c.size if c.size else (2.0 * abs(b[0]) or 1000.0, 2.0 * abs(b[1]) or 1000.0)
+            entry = {"kind": "affine", "A": A.tolist(), "b": b.tolist()}
+            frustum = _affine_frustum(A, b, (w, h), size, centre)
+        else:
+            Rc, t = c.R @ R_up.T, k * c.t
+            w, h = c.size if c.size else (2.0 * c.K[0, 2], 2.0 * c.K[1, 2])
+            entry = {"kind": "pinhole", "K": c.K.tolist(), "R": Rc.tolist(), "t": t.tolist(),
+                     "dist": [float(x) for x in c.dist[:4]]}
+            frustum = _pinhole_frustum(c.K, Rc, t, (w, h), 0.25 * size)
+        entry.update(name=str(c.name or f"cam{i + 1}"), size=[float(w), float(h)],
+                     frustum=np.round(frustum, 6).tolist())
+        out.append(entry)
+    return out
+
+
+def _pinhole_frustum(K, R, t, wh, depth):
+    centre = -R.T @ t
+    Kinv = np.linalg.inv(K)
+    corners = []
+    for u, v in ((0, 0), (wh[0], 0), (wh[0], wh[1]), (0, wh[1])):
+        ray = Kinv @ np.array([u, v, 1.0])  # camera frame, z = 1
+        corners.append(centre + depth * (R.T @ ray) / np.linalg.norm(ray))
+    return np.vstack([centre, corners])
+
+
+def _affine_frustum(A, b, wh, size, centre):
+    i, j = A[0] / np.linalg.norm(A[0]), A[1] / np.linalg.norm(A[1])
+    axis = np.cross(A[0], A[1])
+    axis /= np.linalg.norm(axis)  # from the camera into the scene
+    ray0 = np.linalg.pinv(A) @ (np.array([wh[0] / 2, wh[1] / 2]) - b)  # a point on the centre ray
+    near = ray0 + ((centre - ray0) @ axis) * axis  # the centre ray's point nearest the subject
+    apex = near - 1.5 * size * axis
+    half_w = 0.12 * size
+    half_h = half_w * wh[1] / max(wh[0], 1e-9)
+    base = apex + 0.25 * size * axis
+    corners = [base + sx * half_w * i + sy * half_h * j
+               for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    return np.vstack([apex, corners])
+
+
+def read_view_tracks(paths, motion=None):
+    """The 2-D tracks a motion was recovered from (any input ``recover`` reads)."""
+    from ..io import read_tracks
+
+    return read_tracks(list(paths))
+
+
+def read_video_frames(paths, motion=None, frames=None) -> list[dict]:
+    """Videos, one per camera in camera order, to show behind the camera view.
+
+    The files are embedded as they are and the browser decodes only the frames shown (it seeks the
+    video to the frame's time); nothing is decoded here. Returns ``[{"name", "mime", "data"}]``
+    with ``data`` the raw bytes and ``start`` the first frame shown (from ``frames``).
+    """
+    out = []
+    mimes = {".mp4": "video/mp4", ".m4v": "video/mp4", ".webm": "video/webm", ".mov": "video/mp4",
+             ".ogv": "video/ogg"}
+    for p in paths:
+        p = Path(p)
+        if p.suffix.lower() not in mimes:
+            raise InputError(f"not a video the browser can play ({', '.join(sorted(mimes))})", p)
+        try:
+            data = p.read_bytes()
+        except OSError as e:
+            raise InputError(f"cannot read video: {e.strerror}", p) from None
+        out.append({"name": p.stem, "mime": mimes[p.suffix.lower()], "data": data,
+                    "start": 0 if frames is None else int(frames[0])})
+    return out
