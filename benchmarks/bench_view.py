@@ -69,6 +69,19 @@ def browser_fps(html: Path, seconds: float = 4.0) -> dict:
     return res
 
 
+def _previous_encoding_mb(m: Motion) -> float:
+    """Size of the data the page embedded before (every vertex, points and derived ones, int16
+    per axis, base64), for the same motion: the old figure side by side with the new one."""
+    import base64
+
+    from factorcap.view.html import quantise
+    from factorcap.view.scene import prepare_scene
+
+    sm = prepare_scene(m).motions[0]
+    q = quantise(sm.vertices)[0]
+    return len(base64.b64encode(q.astype("<i2").tobytes())) / 1e6
+
+
 def render_time(motion: Motion, out: Path, n=1000) -> float:
     from factorcap.view.render import render
 
@@ -81,6 +94,7 @@ def render_time(motion: Motion, out: Path, n=1000) -> float:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=None, help="folder for the outputs (default: a temp folder)")
+    ap.add_argument("--no-render", action="store_true", help="skip the render benchmark")
     args = ap.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="bench_view_"))
     out.mkdir(parents=True, exist_ok=True)
@@ -94,8 +108,11 @@ def main():
     size_mb = html.stat().st_size / 1e6
     raw_mb = m.points.astype(np.float32).nbytes / 1e6
     print(f"motion: {m.n_frames} frames x {m.n_points} points at {m.rate:g} Hz")
+    old_mb = _previous_encoding_mb(m)
     print(f"HTML: {size_mb:.2f} MB (float32 points alone: {raw_mb:.2f} MB; ratio "
-          f"{size_mb / raw_mb:.2f}), written in {build_s:.2f} s")
+          f"{size_mb / raw_mb:.2f}; the previous page's encoding of the same motion, int16 points "
+          f"and derived plane vertices in base64: {old_mb:.2f} MB, ratio {size_mb / old_mb:.2f}), "
+          f"written in {build_s:.2f} s")
     try:
         r = browser_fps(html)
         print(f"browser: load {r['load_s']:.2f} s; playback {r['fps']:.1f} fps displayed "
@@ -104,6 +121,9 @@ def main():
               f"page errors: {len(r['errors'])}")
     except Exception as e:  # noqa: BLE001 - report and go on with the render benchmark
         print(f"browser: skipped ({type(e).__name__}: {e})")
+    if args.no_render:
+        print(f"outputs in {out}")
+        return
     from factorcap.synth import demo_motion
 
     demo = demo_motion()

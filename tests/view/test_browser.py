@@ -6,34 +6,14 @@ set, to look at them after the run).
 
 from __future__ import annotations
 
-import io
-import os
-import shutil
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from factorcap.view.html import write_viewer_html
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+from browser_helpers import browser, coloured, image, keep_artefacts, needs_chromium
 
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.skipif(not CHROMIUM.exists(), reason="needs Debian chromium at /usr/bin/chromium"),
-]
-
-
-def _image(png: bytes) -> np.ndarray:
-    import imageio.v2 as imageio
-
-    return imageio.imread(io.BytesIO(png))[..., :3].astype(int)
-
-
-def _person_pixels(img):
-    return (img.max(axis=2) - img.min(axis=2)) > 60
+pytestmark = needs_chromium
 
 
 def _changed(a, b) -> float:
@@ -45,6 +25,7 @@ def page_file(tmp_path):
     from factorcap.synth import demo_motion
 
     motion = demo_motion()
+    motion.points[200] = np.nan  # a frame with no data at all
     n = motion.n_frames
     prov = ["stand_up"] * (n // 2 - 6) + ["transition"] * 12 + ["raise_right_hand"] * (n - n // 2 - 6)
     out = tmp_path / "viewer.html"
@@ -53,71 +34,112 @@ def page_file(tmp_path):
 
 
 def test_viewer_in_headless_chromium(tmp_path, page_file):
-    from playwright.sync_api import sync_playwright
-
     html, motion = page_file
+    n = motion.n_frames
     art = tmp_path / "artefacts"
     art.mkdir()
-    errors = []
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-        try:
-            page = browser.new_page(viewport={"width": 960, "height": 700})
-            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.goto(html.as_uri())
-            page.wait_for_function("window.factorcap && window.factorcap.state.ready", timeout=15000)
-            canvas = page.locator("#fc-canvas")
+    with browser(has_touch=True) as open_page:
+        page = open_page(html)
+        canvas = page.locator("#fc-canvas")
 
-            def shot(name):
-                png = canvas.screenshot(path=str(art / f"{name}.png"))
-                return _image(png)
+        def shot(name):
+            return image(canvas.screenshot(path=str(art / f"{name}.png")))
 
-            # 1. loads and draws a person
-            first = shot("1_loaded")
-            assert errors == []
-            person = _person_pixels(first)
-            assert person.mean() > 0.005, "the canvas shows no planes"
-            assert page.evaluate("window.factorcap.state.frame") == 0
+        # 1. loads and draws a person
+        first = shot("1_loaded")
+        assert coloured(first).mean() > 0.005, "the canvas shows no body"
+        assert page.evaluate("window.factorcap.state.frame") == 0
 
-            # 2. play changes the picture
-            page.click("#fc-play")
-            page.wait_for_function("window.factorcap.state.frame > 30", timeout=10000)
-            page.click("#fc-play")  # pause
-            playing = shot("2_played")
-            assert page.evaluate("window.factorcap.state.playing") is False
-            assert _changed(first, playing) > 0.002
+        # 2. play changes the picture
+        page.click("#fc-play")
+        page.wait_for_function("window.factorcap.state.frame > 30", timeout=10000)
+        page.click("#fc-play")  # pause
+        playing = shot("2_played")
+        assert page.evaluate("window.factorcap.state.playing") is False
+        assert _changed(first, playing) > 0.002
 
-            # 3. dragging rotates the view
-            yaw0 = page.evaluate("window.factorcap.state.yaw")
-            box = canvas.bounding_box()
-            cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
-            page.mouse.move(cx, cy)
-            page.mouse.down()
-            page.mouse.move(cx + 160, cy + 20, steps=8)
-            page.mouse.up()
-            page.wait_for_timeout(100)
-            rotated = shot("3_rotated")
-            assert abs(page.evaluate("window.factorcap.state.yaw") - yaw0) > 1.0
-            assert _changed(playing, rotated) > 0.002
+        # 3. dragging rotates the view
+        yaw0 = page.evaluate("window.factorcap.state.yaw")
+        box = canvas.bounding_box()
+        cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+        page.mouse.move(cx, cy)
+        page.mouse.down()
+        page.mouse.move(cx + 160, cy + 20, steps=8)
+        page.mouse.up()
+        page.wait_for_timeout(100)
+        rotated = shot("3_rotated")
+        assert abs(page.evaluate("window.factorcap.state.yaw") - yaw0) > 1.0
+        assert _changed(playing, rotated) > 0.002
 
-            # 4. the timeline scrubs to a chosen frame: click at 3/4 of the slider
-            slider = page.locator("#fc-time").bounding_box()
-            page.mouse.click(slider["x"] + 0.75 * slider["width"], slider["y"] + slider["height"] / 2)
-            page.wait_for_timeout(100)
-            frame = page.evaluate("window.factorcap.state.frame")
-            assert abs(frame - 0.75 * (motion.n_frames - 1)) <= 0.03 * motion.n_frames
-            assert page.evaluate("window.factorcap.setFrame(42)") == 42
-            shot("4_scrubbed_to_42")
-            runs = page.evaluate("window.factorcap.motions[0].runs")
-            assert [r for r in runs if r[3]] == [[motion.n_frames // 2 - 6, motion.n_frames // 2 + 6,
-                                                 "transition", True]]
-            for toggle in ("planes", "markers", "labels", "trails", "grid"):
-                page.click(f"#fc-{toggle}")
-            shot("5_toggled")
-            assert errors == []
-        finally:
-            browser.close()
-    keep = os.environ.get("FACTORCAP_TEST_ARTEFACTS")
-    if keep:
-        shutil.copytree(art, keep, dirs_exist_ok=True)
+        # 4. touch: one finger rotates, two fingers pinch-zoom (pointer events, touch emulation)
+        cdp = page.context.new_cdp_session(page)
+
+        def touch(kind, points):
+            cdp.send("Input.dispatchTouchEvent", {"type": kind, "touchPoints": [
+                {"x": x, "y": y, "id": i} for i, (x, y) in enumerate(points)]})
+
+        yaw1 = page.evaluate("window.factorcap.state.yaw")
+        touch("touchStart", [(cx, cy)])
+        for k in range(1, 9):
+            touch("touchMove", [(cx - 15 * k, cy)])
+        touch("touchEnd", [])
+        assert page.evaluate("window.factorcap.state.yaw") - yaw1 == pytest.approx(1.2, abs=0.05)
+        dist = page.evaluate("window.factorcap.state.dist")
+        touch("touchStart", [(cx - 40, cy), (cx + 40, cy)])
+        for k in range(1, 6):
+            touch("touchMove", [(cx - 40 - 12 * k, cy), (cx + 40 + 12 * k, cy)])
+        touch("touchEnd", [])
+        assert page.evaluate("window.factorcap.state.dist") < 0.7 * dist  # fingers apart: closer
+        shot("4_touched")
+
+        # 5. the timeline scrubs to a chosen frame; the frame box shows and sets it
+        slider = page.locator("#fc-time").bounding_box()
+        page.mouse.click(slider["x"] + 0.75 * slider["width"], slider["y"] + slider["height"] / 2)
+        page.wait_for_timeout(100)
+        frame = page.evaluate("window.factorcap.state.frame")
+        assert abs(frame - 0.75 * (n - 1)) <= 0.03 * n
+        assert page.input_value("#fc-frame") == str(frame)
+        page.fill("#fc-frame", "42")
+        page.press("#fc-frame", "Enter")
+        assert page.evaluate("window.factorcap.state.frame") == 42
+        runs = page.evaluate("window.factorcap.motions[0].runs")
+        assert [r for r in runs if r[3]] == [[n // 2 - 6, n // 2 + 6, "transition", True]]
+
+        # 6. a frame without data says so
+        assert not page.is_visible("#fc-nodata")
+        page.evaluate("window.factorcap.setFrame(200)")
+        assert page.is_visible("#fc-nodata") and "no data" in page.inner_text("#fc-nodata")
+        shot("6_no_data")
+        page.evaluate("window.factorcap.setFrame(42)")
+        assert not page.is_visible("#fc-nodata")
+
+        # 7. loop off, Play at the last frame plays again from the start
+        page.uncheck("#fc-loop")
+        page.evaluate(f"window.factorcap.setFrame({n - 1})")
+        page.click("#fc-play")
+        page.wait_for_function(f"window.factorcap.state.frame > 2 && window.factorcap.state.frame < {n - 1}",
+                               timeout=5000)
+        assert page.evaluate("window.factorcap.state.playing") is True
+        page.evaluate("window.factorcap.setFrame(" + str(n - 3) + ")")
+        page.wait_for_function("!window.factorcap.state.playing", timeout=5000)  # stops at the end
+        assert page.evaluate("window.factorcap.state.frame") == n - 1
+
+        # 8. the screenshot button saves the picture
+        with page.expect_download() as dl:
+            page.click("#fc-shot")
+        saved = art / dl.value.suggested_filename
+        dl.value.save_as(saved)
+        assert saved.name == f"factorcap-demo-frame-{n - 1}.png"
+        assert coloured(image(saved.read_bytes())).mean() > 0.002
+
+        # 9. refit on resize: the whole body stays in view in a narrow window
+        page.set_viewport_size({"width": 420, "height": 700})
+        page.wait_for_timeout(150)
+        narrow = coloured(shot("9_narrow"))
+        cols = np.flatnonzero(narrow.any(axis=0))
+        assert cols.size and cols.min() > 0 and cols.max() < narrow.shape[1] - 1
+        for toggle in ("planes", "markers", "labels", "trails", "grid"):
+            page.click(f"#fc-{toggle}")
+        shot("10_toggled")
+        assert open_page.errors == []
+    keep_artefacts(art)

@@ -111,8 +111,8 @@ def view_cmd(motions, output, no_open, overlay, frames, provenance, cameras, tra
     prov = _provenance(motions, provenance) if frames is None else [None] * len(ms)
     cams = [None if f is None else read_cameras(f)
             for f in _side_files(motions, cameras, "cameras", cameras_path)]
-    tr = read_view_tracks(tracks, ms[0]) if tracks else None
-    vid = read_video_frames(videos, ms[0], _frame_range(frames)) if videos else None
+    tr = read_view_tracks(tracks, _frame_range(frames)) if tracks else None
+    vid = read_video_frames(videos, frames=_frame_range(frames)) if videos else None
     if output is None:
         import tempfile
 

@@ -8,7 +8,7 @@ metres (:func:`factorcap.view.scene.prepare_scene`), so the cameras are re-expre
 ``k t`` and an affine camera ``A R_up^T / k``, ``b`` (the same pixels for the same points).
 
 Each camera gets a frustum to draw: a pinhole camera's apex is its centre and its base the image
-corners at 25 % of the body height in front of it; an affine camera has no centre (its rays are
+corners at 40 % of the body height in front of it; an affine camera has no centre (its rays are
 parallel), so its frustum is placed on its viewing axis 1.5 body heights before the subject,
 the distance drawn is a convention and the page says so.
 """
@@ -71,7 +71,7 @@ def read_cameras(path) -> CameraSet:
 
 
 def scene_cameras(cameras: CameraSet, motion_units: str, motion_up: str, size: float,
-                  centre) -> list[dict]:
+                  points) -> list[dict]:
     """Cameras re-expressed in the viewer's upright frame, with a frustum each (JSON-able).
 
     Parameters
@@ -81,8 +81,9 @@ def scene_cameras(cameras: CameraSet, motion_units: str, motion_up: str, size: f
         Units and up axis of the motion as read (used when the cameras file does not say).
     size : float
         Body height in scene units (frustum size).
-    centre : array-like, shape (3,)
-        Median position of the subject in the scene frame (where affine frusta look at).
+    points : ndarray, shape (n_frames, n_points, 3)
+        The motion in the scene frame: affine frusta look at its median; a camera file without
+        image sizes gets the extent of the points' projections.
 
     Returns
     -------
@@ -96,12 +97,14 @@ def scene_cameras(cameras: CameraSet, motion_units: str, motion_up: str, size: f
     R_up = up_rotation(cameras.up_axis or motion_up, "+Z")
     units = cameras.units or motion_units
     k = unit_scale(units, "m") if units in ("cm", "mm") else 1.0
-    centre = np.asarray(centre, float)
+    pts = np.asarray(points, float).reshape(-1, 3)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    centre = np.median(pts, axis=0) if len(pts) else np.zeros(3)
     out = []
     for i, c in enumerate(cameras.cameras):
         if isinstance(c, AffineCamera):
             A, b = c.A @ R_up.T / k, c.b
-            w, h = c.size if c.size else (2.0 * abs(b[0]) or 1000.0, 2.0 * abs(b[1]) or 1000.0)
+            w, h = c.size if c.size else _image_size(pts @ A.T + b)
             entry = {"kind": "affine", "A": A.tolist(), "b": b.tolist()}
             frustum = _affine_frustum(A, b, (w, h), size, centre)
         else:
@@ -109,11 +112,20 @@ def scene_cameras(cameras: CameraSet, motion_units: str, motion_up: str, size: f
             w, h = c.size if c.size else (2.0 * c.K[0, 2], 2.0 * c.K[1, 2])
             entry = {"kind": "pinhole", "K": c.K.tolist(), "R": Rc.tolist(), "t": t.tolist(),
                      "dist": [float(x) for x in c.dist[:4]]}
-            frustum = _pinhole_frustum(c.K, Rc, t, (w, h), 0.25 * size)
-        entry.update(name=str(c.name or f"cam{i + 1}"), size=[float(w), float(h)],
+            frustum = _pinhole_frustum(c.K, Rc, t, (w, h), 0.4 * size)
+        entry.update(name=str(c.name or f"cam{i + 1}"), size=[round(float(w)), round(float(h))],
                      frustum=np.round(frustum, 6).tolist())
         out.append(entry)
     return out
+
+
+def _image_size(xy) -> tuple[float, float]:
+    """Width and height (px) that hold projected points ``xy`` (n, 2) with a margin."""
+    xy = xy[np.isfinite(xy).all(axis=1)]
+    if not len(xy) or xy.max() <= 0:
+        return 1000.0, 1000.0
+    hi = np.maximum(xy.max(axis=0), 1.0)
+    return float(np.ceil(1.1 * hi[0])), float(np.ceil(1.1 * hi[1]))
 
 
 def _pinhole_frustum(K, R, t, wh, depth):
@@ -141,20 +153,37 @@ def _affine_frustum(A, b, wh, size, centre):
     return np.vstack([apex, corners])
 
 
-def read_view_tracks(paths, motion=None):
-    """The 2-D tracks a motion was recovered from (any input ``recover`` reads)."""
+def read_view_tracks(paths, frames=None):
+    """The 2-D tracks a motion was recovered from (any input ``recover`` reads).
+
+    ``frames`` (start, stop) cuts them as the motion was cut (``view --frames``).
+    """
+    import dataclasses
+
     from ..io import read_tracks
 
-    return read_tracks(list(paths))
+    tracks = read_tracks(list(paths))
+    if frames is None:
+        return tracks
+    a, b = frames
+    conf = None if tracks.confidence is None else tracks.confidence[:, a:b]
+    return dataclasses.replace(tracks, xy=tracks.xy[:, a:b], confidence=conf)
 
 
 def read_video_frames(paths, motion=None, frames=None) -> list[dict]:
     """Videos, one per camera in camera order, to show behind the camera view.
 
     The files are embedded as they are and the browser decodes only the frames shown (it seeks the
-    video to the frame's time); nothing is decoded here. Returns ``[{"name", "mime", "data"}]``
-    with ``data`` the raw bytes and ``start`` the first frame shown (from ``frames``).
+    video to the frame's time, from the frame rate in the video's header); nothing is decoded here.
+
+    Returns
+    -------
+    list of dict
+        ``name``, ``mime``, ``data`` (the file's bytes), ``rate`` (Hz) and ``start`` (the video
+        frame of the motion's first frame: ``frames[0]`` when the motion was cut).
     """
+    from ..io.video import video_info
+
     out = []
     mimes = {".mp4": "video/mp4", ".m4v": "video/mp4", ".webm": "video/webm", ".mov": "video/mp4",
              ".ogv": "video/ogg"}
@@ -162,10 +191,11 @@ def read_video_frames(paths, motion=None, frames=None) -> list[dict]:
         p = Path(p)
         if p.suffix.lower() not in mimes:
             raise InputError(f"not a video the browser can play ({', '.join(sorted(mimes))})", p)
+        rate, _ = video_info(p)
         try:
             data = p.read_bytes()
         except OSError as e:
             raise InputError(f"cannot read video: {e.strerror}", p) from None
-        out.append({"name": p.stem, "mime": mimes[p.suffix.lower()], "data": data,
+        out.append({"name": p.stem, "mime": mimes[p.suffix.lower()], "data": data, "rate": rate,
                     "start": 0 if frames is None else int(frames[0])})
     return out

@@ -120,7 +120,7 @@ def _motion_data(i, m, tracks=None, videos=None) -> dict:
     if tracks is not None:
         out["tracks"] = _tracks_data(m, tracks)
     if videos:
-        out["videos"] = [{"name": v["name"], "start": v.get("start", 0),
+        out["videos"] = [{"name": v["name"], "start": v.get("start", 0), "rate": v["rate"],
                           "src": f"data:{v['mime']};base64," +
                                  base64.b64encode(v["data"]).decode("ascii")} for v in videos]
     return out

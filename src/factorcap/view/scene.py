@@ -308,12 +308,8 @@ def _cameras(cams, motion, upright, size) -> list:
         return []
     from .cameras import scene_cameras
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        centre = np.nanmedian(upright.points.reshape(-1, 3), axis=0)
-    if not np.isfinite(centre).all():
-        centre = np.zeros(3)
-    return scene_cameras(cams, motion.units, motion.up_axis, size, centre)
+    step = max(1, upright.n_frames // 200)
+    return scene_cameras(cams, motion.units, motion.up_axis, size, upright.points[::step])
 
 
 def _layout(scene: Scene) -> None:

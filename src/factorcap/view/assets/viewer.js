@@ -68,6 +68,9 @@
     if (m.videos) m.videoEls = m.videos.map(function (v) {
       var el = document.createElement("video");
       el.muted = true; el.preload = "auto"; el.playsInline = true; el.src = v.src;
+      /* attached (but not shown): a detached paused video may never decode a sought frame */
+      el.style.cssText = "position:absolute;left:0;top:0;width:2px;height:2px;opacity:0;pointer-events:none";
+      document.body.appendChild(el);
       el.addEventListener("seeked", function () { dirty = true; });
       el.addEventListener("loadeddata", function () { dirty = true; });
       return el;
@@ -164,13 +167,26 @@
   /* ---- projections ------------------------------------------------------------------------- */
   var cam = { eye: [0, 0, 0], r: [1, 0, 0], u: [0, 0, 1], f: [0, 1, 0], focal: 1, cx: 0, cy: 0 };
   var P = new Float64Array(3);
+  function viewAxes() {   /* forward, right, up of the orbit camera for the current yaw and pitch */
+    var cp = Math.cos(state.pitch), sp = Math.sin(state.pitch), cy = Math.cos(state.yaw), sy = Math.sin(state.yaw);
+    var f = [-cp * cy, -cp * sy, -sp], r = [f[1], -f[0], 0], nr = Math.hypot(r[0], r[1]);
+    r = nr > 1e-9 ? [r[0] / nr, r[1] / nr, 0] : [Math.sin(state.yaw), -Math.cos(state.yaw), 0];
+    var u = [r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0]];
+    return [f, r, u];
+  }
+  /* the eye distance at which the scene's box fits the canvas seen from the current direction */
   function fit() {
     var e = DATA.extent[state.layout], lo = e[0], hi = e[1];
     state.target = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2];
-    /* as render.fit_distance: width fits the horizontal field of view, height the vertical one */
-    var rh = 0.5 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1]), rv = 0.6 * (hi[2] - lo[2]) + 0.15 * rh;
-    var t = Math.tan(state.fov / 2), aspect = Math.max(1, canvas.clientWidth) / Math.max(1, canvas.clientHeight);
-    state.dist = 1.15 * Math.max(rv / t, rh / (t * aspect), 1e-6);
+    var ax = viewAxes(), t = Math.tan(state.fov / 2);
+    var aspect = Math.max(1, canvas.clientWidth) / Math.max(1, canvas.clientHeight), need = 1e-6;
+    for (var i = 0; i < 8; i++) {
+      var c = [(i & 1 ? hi : lo)[0] - state.target[0], (i & 2 ? hi : lo)[1] - state.target[1], (i & 4 ? hi : lo)[2] - state.target[2]];
+      var dot = function (v) { return c[0] * v[0] + c[1] * v[1] + c[2] * v[2]; };
+      var toward = -dot(ax[0]);   /* how much nearer the eye than the target */
+      need = Math.max(need, Math.abs(dot(ax[1])) / (t * aspect) + toward, Math.abs(dot(ax[2])) / t + toward);
+    }
+    state.dist = 1.12 * need;
     dirty = true;
   }
   function setupCamera(w, h) {
@@ -419,8 +435,8 @@
     ctx.fillStyle = "#1d2029"; ctx.fillRect(view.ox, view.oy, view.s * iw, view.s * ih);
     var vid = m.videoEls && m.videoEls[cv.ci];
     if (vid) {
-      var v = m.videos[cv.ci], want = (v.start + fi * m.step + m.first_frame + 0.5) / (m.rate * m.step);
-      if (Math.abs(vid.currentTime - want) > 0.25 / (m.rate * m.step) && !vid.seeking) vid.currentTime = want;
+      var v = m.videos[cv.ci], want = (v.start + sourceFrame(m, fi) + 0.5) / v.rate;
+      if (Math.abs(vid.currentTime - want) > 0.25 / v.rate && !vid.seeking) vid.currentTime = want;
       if (vid.readyState >= 2) ctx.drawImage(vid, view.ox, view.oy, view.s * iw, view.s * ih);
     }
     ctx.strokeStyle = "#889"; ctx.lineWidth = 1; ctx.strokeRect(view.ox, view.oy, view.s * iw, view.s * ih);
@@ -692,7 +708,8 @@
     }, "image/png");
   }
 
-  /* per segment, the canvas pixels it covers drawn alone from a view (tests: never edge-on) */
+  /* per segment, the canvas pixels it covers drawn alone from a view (tests: never edge-on);
+   * -1 for a segment with missing data in this frame */
   function coverage(yaw, pitch) {
     var saved = [state.yaw, state.pitch], w = canvas.clientWidth, h = canvas.clientHeight;
     state.yaw = yaw; state.pitch = pitch; fit();
@@ -702,7 +719,11 @@
     motions.forEach(function (m, mi) {
       var fi = frameOf(m, state.time), tr = placementOf(m);
       m.segments.forEach(function (s, si) {
-        var list = []; collect(m, fi, tr, si, list);
+        var list = [], V = verticesOf(m, fi);
+        if (m.segVerts[si].some(function (v) { return V[3 * v] !== V[3 * v]; })) {   /* missing data */
+          out[(motions.length > 1 ? mi + ":" : "") + s[0]] = -1; return;
+        }
+        collect(m, fi, tr, si, list);
         oc.clearRect(0, 0, w, h); fillFaces(oc, list, 1);
         var px = oc.getImageData(0, 0, w, h).data, n = 0;
         for (var i = 3; i < px.length; i += 4) if (px[i] > 127) n++;
@@ -797,6 +818,11 @@
       vertices: function (mi, f) { return Array.from(verticesOf(motions[mi], f)); },
       points: function (mi, f) { var m = motions[mi]; return Array.from(m.pos.subarray(f * m.n_points * 3, (f + 1) * m.n_points * 3)); },
       residuals: function (mi, p, f) { return residuals(motions[mi], p, f); },
+      videos: function (mi) {
+        return (motions[mi || 0].videoEls || []).map(function (v) {
+          return { ready: v.readyState, error: v.error ? v.error.code : 0, time: v.currentTime, duration: v.duration };
+        });
+      },
       camView: function () { return state.camView ? { name: state.camView.c.name, rms: state.camView.rms, res: Array.from(state.camView.res) } : null; },
       motions: motions.map(function (m) {
         return { name: m.name, n_frames: m.n_frames, rate: m.rate, kind: m.kind, runs: m.runs,
