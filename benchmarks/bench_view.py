@@ -1,7 +1,7 @@
 """Viewer and renderer benchmark: playback fps in headless Chromium for 10,000 frames x 50 points,
 HTML size, and render time for 1,000 frames. Prints the figures side by side in one run.
 
-    python benchmarks/bench_view.py [--out DIR]
+    python benchmarks/bench_view.py [--out DIR] [--no-render] [--baseline ../main/src]
 
 Needs /usr/bin/chromium (Debian) for the browser part and ../shared/data for the real motion
 (CMU 135_02 karate, 41 markers at 120 Hz, played forward then backward to 10,000 frames, plus 9
@@ -69,17 +69,18 @@ def browser_fps(html: Path, seconds: float = 4.0) -> dict:
     return res
 
 
-def _previous_encoding_mb(m: Motion) -> float:
-    """Size of the data the page embedded before (every vertex, points and derived ones, int16
-    per axis, base64), for the same motion: the old figure side by side with the new one."""
-    import base64
+def _baseline_page(src: str, path: Path) -> Path:
+    """The page another factorcap source tree writes for the same motion (a subprocess)."""
+    import os
+    import subprocess
+    import sys
 
-    from factorcap.view.html import quantise
-    from factorcap.view.scene import prepare_scene
-
-    sm = prepare_scene(m).motions[0]
-    q = quantise(sm.vertices)[0]
-    return len(base64.b64encode(q.astype("<i2").tobytes())) / 1e6
+    code = ("import sys; sys.path.insert(0, %r); from bench_view import big_motion; "
+            "from factorcap.view.html import write_viewer_html; "
+            "write_viewer_html(big_motion(), %r)" % (str(Path(__file__).parent), str(path)))
+    env = dict(os.environ, PYTHONPATH=str(Path(src).resolve()))
+    subprocess.run([sys.executable, "-c", code], check=True, env=env)
+    return path
 
 
 def render_time(motion: Motion, out: Path, n=1000) -> float:
@@ -95,6 +96,9 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=None, help="folder for the outputs (default: a temp folder)")
     ap.add_argument("--no-render", action="store_true", help="skip the render benchmark")
+    ap.add_argument("--baseline", default=None,
+                    help="src folder of another factorcap (e.g. ../main/src): its page for the "
+                         "same motion is measured in the same run, side by side")
     args = ap.parse_args()
     out = Path(args.out or tempfile.mkdtemp(prefix="bench_view_"))
     out.mkdir(parents=True, exist_ok=True)
@@ -108,17 +112,25 @@ def main():
     size_mb = html.stat().st_size / 1e6
     raw_mb = m.points.astype(np.float32).nbytes / 1e6
     print(f"motion: {m.n_frames} frames x {m.n_points} points at {m.rate:g} Hz")
-    old_mb = _previous_encoding_mb(m)
     print(f"HTML: {size_mb:.2f} MB (float32 points alone: {raw_mb:.2f} MB; ratio "
-          f"{size_mb / raw_mb:.2f}; the previous page's encoding of the same motion, int16 points "
-          f"and derived plane vertices in base64: {old_mb:.2f} MB, ratio {size_mb / old_mb:.2f}), "
-          f"written in {build_s:.2f} s")
+          f"{size_mb / raw_mb:.2f}), written in {build_s:.2f} s")
+    pages = [("this", html)]
+    if args.baseline:
+        pages.append(("baseline", _baseline_page(args.baseline, out / "baseline.html")))
+        base_mb = pages[1][1].stat().st_size / 1e6
+        print(f"baseline HTML ({args.baseline}): {base_mb:.2f} MB; ratio this / baseline "
+              f"{size_mb / base_mb:.2f}")
     try:
-        r = browser_fps(html)
-        print(f"browser: load {r['load_s']:.2f} s; playback {r['fps']:.1f} fps displayed "
-              f"(target >= 50), motion time {r['motion_s_per_s']:.2f} s per s (1.00 = real time); "
-              f"one frame drawn in {r['draw_ms']:.2f} ms = {1000 / r['draw_ms']:.0f} fps capacity; "
-              f"page errors: {len(r['errors'])}")
+        got = {}
+        for label, page in pages:
+            r = got[label] = browser_fps(page)
+            print(f"browser ({label}): load {r['load_s']:.2f} s; playback {r['fps']:.1f} fps "
+                  f"displayed (target >= 50), motion time {r['motion_s_per_s']:.2f} s per s (1.00 = "
+                  f"real time); one frame drawn in {r['draw_ms']:.2f} ms = "
+                  f"{1000 / r['draw_ms']:.0f} fps capacity; page errors: {len(r['errors'])}")
+        if len(got) == 2:
+            print(f"ratio this / baseline: playback fps {got['this']['fps'] / got['baseline']['fps']:.2f}, "
+                  f"draw time {got['this']['draw_ms'] / got['baseline']['draw_ms']:.2f}")
     except Exception as e:  # noqa: BLE001 - report and go on with the render benchmark
         print(f"browser: skipped ({type(e).__name__}: {e})")
     if args.no_render:

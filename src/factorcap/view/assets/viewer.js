@@ -263,10 +263,14 @@
   function projV(V, o, tr) { return place(V, o, tr) && project(W[0], W[1], W[2]); }
 
   /* ---- colours ----------------------------------------------------------------------------- */
-  function segColour(m, side, shade, alpha) {
-    var hue = side === "L" ? m.hue : side === "R" ? (m.hue + 150) % 360 : m.hue;
-    var sat = side ? 62 : 14, light = 28 + 48 * shade;
-    return ["hsla(" + hue + "," + sat + "%," + light + "%," + alpha + ")", "hsla(" + hue + "," + sat + "%,18%," + alpha + ")"];
+  var colourCache = {};
+  function segColour(m, side, shade, alpha) {   /* cached: 64 shades per motion, side and alpha */
+    var level = Math.round(63 * Math.max(0, Math.min(1, shade))), key = m.hue + side + level + "|" + alpha;
+    var c = colourCache[key];
+    if (c) return c;
+    var hue = side === "R" ? (m.hue + 150) % 360 : m.hue, sat = side ? 62 : 14, light = 28 + 48 * level / 63;
+    return (colourCache[key] = ["hsla(" + hue + "," + sat + "%," + light.toFixed(1) + "%," + alpha + ")",
+      "hsla(" + hue + "," + sat + "%,18%," + alpha + ")"]);
   }
   function residualColour(r, thr) {
     var h = 120 * Math.max(0, Math.min(1, 1 - (r - thr) / (3 * thr)));
@@ -274,7 +278,9 @@
   }
 
   /* ---- solids ------------------------------------------------------------------------------ */
-  var faces = [];
+  /* outlines: drawn when still; while playing the faces are filled only (outlines cost 4x the
+   * drawing time in a software canvas), the flat shading keeps the solids apart */
+  var faces = [], FW = new Float64Array(3 * 64), EDGES = true;
   function collect(m, fi, tr, only, out) {
     var V = verticesOf(m, fi), cull = !state.camView;
     for (var s = 0; s < m.segments.length; s++) {
@@ -287,7 +293,7 @@
       if (!ok || !sv.length) continue;
       cx /= sv.length; cy /= sv.length; cz /= sv.length;
       for (var fidx = 0; fidx < seg[2].length; fidx++) {
-        var face = seg[2][fidx], n = face.length, w = new Float64Array(3 * n), pts = new Array(2 * n);
+        var face = seg[2][fidx], n = face.length, w = FW, pts = new Float32Array(2 * n);
         var depth = 0, fx = 0, fy = 0, fz = 0, drawable = true;
         for (var k = 0; k < n; k++) {
           place(V, 3 * face[k], tr);
@@ -315,13 +321,13 @@
   }
   function fillFaces(c, list, alpha) {
     list.sort(function (a, b) { return b.depth - a.depth; });
-    c.lineJoin = "round"; c.lineWidth = 0.7;
+    c.lineJoin = "bevel"; c.lineWidth = 1;
     for (var i = 0; i < list.length; i++) {
       var p = list[i], pts = p.pts, col = segColour(p.m, p.side, p.shade, alpha);
       c.fillStyle = col[0]; c.strokeStyle = col[1];
       c.beginPath(); c.moveTo(pts[0], pts[1]);
       for (var k = 2; k < pts.length; k += 2) c.lineTo(pts[k], pts[k + 1]);
-      c.closePath(); c.fill(); c.stroke();
+      c.closePath(); c.fill(); if (EDGES && !state.playing) c.stroke();
     }
   }
 
@@ -387,11 +393,13 @@
     }
   }
   function drawTrails(m, fi, tr) {
-    var len = Math.max(2, Math.round(0.5 * m.rate)), f0 = Math.max(0, fi - len), np = m.n_points;
+    /* the last half second, at most 16 samples per point (a long stroked path is costly) */
+    var len = Math.max(2, Math.round(0.5 * m.rate)), stride = Math.max(1, Math.ceil(len / 16));
+    var f0 = Math.max(0, fi - len), np = m.n_points;
     ctx.strokeStyle = "hsla(" + m.hue + ",70%,45%,0.45)"; ctx.lineWidth = 1.2; ctx.beginPath();
     for (var p = 0; p < np; p++) {
       var pen = false;
-      for (var f = f0; f <= fi; f++) {
+      for (var f = fi - Math.floor((fi - f0) / stride) * stride; f <= fi; f += stride) {
         if (!projV(m.pos, (f * np + p) * 3, tr)) { pen = false; continue; }
         if (pen) ctx.lineTo(P[0], P[1]); else ctx.moveTo(P[0], P[1]);
         pen = true;
@@ -476,6 +484,7 @@
   }
 
   /* ---- the frame --------------------------------------------------------------------------- */
+  var bg = null;
   function draw() {
     var t0 = performance.now(), dpr = window.devicePixelRatio || 1;
     var w = canvas.clientWidth, h = canvas.clientHeight;
@@ -483,9 +492,11 @@
       canvas.width = Math.round(w * dpr); canvas.height = Math.round(h * dpr);
     }
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
-    var g = ctx.createLinearGradient(0, 0, 0, h);
-    g.addColorStop(0, "#f4f6fa"); g.addColorStop(1, "#d9dee8");
-    ctx.fillStyle = g; ctx.fillRect(0, 0, w, h);
+    if (!bg || bg.h !== h) {
+      bg = ctx.createLinearGradient(0, 0, 0, h); bg.h = h;
+      bg.addColorStop(0, "#f4f6fa"); bg.addColorStop(1, "#d9dee8");
+    }
+    ctx.fillStyle = bg; ctx.fillRect(0, 0, w, h);
     setupCamera(w, h);
     var frames = motions.map(function (m) { return frameOf(m, state.time); });
     if (state.camView) {
@@ -503,8 +514,9 @@
     }
     drawLabels();
     state.frame = frames[0];
-    state.noData = motions.every(function (m, i) { return m.missFrac[frames[i]] >= 1; });
-    $("fc-nodata").style.display = state.noData ? "block" : "none";
+    var noData = motions.every(function (m, i) { return m.missFrac[frames[i]] >= 1; });
+    if (noData !== state.noData || drawCount === 0) $("fc-nodata").style.display = noData ? "block" : "none";
+    state.noData = noData;
     updateHud(frames);
     drawCount++; dirty = false;
     state.drawMs = 0.9 * state.drawMs + 0.1 * (performance.now() - t0);
@@ -516,18 +528,23 @@
     return null;
   }
   function sourceFrame(m, f) { return f * m.step + m.first_frame; }
+  var hud = { frame: -1, tip: true, text: {} };
+  function setText(id, txt) { if (hud.text[id] !== txt) { $(id).textContent = txt; hud.text[id] = txt; } }
   function updateHud(frames) {
     var txt = "t " + state.time.toFixed(2) + " s";
     motions.forEach(function (m, i) {
       var r = runAt(m, frames[i]);
       txt += "  |  " + m.name + ": frame " + sourceFrame(m, frames[i]) + (r ? " (" + r[2] + ")" : "");
     });
-    $("fc-hud").textContent = txt;
-    $("fc-fps").textContent = state.playing ? Math.round(state.fps) + " fps" : "";
+    setText("fc-hud", txt);
+    setText("fc-fps", state.playing ? Math.round(state.fps) + " fps" : "");
     var slider = $("fc-time"), box = $("fc-frame");
-    if (document.activeElement !== slider || state.playing) slider.value = String(frames[0]);
-    if (document.activeElement !== box || state.playing) box.value = String(sourceFrame(primary, frames[0]));
-    updateTip();
+    if (hud.frame !== frames[0] || !state.playing) {
+      if (document.activeElement !== slider || state.playing) slider.value = String(frames[0]);
+      if (document.activeElement !== box || state.playing) box.value = String(sourceFrame(primary, frames[0]));
+      hud.frame = frames[0];
+    }
+    if (state.hover || state.selected || hud.tip) { updateTip(); hud.tip = !!(state.hover || state.selected); }
   }
   function drawStrip() {
     var w = strip.clientWidth, h = strip.clientHeight, dpr = window.devicePixelRatio || 1;
@@ -807,6 +824,7 @@
     window.factorcap = {
       state: state, setFrame: setFrame, play: play, pause: pause, fit: fit, selectCamera: selectCamera,
       coverage: coverage, screenshot: screenshot, benchmark: benchmark,
+      edges: function (on) { EDGES = !!on; dirty = true; },
       setView: function (yaw, pitch, dist) {
         if (yaw !== undefined && yaw !== null) state.yaw = yaw;
         if (pitch !== undefined && pitch !== null) state.pitch = pitch;
