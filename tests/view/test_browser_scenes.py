@@ -221,3 +221,40 @@ def test_recovered_cameras_as_frusta_and_their_views(tmp_path, recovered, model)
         page.evaluate("window.factorcap.selectCamera('')")
         assert open_page.errors == []
     keep_artefacts(art)
+
+
+def test_camera_view_of_the_real_recording_shows_its_video(tmp_path):
+    """The real 4-camera recording triangulated with its calibration: a camera's view draws
+    the video frame of the shown frame behind the tracks and the reprojected points."""
+    root = data_path("multicam/pose2sim_S00_balancing")
+    trial = root / "S00_P00_SingleParticipant" / "S00_P00_T01_BalancingTrial"
+    out = tmp_path / "real.c3d"
+    assert main(["recover", *[str(trial / "pose" / f"cam0{i}_json") for i in range(1, 5)],
+                 "--calibration", str(root / "S00_Calibration" / "Calib_qualisys.toml"),
+                 "--videos", str(trial / "videos"), "-o", str(out), "--quiet"]) == 0
+    page_file = tmp_path / "real.html"
+    argv = ["view", str(out), "-o", str(page_file), "--no-open", "--frames", "20:80"]
+    for i in (1, 2, 3, 4):
+        argv += ["--tracks", str(trial / "pose" / f"cam0{i}_json"),
+                 "--videos", str(trial / "videos" / f"cam0{i}.mp4")]
+    assert main(argv) == 0
+    art = tmp_path / "artefacts"
+    art.mkdir()
+    with browser() as open_page:
+        page = open_page(page_file)
+        canvas = page.locator("#fc-canvas")
+        page.evaluate("window.factorcap.setFrame(30)")  # source frame 50
+        page.evaluate("window.factorcap.selectCamera('0:2')")
+        page.wait_for_function("window.factorcap.videos(0)[2].ready >= 2 && "
+                               "Math.abs(window.factorcap.videos(0)[2].time - 50.5 / 60) < 0.01",
+                               timeout=15000)
+        page.evaluate("window.factorcap.setView()")
+        with_video = image(canvas.screenshot(path=str(art / "real_cam3_video.png")))
+        view = page.evaluate("window.factorcap.camView()")
+        assert view["name"] == "cam_03" and 0 < view["rms"] < 0.03 * math.hypot(1088, 1920)
+        # the image area is the video frame (a lit lab), not the dark empty image rectangle
+        h, w = with_video.shape[:2]
+        centre = with_video[h // 4: 3 * h // 4, w // 2 - 60: w // 2 + 60]
+        assert centre.mean() > 60 and centre.std() > 20
+        assert open_page.errors == []
+    keep_artefacts(art)

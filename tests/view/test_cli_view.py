@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import re
 
+import numpy as np
+
 from factorcap.cli import main
 
 from conftest import data_path
@@ -47,6 +49,18 @@ def test_errors_are_one_line_exit_2(tmp_path, capsys):
         (["view", str(data_path(BVH)), "--no-open", "--provenance", str(tmp_path / "no.json")],
          "provenance file not found"),
     ]
+    cases += [
+        (["view", str(data_path(BVH)), "--no-open", "--cameras", str(data_path(BVH)),
+          "--cameras", str(data_path(BVH))], "give one --cameras file per motion (1), got 2"),
+        (["view", str(data_path(BVH)), "--no-open", "--videos", str(data_path(BVH))],
+         "not a video the browser can play"),
+        (["view", str(data_path(BVH)), "--no-open", "--frames", "0:99999"],
+         "--frames 0:99999 is outside the 59 frames"),
+        (["view", str(data_path(BVH)), "--no-open", "--frames", "5"],
+         "--frames: frame range must be 'A:B'"),
+        (["view", str(data_path(BVH)), "--no-open", "--cameras", str(data_path(BVH))],
+         "cameras file is not valid TOML"),
+    ]
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     cases.append((["report", str(bad), "-o", str(tmp_path / "r.html")], "not a JSON report"))
@@ -73,3 +87,21 @@ def test_view_reads_the_composers_own_provenance_record(tmp_path, capsys):
     text = page.read_text()
     assert f'[{trans[0]},{trans[-1] + 1},"transition (linear)",true]' in text or \
         re.search(rf'\[{trans[0]},{trans[-1] + 1},"[^"]*",true\]', text)
+
+
+def test_view_takes_the_composers_record_with_provenance_given(tmp_path):
+    from factorcap.compose import connect
+    from factorcap.compose.output import write_composed
+    from factorcap.io import read_motion
+
+    m = read_motion(data_path(BVH))
+    composed = connect([m, m], "linear", 6, names=["a", "b"])
+    motion_file, record = write_composed(composed, tmp_path / "ab.trc")
+    moved = tmp_path / "elsewhere.json"
+    moved.write_text(record.read_text())
+    record.unlink()
+    page = tmp_path / "v.html"
+    assert main(["view", str(motion_file), "-o", str(page), "--no-open",
+                 "--provenance", str(moved)]) == 0
+    trans = np.flatnonzero(composed.segment == 1)
+    assert f'[{trans[0]},{trans[-1] + 1},"transition:linear",true]' in page.read_text()

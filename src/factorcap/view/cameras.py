@@ -15,7 +15,6 @@ the distance drawn is a convention and the page says so.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -50,15 +49,13 @@ class CameraSet:
 
 def read_cameras(path) -> CameraSet:
     """Read a cameras TOML (affine as ``recover`` writes them, or pinhole/anipose/Pose2Sim)."""
+    from ..io._common import read_settings
     from ..io.calibration import read_affine_cameras, read_calibration
 
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise InputError(f"cannot read cameras: {e.strerror}", path) from None
-    except tomllib.TOMLDecodeError as e:
-        raise InputError(f"cameras file is not valid TOML: {e}", path) from None
+    doc = read_settings(path, "cameras file")
+    if not isinstance(doc, dict):
+        raise InputError("a cameras file holds [cam_N] tables", path)
     tables = [v for k, v in doc.items() if k != "metadata" and isinstance(v, dict)]
     if not tables:
         raise InputError("no camera tables ([cam_N]) in the cameras file", path)

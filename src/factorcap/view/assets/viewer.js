@@ -476,10 +476,12 @@
     var ok = Array.prototype.filter.call(res, function (r) { return r === r; });
     var rms = ok.length ? Math.sqrt(ok.reduce(function (a, r) { return a + r * r; }, 0) / ok.length) : NaN;
     cv.rms = rms;
-    ctx.fillStyle = "#e8eaf0"; ctx.font = "13px sans-serif"; ctx.textBaseline = "top";
-    ctx.fillText(c.name + " (" + c.kind + ", " + iw + "x" + ih + " px)" +
+    var label = c.name + " (" + c.kind + ", " + iw + "x" + ih + " px)" +
       (tc >= 0 ? "   + tracks   \u25cf reprojected 3-D points   frame RMS " + (rms === rms ? rms.toFixed(1) + " px" : "-") :
-        "   (no tracks: give view --tracks)"), view.ox + 8, view.oy + 8);
+        "   (no tracks: give view --tracks)");
+    ctx.font = "13px sans-serif"; ctx.textBaseline = "top";
+    ctx.fillStyle = "rgba(20,24,35,0.85)"; ctx.fillRect(view.ox, view.oy, ctx.measureText(label).width + 16, 24);
+    ctx.fillStyle = "#e8eaf0"; ctx.fillText(label, view.ox + 8, view.oy + 6);
     return fi;
   }
 
