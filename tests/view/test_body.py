@@ -242,3 +242,22 @@ def test_segments_file_errors(tmp_path):
         load_segments_file(tmp_path / "none.toml")
     with pytest.raises(InputError, match="needs a list of at least 2 labels"):
         body_model(["a", "b"], segments={"x": ["a"]})
+
+
+def test_body_solids_mesh_has_outward_faces_in_the_motions_own_frame():
+    """For exporters: vertices in the motion's units and up axis, faces wound outward."""
+    from factorcap import Motion
+    from factorcap.view import body_solids
+
+    pts = standing_points(3) * 1000.0  # mm, +Z up
+    solids = body_solids(Motion(pts, PIG, rate=100.0, units="mm", up_axis="+Z"))
+    np.testing.assert_array_equal(solids.vertices[:, :len(PIG)], pts)
+    assert len(solids.faces) == len(solids.face_segment) and solids.n_points == len(PIG)
+    v = solids.vertices[0]
+    for face, k in zip(solids.faces, solids.face_segment):
+        p = v[list(face)]
+        normal = np.cross(p[1] - p[0], p[2] - p[0])
+        centre = v[list(solids.segments[k].vertices)].mean(axis=0)
+        assert normal @ (p.mean(axis=0) - centre) > 0, solids.segments[k].name
+    tri = solids.triangles()
+    assert tri.shape == (sum(len(f) - 2 for f in solids.faces), 3)

@@ -1,7 +1,8 @@
 """Looking at motions: the body drawn as solids of planes (after paper section 3, Fig. 3).
 
 - :mod:`~factorcap.view.body`   closed solids of a person from a motion's labels (or a user file);
-  :func:`body_solids` gives them as one mesh per motion (renders, exporters)
+- :mod:`~factorcap.view.solids` the solids' geometry; :func:`body_solids` gives a motion's body
+  as one mesh (vertices per frame, outward faces) for renders and exporters
 - :mod:`~factorcap.view.cameras` the recovered cameras, their tracks and videos in the viewer
 - :mod:`~factorcap.view.scene`  motions made upright, decimated if huge, laid out side by side
 - :mod:`~factorcap.view.html`   one self-contained offline HTML viewer
@@ -18,7 +19,7 @@ import importlib
 __all__ = ["body_model", "body_solids", "write_viewer_html", "viewer_html", "render", "write_report_html",
            "report_html", "verdict"]
 
-_WHERE = {"body_model": "body", "body_solids": "body", "write_viewer_html": "html", "viewer_html": "html",
+_WHERE = {"body_model": "body", "body_solids": "solids", "write_viewer_html": "html", "viewer_html": "html",
           "render": "render", "write_report_html": "report", "report_html": "report",
           "verdict": "report"}
 

@@ -1,24 +1,29 @@
-"""A body drawn as planes (paper section 3, Fig. 3), built from a motion's labels.
+"""A body drawn as closed solids of planes (after paper section 3, Fig. 3), built from labels.
 
 The paper draws a recovered motion "by a set of planes instead of a set of feature points for
-understandability". This module turns labels into those planes:
+understandability". A single plane per limb goes edge-on and shows as a line from one side, so this
+module closes every segment into a solid of planes:
 
 - each *landmark* of a person (shoulder, elbow, wrist, hip, knee, ...) is looked up among the labels
-  by its role and side (:func:`factorcap.markersets.parse_label`, so ``Male:LSHO``, ``LShoulder``,
-  ``left_shoulder``, ``R.Acromium``, ``r_shoulder_study`` and ``UpperArm_R`` all match); a landmark
-  can be the mean of two markers (``LWRA``/``LWRB``);
-- each *segment* (torso, pelvis, head, upper and lower arms, hands, thighs, shanks, feet) has a list of
-  alternatives tried in order: a polygon through markers that lie on the segment (Plug-in Gait's
-  ``LSHO, LELB, LUPA``) or, for joint-only sets (OpenPose, COCO, BVH), a *ribbon*: a quadrilateral of
-  fixed width along the bone, turned to face the body's front;
-- labels no segment uses stay visible as markers; a label set where almost nothing matches becomes a
-  stick figure (the minimum spanning tree of the points' median positions);
+  by its role and side (:func:`factorcap.markersets.parse_labels`, so ``Male:LSHO``, ``LShoulder``,
+  ``left_shoulder``, ``R.Acromium``, ``r_shoulder_study``, ``UpperArm_R`` and numediart's
+  ``LL_HLE`` all match); a landmark can be the mean of two markers (``LWRA``/``LWRB``); a BVH end
+  site on its joint (zero offset) is ignored;
+- each *segment* (torso, pelvis, upper and lower arms, hands, thighs, shanks, feet) has a list of
+  alternatives tried in order (:data:`factorcap.view.segments.SEGMENTS`): a *box* along the bone,
+  sized as a fraction of the body height and turned by the segment's own frame (a marker on the
+  segment such as Plug-in Gait's ``LUPA``, else the body's right), or a *prism*: the polygon
+  through markers on the segment extruded along its normal; the *head* is a box around the head
+  markers (or above the neck or the torso when there are none) on a *neck* box;
+- labels no segment uses stay as (small) markers; a label set where almost nothing matches becomes
+  a stick figure (the minimum spanning tree of the points' median positions);
 - a user file (TOML or JSON) can define the segments of any other set (:func:`load_segments_file`).
 
-Derived vertices (means, ribbon corners, a hand extended past the wrist) are appended after the
-motion's own points, so a polygon is a tuple of indices into ``(n_frames, n_points + n_virtual, 3)``.
-A derived vertex is NaN when any point it uses is missing, so a missing point hides exactly the
-polygons that use it.
+Derived vertices (means, the solids' corners, a hand extended past the wrist) are appended after
+the motion's own points by a recipe of ops (:attr:`BodyModel.ops`) that the viewer's JavaScript
+replays; a face is a tuple of indices into ``(n_frames, n_points + n_derived, 3)``. A derived
+vertex is NaN when any point it uses is missing, so a missing point hides exactly the solids that
+use it. :func:`factorcap.view.solids.body_solids` gives the result as one mesh.
 """
 
 from __future__ import annotations
@@ -35,9 +40,9 @@ from .segments import MIDLINE as _MIDLINE
 from .segments import SEGMENTS as _SEGMENTS
 from .segments import SIDED as _SIDED
 from .segments import load_segments_file
+from .solids import box_corners, box_faces, prism_corners, prism_faces, unit
 
-__all__ = ["Segment", "BodyModel", "BodySolids", "body_model", "body_solids", "body_size",
-           "load_segments_file"]
+__all__ = ["Segment", "BodyModel", "body_model", "body_size", "load_segments_file"]
 
 @dataclass(frozen=True)
 class Segment:
@@ -105,7 +110,7 @@ class BodyModel:
         ``["mean", [i, ...]]``, ``["extend", a, b, f]`` (``v_b + f (v_b - v_a)``),
         ``["along", a, p, q, s]`` (``v_a + s * size * unit(v_p - v_q)``),
         ``["box", a, b, width, depth, r0, r1]`` (8 corners, width axis toward ``v_r1 - v_r0``, see
-        :func:`_box`) and ``["prism", [i, ...], thickness]`` (2 n corners); sizes are fractions of
+        :func:`factorcap.view.solids.box_corners`) and ``["prism", [i, ...], thickness]`` (2 n corners); sizes are fractions of
         the body height; ``r0 = -1`` means the body's right.
         """
         return [[op[0], *[list(x) if isinstance(x, tuple) else x for x in op[1:]]]
@@ -153,13 +158,13 @@ class BodyModel:
                     out[:, k] = out[:, b] + f * (out[:, b] - out[:, a])
                 elif kind == "along":
                     _, a, p, q, s = op
-                    out[:, k] = out[:, a] + s * size * _unit(out[:, p] - out[:, q])
+                    out[:, k] = out[:, a] + s * size * unit(out[:, p] - out[:, q])
                 elif kind == "prism":
-                    out[:, k:k + 2 * len(op[1])] = _prism(out[:, list(op[1])], op[2] * size)
+                    out[:, k:k + 2 * len(op[1])] = prism_corners(out[:, list(op[1])], op[2] * size)
             right = self._body_frame(out, up)[1]
             for k, op in zip(starts, self._ops):
                 if op[0] == "box":
-                    out[:, k:k + 8] = _box(out, op, size, right, up)
+                    out[:, k:k + 8] = box_corners(out, op, size, right, up)
         return out
 
     def facing(self, vertices, up=(0.0, 0.0, 1.0)) -> np.ndarray:
@@ -221,65 +226,6 @@ class _quiet:
 
     def __exit__(self, *exc):
         return self._w.__exit__(*exc)
-
-
-def _unit(d):
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
-
-
-def _box(v, op, size, right, up):
-    """Corners (n, 8, 3) of a box along ``v[a] -> v[b]``: at each end the corners
-    ``(-u -w), (+u -w), (+u +w), (-u +w)`` at half width along ``u`` and half depth along ``w``.
-
-    ``u`` is ``v[r1] - v[r0]`` made perpendicular to the bone; where that is short (under 5 % of
-    the bone) or not given (``r0 < 0``), the body's ``right`` made perpendicular, and where the bone
-    runs along the right, the body's forward (``up x right``). ``w`` is bone x ``u``.
-    """
-    _, a, b, width, depth, r0, r1 = op
-    bone = v[:, b] - v[:, a]
-    e = _unit(bone)
-
-    def perp(x):
-        return x - np.einsum("ij,ij->i", x, e)[:, None] * e
-
-    u = perp(right)
-    weak = np.linalg.norm(u, axis=1) < 0.2
-    if weak.any():
-        u = np.where(weak[:, None], perp(np.cross(np.broadcast_to(up, right.shape), right)), u)
-    if r0 >= 0:
-        ref = perp(v[:, r1] - v[:, r0])
-        strong = np.linalg.norm(ref, axis=1) >= 0.05 * np.linalg.norm(bone, axis=1)
-        u = np.where(strong[:, None], ref, u)
-    u = _unit(u)
-    w = np.cross(e, u)
-    hu, hw = 0.5 * width * size, 0.5 * depth * size
-    corners = [(-hu, -hw), (hu, -hw), (hu, hw), (-hu, hw)]
-    return np.stack([v[:, end] + su * u + sw * w for end in (a, b) for su, sw in corners], axis=1)
-
-
-def _prism(poly, thickness):
-    """Corners (n, 2 m, 3) of the polygon ``poly`` (n, m, 3) extruded by ``thickness`` along its
-    Newell normal: the ``-`` face first, then the ``+`` face, centred on the polygon."""
-    nxt = np.roll(poly, -1, axis=1)
-    normal = np.stack([((poly[..., 1] - nxt[..., 1]) * (poly[..., 2] + nxt[..., 2])).sum(1),
-                       ((poly[..., 2] - nxt[..., 2]) * (poly[..., 0] + nxt[..., 0])).sum(1),
-                       ((poly[..., 0] - nxt[..., 0]) * (poly[..., 1] + nxt[..., 1])).sum(1)], axis=1)
-    half = 0.5 * thickness * _unit(normal)[:, None]
-    return np.concatenate([poly - half, poly + half], axis=1)
-
-
-def _box_faces(first):
-    """The 6 quads of a box of :func:`_box`, wound counter-clockwise seen from outside."""
-    c = [first + i for i in range(8)]
-    return ((c[3], c[2], c[1], c[0]), (c[4], c[5], c[6], c[7]), (c[1], c[5], c[4], c[0]),
-            (c[2], c[6], c[5], c[1]), (c[3], c[7], c[6], c[2]), (c[0], c[4], c[7], c[3]))
-
-
-def _prism_faces(first, m):
-    """The faces of a prism of :func:`_prism`, wound counter-clockwise seen from outside."""
-    lo, hi = list(range(first, first + m)), list(range(first + m, first + 2 * m))
-    sides = tuple((lo[i], lo[(i + 1) % m], hi[(i + 1) % m], hi[i]) for i in range(m))
-    return (tuple(reversed(lo)), tuple(hi)) + sides
 
 
 def _norm_role(role: str) -> str:
@@ -351,11 +297,11 @@ class _Resolver:
 
     def box(self, a, b, width, depth, r0=-1, r1=-1) -> tuple[tuple[int, ...], tuple]:
         first = self.add_op(("box", a, b, float(width), float(depth), r0, r1))
-        return tuple(range(first, first + 8)), _box_faces(first)
+        return tuple(range(first, first + 8)), box_faces(first)
 
     def prism(self, idx, thickness) -> tuple[tuple[int, ...], tuple]:
         first = self.add_op(("prism", tuple(idx), float(thickness)))
-        return tuple(range(first, first + 2 * len(idx))), _prism_faces(first, len(idx))
+        return tuple(range(first, first + 2 * len(idx))), prism_faces(first, len(idx))
 
 
 def _instantiate(alt, resolver: _Resolver):
@@ -541,65 +487,3 @@ def _stick_lines(points) -> list[tuple[int, int]]:
     np.fill_diagonal(dist, 0.0)
     tree = minimum_spanning_tree(dist).tocoo()
     return sorted((int(ok[min(a, b)]), int(ok[max(a, b)])) for a, b in zip(tree.row, tree.col))
-
-
-@dataclass
-class BodySolids:
-    """The body of one motion as closed solids: one mesh, moving per frame.
-
-    Attributes
-    ----------
-    vertices : ndarray, shape (n_frames, n_vertices, 3), float64
-        The motion's points (``vertices[:, :n_points]``) then the solids' corners, in the motion's
-        own frame and units; NaN where a point a vertex depends on is missing.
-    faces : list of tuple of int
-        Planar polygons (quads, and the n-gon caps of prisms), wound counter-clockwise seen from
-        outside the solid (outward normals by the right-hand rule).
-    face_segment : ndarray of int, shape (n_faces,)
-        Index into ``segments`` of each face.
-    segments : list of Segment
-        Names and sides (``"L"``, ``"R"``, ``""``) of the solids.
-    n_points : int
-    """
-
-    vertices: np.ndarray
-    faces: list
-    face_segment: np.ndarray
-    segments: list
-    n_points: int
-
-    def triangles(self) -> np.ndarray:
-        """The faces as triangles (fans), shape (n_triangles, 3), outward winding kept."""
-        tris = [(f[0], f[i], f[i + 1]) for f in self.faces for i in range(1, len(f) - 1)]
-        return np.asarray(tris, dtype=np.int64).reshape(-1, 3)
-
-
-def body_solids(motion, segments=None) -> BodySolids:
-    """The solids that draw ``motion``'s body (the viewer's and the renders'; for exporters).
-
-    Parameters
-    ----------
-    motion : Motion
-        Any motion with labels of a known marker or keypoint set; its own frame, units and up axis
-        are kept.
-    segments : dict, optional
-        User segment definitions (:func:`load_segments_file`).
-
-    Returns
-    -------
-    BodySolids
-        No faces when the labels are not recognised (a stick figure or points).
-
-    Examples
-    --------
-    >>> solids = body_solids(read_motion("walk.c3d"))        # doctest: +SKIP
-    >>> solids.vertices.shape, solids.triangles().shape       # doctest: +SKIP
-    """
-    model = body_model(motion.labels, motion.points, segments=segments)
-    verts = model.vertices(motion.points, up=motion.up_vector)
-    faces, owner = [], []
-    for k, seg in enumerate(model.segments):
-        faces += [tuple(f) for f in seg.faces]
-        owner += [k] * len(seg.faces)
-    return BodySolids(verts, faces, np.asarray(owner, dtype=np.int64), list(model.segments),
-                      model.n_points)

@@ -153,10 +153,6 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
     ------
     ndarray, shape (height, width, 3), uint8
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.collections import LineCollection, PolyCollection
-    from matplotlib.figure import Figure
-
     motions = [motions] if isinstance(motions, Motion) else list(motions)
     if not motions:
         raise InputError("no motion to render")
@@ -171,55 +167,18 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
     if count > max_frames:
         raise InputError(f"{count} images requested (frames {a}:{b}, step {step}), more than the "
                          f"limit of {max_frames}; narrow it with --frames START:STOP or --step N")
-    t0, t1 = a / first.rate, b / first.rate
-    sliced = [m.frames(min(int(t0 * m.rate), m.n_frames - 1),
-                       min(max(int(math.ceil(t1 * m.rate)), int(t0 * m.rate) + 1), m.n_frames))
-              for m in motions]
-    for s, m in zip(sliced, motions):
-        s.metadata.setdefault("name", m.metadata.get("name", ""))
-    scene = prepare_scene(sliced, max_frames=max(m.n_frames for m in sliced) + 1,
-                          segments=segments,
-                          names=[str(m.metadata.get("name") or f"motion {i + 1}")
-                                 for i, m in enumerate(motions)])
     w, h = (int(size[0]) // 2 * 2, int(size[1]) // 2 * 2)
     if w < 16 or h < 16:
         raise InputError(f"image size must be at least 16x16 px, got {size[0]}x{size[1]}")
-    lo, hi = scene.extent(layout)
-    target = 0.5 * (lo + hi)
-    dist = fit_distance(lo, hi, w / h)
-    sm0 = scene.motions[0]
-    if azimuth is None and layout == "side":
-        yaw = -math.pi / 2 + 0.6  # side by side, every body faces -Y
-    elif azimuth is None:
-        fwd = sm0.body.facing(sm0.vertices[:200])
-        yaw = math.atan2(fwd[1], fwd[0]) + 0.6
-    else:
-        yaw = math.radians(azimuth)
-    cam = _Camera(target, dist, yaw, math.radians(elevation), w, h)
-
-    fig = Figure(figsize=(w / 100, h / 100), dpi=100)
-    canvas = FigureCanvasAgg(fig)
-    ax = fig.add_axes((0, 0, 1, 1))
-    ax.set_xlim(0, w)
-    ax.set_ylim(0, h)
-    ax.axis("off")
-    fig.patch.set_facecolor("#eceff5")
-    if grid:
-        ax.add_collection(LineCollection(_grid_lines(lo, hi, grid_step(scene.size), cam),
-                                         colors=[(0.31, 0.35, 0.43, 0.35)], linewidths=0.8))
-    polys = PolyCollection([], linewidths=0.6)
-    ax.add_collection(polys)
-    sticks = LineCollection([], linewidths=2.0)
-    ax.add_collection(sticks)
-    dots = ax.scatter([], [], s=6, zorder=3)
-    text = ax.text(6, h - 16, "", fontsize=9, family="monospace", color="#334")
+    scene = _sliced_scene(motions, a / first.rate, b / first.rate, segments)
+    cam = _scene_camera(scene, layout, azimuth, elevation, w, h)
+    canvas, art = _figure(scene, layout, cam, w, h, grid)
     hue_of = [HUES[i % len(HUES)] for i in range(len(scene.motions))]
     for fi in range(a, b, step):
         t = (fi - a) / first.rate
         verts, dot_xy, dot_c, segs = [], [], [], []
         for k, m in enumerate(scene.motions):
-            j = min(int(t * m.rate + 1e-6), m.n_frames - 1)
-            v = m.placed(layout, j)
+            v = m.placed(layout, min(int(t * m.rate + 1e-6), m.n_frames - 1))
             sx, sy, depth = cam.project(v)
             if planes:
                 verts += _solid_faces(m, v, sx, sy, depth, cam, hue_of[k])
@@ -232,6 +191,7 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
                 dot_xy.append(np.column_stack([sx[:n][ok], sy[:n][ok]]))
                 dot_c += [_hsl(hue_of[k], 0.6, 0.25)] * int(ok.sum())
         verts.sort(key=lambda x: -x[0])
+        polys, sticks, dots, text = art
         polys.set_verts([x[1] for x in verts])
         polys.set_facecolors([x[2] for x in verts])
         polys.set_edgecolors([x[3] for x in verts])
@@ -243,6 +203,58 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
         text.set_text(f"t {t:6.2f} s   frame {fi}" if caption else "")
         canvas.draw()
         yield np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+
+def _sliced_scene(motions, t0, t1, segments):
+    """The scene of the motions cut to the times ``t0``-``t1`` (s) of the first one."""
+    sliced = [m.frames(min(int(t0 * m.rate), m.n_frames - 1),
+                       min(max(int(math.ceil(t1 * m.rate)), int(t0 * m.rate) + 1), m.n_frames))
+              for m in motions]
+    for s, m in zip(sliced, motions):
+        s.metadata.setdefault("name", m.metadata.get("name", ""))
+    return prepare_scene(sliced, max_frames=max(m.n_frames for m in sliced) + 1, segments=segments,
+                         names=[str(m.metadata.get("name") or f"motion {i + 1}")
+                                for i, m in enumerate(motions)])
+
+
+def _scene_camera(scene, layout, azimuth, elevation, w, h) -> _Camera:
+    """The eye that frames the scene (azimuth None: 35 degrees off the first body's front)."""
+    lo, hi = scene.extent(layout)
+    sm0 = scene.motions[0]
+    if azimuth is None and layout == "side":
+        yaw = -math.pi / 2 + 0.6  # side by side, every body faces -Y
+    elif azimuth is None:
+        fwd = sm0.body.facing(sm0.vertices[:200])
+        yaw = math.atan2(fwd[1], fwd[0]) + 0.6
+    else:
+        yaw = math.radians(azimuth)
+    return _Camera(0.5 * (lo + hi), fit_distance(lo, hi, w / h), yaw, math.radians(elevation), w, h)
+
+
+def _figure(scene, layout, cam, w, h, grid):
+    """A matplotlib Agg canvas with the floor grid; returns (canvas, (faces, sticks, dots, caption))."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.collections import LineCollection, PolyCollection
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(w / 100, h / 100), dpi=100)
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_axes((0, 0, 1, 1))
+    ax.set_xlim(0, w)
+    ax.set_ylim(0, h)
+    ax.axis("off")
+    fig.patch.set_facecolor("#eceff5")
+    if grid:
+        lo, hi = scene.extent(layout)
+        ax.add_collection(LineCollection(_grid_lines(lo, hi, grid_step(scene.size), cam),
+                                         colors=[(0.31, 0.35, 0.43, 0.35)], linewidths=0.8))
+    polys = PolyCollection([], linewidths=0.6)
+    ax.add_collection(polys)
+    sticks = LineCollection([], linewidths=2.0)
+    ax.add_collection(sticks)
+    dots = ax.scatter([], [], s=6, zorder=3)
+    text = ax.text(6, h - 16, "", fontsize=9, family="monospace", color="#334")
+    return canvas, (polys, sticks, dots, text)
 
 
 def render(motions, path, frames=None, azimuth=None, elevation: float = 12.0, size=(640, 480),
