@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from factorcap.capture.cameras import AffineCamera, PinholeCamera
+from factorcap.cameras import AffineCamera, PinholeCamera
 from factorcap.errors import InputError
 from factorcap.motion import up_rotation
 from factorcap.view.cameras import CameraSet, read_cameras, scene_cameras

@@ -49,7 +49,7 @@ class CameraSet:
 
 def read_cameras(path) -> CameraSet:
     """Read a cameras TOML (affine as ``recover`` writes them, or pinhole/anipose/Pose2Sim)."""
-    from ..io._common import read_settings
+    from ..io import read_settings
     from ..io.calibration import read_affine_cameras, read_calibration
 
     path = Path(path)
@@ -89,7 +89,7 @@ def scene_cameras(cameras: CameraSet, motion_units: str, motion_up: str, size: f
         (``K``, ``R``, ``t``, ``dist`` or ``A``, ``b``) and ``frustum``: 5 points (apex, then the
         image corners top-left, top-right, bottom-right, bottom-left), scene frame.
     """
-    from ..capture.cameras import AffineCamera
+    from ..cameras import AffineCamera
 
     R_up = up_rotation(cameras.up_axis or motion_up, "+Z")
     units = cameras.units or motion_units
