@@ -1,6 +1,7 @@
-"""Headless rendering of the body planes to a still (PNG) or a video (MP4, GIF).
+"""Headless rendering of the body solids to a still (PNG) or a video (MP4, GIF).
 
-The drawing is the viewer's (:mod:`factorcap.view.html`): flat-shaded planes sorted back to front,
+The drawing is the viewer's (:mod:`factorcap.view.html`): the closed solids of
+:mod:`factorcap.view.body`, back faces culled, flat-shaded faces sorted back to front,
 markers on top, a floor grid, seen by a perspective camera orbiting the subject. It uses matplotlib's
 Agg canvas directly (one figure, collections updated per frame; no pyplot, no display) and
 imageio-ffmpeg for MP4. Both are imported only when a render is asked for.
@@ -27,7 +28,6 @@ from .scene import HUES, grid_step, prepare_scene
 __all__ = ["render", "render_frames", "render_filmstrip", "DEFAULT_MAX_RENDER_FRAMES"]
 
 DEFAULT_MAX_RENDER_FRAMES = 20_000
-_LIGHT = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
 _FOV = 0.6
 
 
@@ -86,6 +86,48 @@ def _grid_lines(lo, hi, step, cam):
     return out
 
 
+def _colour(hue, side, shade):
+    """Fill and edge colours of a face: the viewer's (left: the motion's hue, right: +150 deg)."""
+    h = hue if side != "R" else (hue + 150) % 360
+    sat = 0.62 if side else 0.14
+    return _hsl(h, sat, 0.28 + 0.48 * shade, 0.96), _hsl(h, sat, 0.18)
+
+
+def _solid_faces(m, v, sx, sy, depth, cam, hue):
+    """The visible faces of one motion's solids in one frame: (depth, polygon, fill, edge) each.
+
+    Back faces are culled (normals turned outward from each solid's centre), faces are lit by a
+    light from behind the viewer's left shoulder, as in the viewer's JavaScript.
+    """
+    light = -0.6 * cam.f + 0.6 * cam.u - 0.45 * cam.r
+    light /= np.linalg.norm(light)
+    out = []
+    for seg in m.body.segments:
+        idx = list(seg.vertices)
+        if not np.isfinite(v[idx]).all() or (depth[idx] <= cam.near).any():
+            continue
+        centre = v[idx].mean(axis=0)
+        for face in seg.faces:
+            f = list(face)
+            p = v[f]
+            nxt = np.roll(p, -1, axis=0)
+            normal = np.array([((p[:, 1] - nxt[:, 1]) * (p[:, 2] + nxt[:, 2])).sum(),
+                               ((p[:, 2] - nxt[:, 2]) * (p[:, 0] + nxt[:, 0])).sum(),
+                               ((p[:, 0] - nxt[:, 0]) * (p[:, 1] + nxt[:, 1])).sum()])
+            nn = np.linalg.norm(normal)
+            if nn == 0:
+                continue
+            normal /= nn
+            mid = p.mean(axis=0)
+            if normal @ (mid - centre) < 0:
+                normal = -normal
+            if normal @ (cam.eye - mid) <= 0:
+                continue  # facing away
+            fill, edge = _colour(hue, seg.side, max(0.0, float(normal @ light)))
+            out.append((float(depth[f].mean()), np.column_stack([sx[f], sy[f]]), fill, edge))
+    return out
+
+
 def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, size=(640, 480),
                   layout: str = "side", planes: bool = True, markers: bool = True,
                   grid: bool = True, step: int = 1, segments=None,
@@ -111,10 +153,6 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
     ------
     ndarray, shape (height, width, 3), uint8
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.collections import LineCollection, PolyCollection
-    from matplotlib.figure import Figure
-
     motions = [motions] if isinstance(motions, Motion) else list(motions)
     if not motions:
         raise InputError("no motion to render")
@@ -129,70 +167,21 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
     if count > max_frames:
         raise InputError(f"{count} images requested (frames {a}:{b}, step {step}), more than the "
                          f"limit of {max_frames}; narrow it with --frames START:STOP or --step N")
-    t0, t1 = a / first.rate, b / first.rate
-    sliced = [m.frames(min(int(t0 * m.rate), m.n_frames - 1),
-                       min(max(int(math.ceil(t1 * m.rate)), int(t0 * m.rate) + 1), m.n_frames))
-              for m in motions]
-    for s, m in zip(sliced, motions):
-        s.metadata.setdefault("name", m.metadata.get("name", ""))
-    scene = prepare_scene(sliced, max_frames=max(m.n_frames for m in sliced) + 1,
-                          segments=segments,
-                          names=[str(m.metadata.get("name") or f"motion {i + 1}")
-                                 for i, m in enumerate(motions)])
     w, h = (int(size[0]) // 2 * 2, int(size[1]) // 2 * 2)
     if w < 16 or h < 16:
         raise InputError(f"image size must be at least 16x16 px, got {size[0]}x{size[1]}")
-    lo, hi = scene.extent(layout)
-    target = 0.5 * (lo + hi)
-    dist = fit_distance(lo, hi, w / h)
-    sm0 = scene.motions[0]
-    if azimuth is None and layout == "side":
-        yaw = -math.pi / 2 + 0.6  # side by side, every body faces -Y
-    elif azimuth is None:
-        fwd = sm0.body.facing(sm0.vertices[:200])
-        yaw = math.atan2(fwd[1], fwd[0]) + 0.6
-    else:
-        yaw = math.radians(azimuth)
-    cam = _Camera(target, dist, yaw, math.radians(elevation), w, h)
-
-    fig = Figure(figsize=(w / 100, h / 100), dpi=100)
-    canvas = FigureCanvasAgg(fig)
-    ax = fig.add_axes((0, 0, 1, 1))
-    ax.set_xlim(0, w)
-    ax.set_ylim(0, h)
-    ax.axis("off")
-    fig.patch.set_facecolor("#eceff5")
-    if grid:
-        ax.add_collection(LineCollection(_grid_lines(lo, hi, grid_step(scene.size), cam),
-                                         colors=[(0.31, 0.35, 0.43, 0.35)], linewidths=0.8))
-    polys = PolyCollection([], linewidths=0.6)
-    ax.add_collection(polys)
-    sticks = LineCollection([], linewidths=2.0)
-    ax.add_collection(sticks)
-    dots = ax.scatter([], [], s=6, zorder=3)
-    text = ax.text(6, h - 16, "", fontsize=9, family="monospace", color="#334")
+    scene = _sliced_scene(motions, a / first.rate, b / first.rate, segments)
+    cam = _scene_camera(scene, layout, azimuth, elevation, w, h)
+    canvas, art = _figure(scene, layout, cam, w, h, grid)
     hue_of = [HUES[i % len(HUES)] for i in range(len(scene.motions))]
     for fi in range(a, b, step):
         t = (fi - a) / first.rate
         verts, dot_xy, dot_c, segs = [], [], [], []
         for k, m in enumerate(scene.motions):
-            j = min(int(t * m.rate + 1e-6), m.n_frames - 1)
-            v = m.placed(layout, j)
+            v = m.placed(layout, min(int(t * m.rate + 1e-6), m.n_frames - 1))
             sx, sy, depth = cam.project(v)
             if planes:
-                for seg in m.body.segments:
-                    idx = list(seg.vertices)
-                    if not np.isfinite(depth[idx]).all() or (depth[idx] <= cam.near).any():
-                        continue
-                    p = v[idx]
-                    normal = np.cross(p[1] - p[0], p[-1] - p[0]) if len(idx) == 3 else \
-                        np.cross(p[2] - p[0], p[3] - p[1])
-                    nn = np.linalg.norm(normal)
-                    shade = abs(normal @ _LIGHT) / nn if nn > 0 else 0.5
-                    hue = hue_of[k] + {"L": -18, "R": 18}.get(seg.side, 0)
-                    sat = {"L": 0.55, "R": 0.70}.get(seg.side, 0.45)
-                    verts.append((float(depth[idx].mean()), np.column_stack([sx[idx], sy[idx]]),
-                                  _hsl(hue, sat, 0.38 + 0.40 * shade, 0.92), _hsl(hue, sat, 0.22)))
+                verts += _solid_faces(m, v, sx, sy, depth, cam, hue_of[k])
             for p, q in m.body.lines:
                 if depth[p] > cam.near and depth[q] > cam.near and np.isfinite(sx[[p, q]]).all():
                     segs.append([(sx[p], sy[p]), (sx[q], sy[q])])
@@ -202,6 +191,7 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
                 dot_xy.append(np.column_stack([sx[:n][ok], sy[:n][ok]]))
                 dot_c += [_hsl(hue_of[k], 0.6, 0.25)] * int(ok.sum())
         verts.sort(key=lambda x: -x[0])
+        polys, sticks, dots, text = art
         polys.set_verts([x[1] for x in verts])
         polys.set_facecolors([x[2] for x in verts])
         polys.set_edgecolors([x[3] for x in verts])
@@ -213,6 +203,58 @@ def render_frames(motions, frames=None, azimuth=None, elevation: float = 12.0, s
         text.set_text(f"t {t:6.2f} s   frame {fi}" if caption else "")
         canvas.draw()
         yield np.asarray(canvas.buffer_rgba())[..., :3].copy()
+
+
+def _sliced_scene(motions, t0, t1, segments):
+    """The scene of the motions cut to the times ``t0``-``t1`` (s) of the first one."""
+    sliced = [m.frames(min(int(t0 * m.rate), m.n_frames - 1),
+                       min(max(int(math.ceil(t1 * m.rate)), int(t0 * m.rate) + 1), m.n_frames))
+              for m in motions]
+    for s, m in zip(sliced, motions):
+        s.metadata.setdefault("name", m.metadata.get("name", ""))
+    return prepare_scene(sliced, max_frames=max(m.n_frames for m in sliced) + 1, segments=segments,
+                         names=[str(m.metadata.get("name") or f"motion {i + 1}")
+                                for i, m in enumerate(motions)])
+
+
+def _scene_camera(scene, layout, azimuth, elevation, w, h) -> _Camera:
+    """The eye that frames the scene (azimuth None: 35 degrees off the first body's front)."""
+    lo, hi = scene.extent(layout)
+    sm0 = scene.motions[0]
+    if azimuth is None and layout == "side":
+        yaw = -math.pi / 2 + 0.6  # side by side, every body faces -Y
+    elif azimuth is None:
+        fwd = sm0.body.facing(sm0.vertices[:200])
+        yaw = math.atan2(fwd[1], fwd[0]) + 0.6
+    else:
+        yaw = math.radians(azimuth)
+    return _Camera(0.5 * (lo + hi), fit_distance(lo, hi, w / h), yaw, math.radians(elevation), w, h)
+
+
+def _figure(scene, layout, cam, w, h, grid):
+    """A matplotlib Agg canvas with the floor grid; returns (canvas, (faces, sticks, dots, caption))."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.collections import LineCollection, PolyCollection
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(w / 100, h / 100), dpi=100)
+    canvas = FigureCanvasAgg(fig)
+    ax = fig.add_axes((0, 0, 1, 1))
+    ax.set_xlim(0, w)
+    ax.set_ylim(0, h)
+    ax.axis("off")
+    fig.patch.set_facecolor("#eceff5")
+    if grid:
+        lo, hi = scene.extent(layout)
+        ax.add_collection(LineCollection(_grid_lines(lo, hi, grid_step(scene.size), cam),
+                                         colors=[(0.31, 0.35, 0.43, 0.35)], linewidths=0.8))
+    polys = PolyCollection([], linewidths=0.6)
+    ax.add_collection(polys)
+    sticks = LineCollection([], linewidths=2.0)
+    ax.add_collection(sticks)
+    dots = ax.scatter([], [], s=6, zorder=3)
+    text = ax.text(6, h - 16, "", fontsize=9, family="monospace", color="#334")
+    return canvas, (polys, sticks, dots, text)
 
 
 def render(motions, path, frames=None, azimuth=None, elevation: float = 12.0, size=(640, 480),
