@@ -146,7 +146,7 @@ def library_group():
 @click.option("--library", "lib", default=None, help=_LIB_HELP)
 def library_add(motion, name, tags, frames, replace, lib):
     """Add MOTION (any motion format) to the library."""
-    from ..compose.plan import parse_range
+    from ..ranges import parse_range
     from ..io import read_motion
 
     m = read_motion(motion)

@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..ranges import parse_range
 from ..errors import InputError
 from ..io.plan_file import read_plan_tables
 from ..motion import Motion
@@ -47,18 +48,6 @@ class PlanItem:
     length: int | str | None = None
     placement: Placement = Placement()
     repeat: int = 1
-
-
-def parse_range(text: str, where: str = "frames") -> tuple[int, int]:
-    """``"A:B"`` -> ``(A, B)``; errors for anything else or an empty range."""
-    try:
-        a, b = str(text).split(":")
-        a, b = int(a), int(b)
-    except ValueError:
-        raise InputError(f"{where}: frame range must be 'A:B' with integers, got {text!r}") from None
-    if a < 0 or b <= a:
-        raise InputError(f"{where}: frame range {a}:{b} is empty or negative (need 0 <= A < B)")
-    return a, b
 
 
 _MAX_REPEAT = 1000

@@ -137,7 +137,7 @@ def read_bvh(path, *, units: str | None = None, up_axis: str | None = None) -> M
         (index of each point's parent, -1 for a root), ``end_sites``, and the file's own skeleton
         (``bvh_offsets``, ``bvh_channels``, in the motion's units) that :func:`write_bvh` keeps.
     """
-    from .bvh_guess import INPUT_UNITS, guess_up_axis, guess_units
+    from .bvh_guess import INPUT_UNITS
 
     path = Path(path)
     if units is not None and units not in INPUT_UNITS:
@@ -145,6 +145,33 @@ def read_bvh(path, *, units: str | None = None, up_axis: str | None = None) -> M
     if up_axis is not None and up_axis not in ("+X", "+Y", "+Z", "-X", "-Y", "-Z"):
         raise InputError(f"up axis must be one of +X +Y +Z -X -Y -Z, got {up_axis!r}", path)
     joints, lines = bvh_skeleton(read_text(path), path)
+    data, dt = _motion_section(lines, joints, path)
+    pos = _forward_kinematics(joints, data)
+    rate = 1.0 / dt
+    if abs(rate - round(rate)) < 0.01:
+        rate = float(round(rate))
+    names = [j.name for j in joints]
+    parents = [j.parent for j in joints]
+    offsets = np.array([j.offset for j in joints])
+    meta = {"source": str(path), "format": "bvh", "parents": parents,
+            "end_sites": [j.name for j in joints if j.end_site]}
+    units, up_axis, scale, warnings = _units_and_up(pos, parents, names, units, up_axis, meta)
+    offsets = offsets * scale
+    pos = pos * scale
+    if warnings:
+        meta["warnings"] = warnings
+    meta["bvh_names"] = names
+    meta["bvh_offsets"] = offsets.tolist()
+    meta["bvh_channels"] = [list(j.channels) for j in joints]
+    try:
+        return Motion(pos, names, rate=rate, units=units, up_axis=up_axis, metadata=meta)
+    except ValueError as e:
+        raise InputError(str(e), path) from None
+
+
+
+def _motion_section(lines, joints, path):
+    """The MOTION section's channel values (n_frames, n_channels) and frame time (s), checked."""
     if len(lines) < 2 or not lines[0].startswith("Frames:") or not lines[1].startswith("Frame Time:"):
         raise InputError("BVH MOTION section must start with 'Frames:' and 'Frame Time:'", path)
     try:
@@ -174,6 +201,12 @@ def read_bvh(path, *, units: str | None = None, up_axis: str | None = None) -> M
     if not np.all(np.isfinite(data)):
         raise InputError("BVH MOTION section holds NaN or infinite values", path)
 
+    return data, dt
+
+
+def _forward_kinematics(joints, data) -> np.ndarray:
+    """World positions (n_frames, n_joints, 3) of the joints from their channels (BVH order)."""
+    n_frames = data.shape[0]
     pos = np.zeros((n_frames, len(joints), 3))
     rot = np.zeros((len(joints), n_frames, 3, 3))
     col = 0
@@ -196,14 +229,14 @@ def read_bvh(path, *, units: str | None = None, up_axis: str | None = None) -> M
             parent_r = rot[joint.parent]
             pos[:, j] = pos[:, joint.parent] + np.einsum("fij,fj->fi", parent_r, local_t)
             rot[j] = parent_r @ local_r
-    rate = 1.0 / dt
-    if abs(rate - round(rate)) < 0.01:
-        rate = float(round(rate))
-    names = [j.name for j in joints]
-    parents = [j.parent for j in joints]
-    offsets = np.array([j.offset for j in joints])
-    meta = {"source": str(path), "format": "bvh", "parents": parents,
-            "end_sites": [j.name for j in joints if j.end_site]}
+    return pos
+
+
+def _units_and_up(pos, parents, names, units, up_axis, meta):
+    """Units and up axis (given, or guessed from the skeleton and recorded in ``meta``), the scale
+    that converts the file's numbers to those units, and the warnings about guesses."""
+    from .bvh_guess import guess_up_axis, guess_units
+
     warnings = []
     if units is None:
         units, scale, note = guess_units(pos, parents)
@@ -212,21 +245,12 @@ def read_bvh(path, *, units: str | None = None, up_axis: str | None = None) -> M
             warnings.append(f"BVH units guessed: {note}; give the units if wrong")
     else:
         units, scale = ("cm", 2.54) if units == "in" else (units, 1.0)
-    pos, offsets = pos * scale, offsets * scale
     if up_axis is None:
-        up_axis, note = guess_up_axis(pos, names)
+        up_axis, note = guess_up_axis(pos * scale, names)
         meta["up_guessed"] = note
         if up_axis != "+Y":
             warnings.append(f"BVH up axis guessed: {note}; give the up axis if wrong")
-    if warnings:
-        meta["warnings"] = warnings
-    meta["bvh_names"] = names
-    meta["bvh_offsets"] = offsets.tolist()
-    meta["bvh_channels"] = [list(j.channels) for j in joints]
-    try:
-        return Motion(pos, names, rate=rate, units=units, up_axis=up_axis, metadata=meta)
-    except ValueError as e:
-        raise InputError(str(e), path) from None
+    return units, up_axis, scale, warnings
 
 
 def write_bvh(motion: Motion, path, *, units: str = "cm") -> Path:

@@ -148,14 +148,7 @@ def read_c3d(path, *, all_points: bool = False) -> Motion:
     if np.isinf(pts).any():
         raise InputError("C3D file holds infinite coordinates", path)
 
-    labels = []
-    for key in ("LABELS", *(f"LABELS{i}" for i in range(2, 10))):
-        value = _param(c3d, "POINT", key)
-        if value is None:
-            break
-        labels.extend(value)
-    if len(labels) < n_points:
-        labels.extend(f"point{i}" for i in range(len(labels), n_points))
+    labels = _labels(c3d, n_points)
     labels, renamed = unique_labels(labels[:n_points])
 
     meta = {"source": str(path), "format": "c3d"}
@@ -172,6 +165,33 @@ def read_c3d(path, *, all_points: bool = False) -> Motion:
             pts, labels = pts[:, keep], [labels[i] for i in keep]
     if renamed:
         meta["labels_renamed"] = True
+    rate, units, up = _rate_units_up(c3d, path, meta)
+    chunks = _param(c3d, "FACTORCAP", "FILTERS")
+    if chunks is not None and len(chunks):
+        meta["filters"] = parse_filters("".join(str(c) for c in chunks), path)
+    try:
+        return Motion(pts, labels, rate=rate, units=units, up_axis=up, metadata=meta)
+    except ValueError as e:
+        raise InputError(str(e), path) from None
+
+
+
+def _labels(c3d, n_points: int) -> list:
+    """POINT:LABELS, LABELS2, ... (``pointN`` for points without a label)."""
+    labels = []
+    for key in ("LABELS", *(f"LABELS{i}" for i in range(2, 10))):
+        value = _param(c3d, "POINT", key)
+        if value is None:
+            break
+        labels.extend(value)
+    if len(labels) < n_points:
+        labels.extend(f"point{i}" for i in range(len(labels), n_points))
+    return labels
+
+
+def _rate_units_up(c3d, path, meta):
+    """Frame rate (Hz), units and up axis of a C3D file (factorcap's exact values where it wrote
+    them; POINT:UNITS and POINT:Y_SCREEN, else the C3D conventions), noting sources in ``meta``."""
     rate = _param(c3d, "POINT", "RATE")
     rate = float(rate[0]) if rate is not None and len(rate) else float(c3d["header"]["points"]["frame_rate"])
     exact = _first_str(_param(c3d, "FACTORCAP", "RATE"))  # POINT:RATE is float32
@@ -205,14 +225,7 @@ def read_c3d(path, *, all_points: bool = False) -> Motion:
         up = "+Z"
         meta["up_axis_source"] = "C3D convention (+Z)"
     meta.update({f"c3d_{k.lower()}": v for k, v in screen.items() if v})
-    chunks = _param(c3d, "FACTORCAP", "FILTERS")
-    if chunks is not None and len(chunks):
-        meta["filters"] = parse_filters("".join(str(c) for c in chunks), path)
-    try:
-        return Motion(pts, labels, rate=rate, units=units, up_axis=up, metadata=meta)
-    except ValueError as e:
-        raise InputError(str(e), path) from None
-
+    return rate, units, up
 
 def _check_complete(path: Path, stored_frames: int | None) -> int | None:
     """Frames the file must hold, refusing a truncated copy before ezc3d reads it (a damaged

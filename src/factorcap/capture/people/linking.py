@@ -17,7 +17,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..calibrated import triangulate_columns
-from .matching import _nanmedian
+from .matching import nanmedian_quiet
 
 __all__ = ["LINK", "ASSIGN", "link_groups", "interpolate_gaps", "reassign", "triangulate_people"]
 
@@ -63,7 +63,7 @@ def link_groups(frames, groups, X, n_frames: int, max_gap: int, min_frames: int)
         taken = set()
         if live:
             d = np.linalg.norm(np.stack([last_X[k] for k in live])[:, None] - X[gs][None], axis=-1)
-            cost = _nanmedian(d, -1) / body
+            cost = nanmedian_quiet(d, -1) / body
             cost = np.where(np.isfinite(cost), cost, 1e9)
             for a, b in zip(*linear_sum_assignment(cost)):
                 if cost[a, b] < LINK:
@@ -122,7 +122,7 @@ def reassign(xy, sizes, cameras, poses, threshold: float = ASSIGN) -> np.ndarray
         proj = cam.project(poses)  # (N, T, P, 2)
         d = np.linalg.norm(xy[c][:, :, None] - np.swapaxes(proj, 0, 1)[:, None], axis=-1)
         with np.errstate(divide="ignore", invalid="ignore"):
-            cost = _nanmedian(d, -1) / sizes[c][:, :, None]  # (T, D, N)
+            cost = nanmedian_quiet(d, -1) / sizes[c][:, :, None]  # (T, D, N)
         cost = np.where(np.isfinite(cost), cost, np.inf)
         ok = cost < threshold
         for t in np.flatnonzero(ok.any(axis=(1, 2))):

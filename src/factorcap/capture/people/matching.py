@@ -23,7 +23,7 @@ EPIPOLAR = 0.06  # largest median epipolar distance of a match, in body sizes
 REPROJECTION = 0.1  # largest median reprojection distance of a view of a group, in body sizes
 
 
-def _nanmedian(a, axis):
+def nanmedian_quiet(a, axis):
     """Median over ``axis`` ignoring NaN (NaN where all are NaN); a sort, without numpy's slow
     masked-array path for many small reductions."""
     a = np.sort(np.moveaxis(a, axis, -1), axis=-1)  # NaN sort last
@@ -87,7 +87,7 @@ def pair_costs(und: np.ndarray, cameras, sizes: np.ndarray) -> dict:
             n = np.isfinite(d).sum(axis=-1)
             size = 0.5 * (sizes[a][:, :, None] + sizes[b][:, None, :])
             with np.errstate(divide="ignore", invalid="ignore"):
-                cost = _nanmedian(d, -1) / size
+                cost = nanmedian_quiet(d, -1) / size
             cost[(n < 3) | ~np.isfinite(cost)] = np.inf
             out[a, b] = cost
     return out
@@ -157,7 +157,7 @@ def triangulate_groups(xy: np.ndarray, cameras, frames, groups, weights=None):
             w[c, g] = 1.0 if weights is None else np.nan_to_num(weights[c, t, d])
     X, e, _ = triangulate_columns(cameras, obs.reshape(F, G * P, 2), w.reshape(F, G * P),
                                   robust=False)
-    err = _nanmedian(e.reshape(F, G, P), -1).T
+    err = nanmedian_quiet(e.reshape(F, G, P), -1).T
     return X.reshape(G, P, 3), err
 
 
