@@ -252,3 +252,13 @@ def test_openpose_non_numeric_keypoint(tmp_path):
     with pytest.raises(InputError, match=r"c\.0000\.json: pose_keypoints_2d must be a flat list of "
                                          r"numbers"):
         read_tracks([cam])
+
+
+def test_a_repeated_observation_is_refused_not_overwritten(tmp_path):
+    from factorcap.errors import InputError
+    from factorcap.io import read_tracks
+
+    f = tmp_path / "dup.csv"
+    f.write_text("# rate=30\nframe,camera,point,x,y\n0,c1,a,1,2\n1,c1,a,5,6\n0,c1,a,3,4\n0,c2,a,1,2\n")
+    with pytest.raises(InputError, match=r"frame 0, camera 'c1', point 'a' is given twice \(data rows 1 and 3"):
+        read_tracks([f])

@@ -149,6 +149,19 @@ def _check_size(n_cams: int, n_frames: int, n_points: int, n_rows: int, path) ->
                          "or the n_frames comment is wrong (frames count from 0)", path)
 
 
+def _check_unique(cam, frame, point, n_frames, n_points, path, cam_names, point_names) -> None:
+    """Refuse a (frame, camera, point) given twice: one of the two rows would be lost silently."""
+    key = (cam.astype(np.int64) * n_frames + frame) * n_points + point
+    order = np.argsort(key, kind="stable")
+    same = np.flatnonzero(key[order][1:] == key[order][:-1])
+    if same.size:
+        i, j = order[same[0]], order[same[0] + 1]
+        raise InputError(f"frame {int(frame[i])}, camera {cam_names[int(cam[i])]!r}, point "
+                         f"{point_names[int(point[i])]!r} is given twice (data rows {min(i, j) + 1} "
+                         f"and {max(i, j) + 1}; {same.size} repeated row(s) in all); keep one row "
+                         "per observation", path)
+
+
 def read_tracks_csv(paths, *, rate: float | None = None) -> Tracks:
     """Read one or several native tracks CSV files (cameras must not repeat across files).
 
@@ -196,7 +209,8 @@ def read_tracks_csv(paths, *, rate: float | None = None) -> Tracks:
     _check_size(len(cams), n_frames, len(points), n_rows, paths[0])
     xy = np.full((len(cams), n_frames, len(points), 2), np.nan)
     conf = np.full(xy.shape[:3], np.nan) if with_conf else None
-    for c, f, p, vals, _ in parts:
+    for c, f, p, vals, path in parts:
+        _check_unique(c, f, p, n_frames, len(points), path, list(cams), list(points))
         xy[c, f, p] = vals[:, :2]
         if conf is not None:
             conf[c, f, p] = vals[:, 2]
