@@ -55,7 +55,7 @@ BROKEN = ["one camera", "truncated CSV", "no observations", "one camera folder",
           "values not numbers"]
 
 
-def make_tree(root: Path, n: int) -> dict[str, str]:
+def make_tree(root: Path, n: int, model: str = "weak-perspective") -> dict[str, str]:
     """``n`` trials under ``root``; returns the broken ones (relative path -> what is wrong)."""
     broken = {}
     every = max(1, n // len(BROKEN))
@@ -69,7 +69,7 @@ def make_tree(root: Path, n: int) -> dict[str, str]:
         main(["project", str(source), "-o", str(root / rel / "tracks.csv"), "--cameras", "4",
               "--seed", str(i)])
     # the affine model: --camera-model auto would add a pinhole fit to every trial
-    (root / "factorcap.toml").write_text('height = 1.75\ncamera-model = "weak-perspective"\n')
+    (root / "factorcap.toml").write_text(f'height = 1.75\ncamera-model = "{model}"\n')
     return broken
 
 
@@ -98,6 +98,8 @@ def report(label: str, wall: float, cpu: float, rows: list[dict], workers: int) 
 def main_bench() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=40)
+    ap.add_argument("--model", default="weak-perspective",
+                    help="camera model of every trial (auto adds a pinhole fit: trials of >= 1 s)")
     ap.add_argument("--dask", action="store_true", help="also on a Dask LocalCluster of 2 workers")
     ap.add_argument("--keep", type=Path, help="build the tree here and keep it")
     args = ap.parse_args()
@@ -107,7 +109,7 @@ def main_bench() -> None:
         memo = base / "broken.json"  # what was broken on purpose, kept with a --keep tree
         if not root.exists():
             print(f"making {args.trials} trials under {root} ...", flush=True)
-            memo.write_text(json.dumps(make_tree(root, args.trials)))
+            memo.write_text(json.dumps(make_tree(root, args.trials, args.model)))
         broken = json.loads(memo.read_text())
         print(f"load average before: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
         wall1, cpu1, rows1 = run(root, base / "out1", "--workers", "1")
