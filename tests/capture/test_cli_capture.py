@@ -12,19 +12,14 @@ from factorcap.io import read_motion, read_tracks, write_motion, write_tracks
 from factorcap.io.calibration import read_affine_cameras
 from factorcap.synth import demo_motion, make_scene
 
+from cli_helpers import fails
+
 
 @pytest.fixture
 def truth_file(tmp_path):
     return write_motion(demo_motion().to_units("mm").to_up_axis("+Z"), tmp_path / "truth.c3d")
 
 
-def _fails(capsys, argv, match):
-    rc = main(argv)
-    err = capsys.readouterr().err.strip()
-    assert rc == 2, err
-    assert err.startswith("factorcap: error:") and "\n" not in err and "Traceback" not in err
-    assert match in err, err
-    return err
 
 
 def test_project_then_recover_round_trip(tmp_path, truth_file, capsys):
@@ -100,7 +95,7 @@ def test_two_cameras_refused(tmp_path, capsys):
     scene = make_scene(demo_motion(), 2, "orthographic", seed=0)
     tracks = write_tracks(scene.tracks, tmp_path / "t.csv")
     out = tmp_path / "r.trc"
-    _fails(capsys, ["recover", str(tracks), "-o", str(out)], "at least 3")
+    fails(capsys, ["recover", str(tracks), "-o", str(out)], "at least 3")
     assert not out.exists() and not (tmp_path / "r.cameras.toml").exists()
 
 
@@ -111,7 +106,7 @@ def test_collinear_points_refused(tmp_path, capsys):
     pts[..., 1] = 2 * pts[..., 0]
     scene = make_scene(m.with_points(pts), 3, "orthographic", noise_px=0.0, seed=0)
     tracks = write_tracks(scene.tracks, tmp_path / "t.csv")
-    _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc")], "rank < 3")
+    fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc")], "rank < 3")
     assert not (tmp_path / "r.trc").exists()
 
 
@@ -125,28 +120,28 @@ def test_bad_tracks_files(tmp_path, capsys, content, match):
     bad = tmp_path / "bad.csv"
     bad.write_text(content)
     before = bad.read_bytes()
-    err = _fails(capsys, ["recover", str(bad), "-o", str(tmp_path / "r.trc")], str(bad.name))
+    err = fails(capsys, ["recover", str(bad), "-o", str(tmp_path / "r.trc")], str(bad.name))
     assert match in err.lower()
     assert bad.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv"]
 
 
 def test_missing_input_and_bad_output(tmp_path, capsys):
-    _fails(capsys, ["recover", str(tmp_path / "nope.csv"), "-o", str(tmp_path / "r.trc")], "nope.csv")
+    fails(capsys, ["recover", str(tmp_path / "nope.csv"), "-o", str(tmp_path / "r.trc")], "nope.csv")
     scene = make_scene(demo_motion(), 3, "orthographic", seed=0)
     tracks = write_tracks(scene.tracks, tmp_path / "t.csv")
-    _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.xyz")], "must end in")
-    _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "no" / "r.trc")], "does not exist")
-    _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc"), "--known-length", "LASI",
+    fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.xyz")], "must end in")
+    fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "no" / "r.trc")], "does not exist")
+    fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc"), "--known-length", "LASI",
                     "XXX", "1"], "not a point label")
     # a side output that cannot be written is refused before anything is written
     for option in ("--report", "--report-html"):
-        _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc"), option,
+        fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc"), option,
                         str(tmp_path / "no" / "r.out")], "does not exist")
         assert not (tmp_path / "r.trc").exists() and not (tmp_path / "r.cameras.toml").exists()
     # one that fails while being written (a folder of that name): nothing appears either
     (tmp_path / "r.html").mkdir()
-    _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc"), "--report",
+    fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "r.trc"), "--report",
                     str(tmp_path / "r.json"), "--report-html", str(tmp_path / "r.html")], "is a folder")
     assert not any((tmp_path / f).exists() for f in ("r.trc", "r.cameras.toml", "r.json"))
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary file left
@@ -155,7 +150,7 @@ def test_missing_input_and_bad_output(tmp_path, capsys):
 def test_project_refuses_unknown_scale(tmp_path, capsys):
     m = demo_motion()
     src = write_motion(m.with_points(m.points, units="unknown"), tmp_path / "u.trc")
-    _fails(capsys, ["project", str(src), "-o", str(tmp_path / "t.csv")], "no metric units")
+    fails(capsys, ["project", str(src), "-o", str(tmp_path / "t.csv")], "no metric units")
 
 
 def test_pinhole_model_and_filter_from_the_command_line(tmp_path, truth_file, capsys):
@@ -263,10 +258,10 @@ def test_extra_tracks_join_the_pinhole_calibration(tmp_path, capsys):
     for f, cam in zip(rep["pinhole"]["focal_px"], sc.rig):
         assert abs(f / cam.K[0, 0] - 1) < 0.01
     assert read_motion(out).n_frames == 10
-    _fails(capsys, ["recover", str(main_file), "-o", str(out), "--extra-tracks", str(later),
+    fails(capsys, ["recover", str(main_file), "-o", str(out), "--extra-tracks", str(later),
                     "--camera-model", "weak-perspective"],
            "--extra-tracks applies to the pinhole (or auto) model")
-    _fails(capsys, ["recover", str(main_file), "-o", str(out), "--rejection", "subsets",
+    fails(capsys, ["recover", str(main_file), "-o", str(out), "--rejection", "subsets",
                     "--camera-model", "orthographic"],
            "--rejection applies to --calibration or the pinhole (or auto) model")
 
@@ -312,9 +307,9 @@ def test_rate_and_image_sizes_from_the_cameras_videos(tmp_path, capsys):
     assert main(["recover", *folders, "--videos", str(TRIAL / "videos"), "--rate", "50", "-o", str(out),
                  "--quiet"]) == 0
     assert read_motion(out).rate == 50.0
-    _fails(capsys, ["recover", *folders, "--videos", str(TRIAL / "videos" / "cam01.mp4"), "-o", str(out)],
+    fails(capsys, ["recover", *folders, "--videos", str(TRIAL / "videos" / "cam01.mp4"), "-o", str(out)],
            "1 video(s) given for 4 cameras")
     bad = tmp_path / "bad.mp4"
     bad.write_text("not a video")
-    _fails(capsys, ["recover", *folders, *(["--videos", str(bad)] * 4), "-o", str(out)],
+    fails(capsys, ["recover", *folders, *(["--videos", str(bad)] * 4), "-o", str(out)],
            "bad.mp4: not a readable video")

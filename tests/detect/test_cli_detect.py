@@ -12,14 +12,9 @@ from factorcap.io import read_motion, read_tracks
 from factorcap.io.openpose import read_openpose
 from factorcap.markersets import KEYPOINT_SETS
 
+from cli_helpers import fails
 
-def _fails(capsys, argv, match):
-    rc = main(argv)
-    err = capsys.readouterr().err.strip()
-    assert rc == 2, err
-    assert err.startswith("factorcap: error:") and "\n" not in err and "Traceback" not in err
-    assert match in err, err
-    return err
+
 
 
 @pytest.fixture(autouse=True)
@@ -59,14 +54,14 @@ def test_recover_from_videos(clips, tmp_path, capsys):
 def test_detect_bad_input(clips, tmp_path, capsys):
     fake = tmp_path / "cam09.mp4"
     fake.write_text("no video here\n")
-    _fails(capsys, ["detect", str(clips[0]), str(fake), "-o", str(tmp_path / "t.csv")],
+    fails(capsys, ["detect", str(clips[0]), str(fake), "-o", str(tmp_path / "t.csv")],
            "cam09.mp4: not a readable video")
     short = make_clip(VIDEOS / "cam02.mp4", tmp_path / "cam02.mp4", 5)
-    _fails(capsys, ["detect", str(clips[0]), str(short), "-o", str(tmp_path / "t.csv")],
+    fails(capsys, ["detect", str(clips[0]), str(short), "-o", str(tmp_path / "t.csv")],
            "cam02.mp4: has 5 frames, cam01.mp4 has 8: 3 frames (0.05 s) shorter")
-    _fails(capsys, ["detect", str(clips[0]), str(clips[0]), "-o", str(tmp_path / "t.csv")],
+    fails(capsys, ["detect", str(clips[0]), str(clips[0]), "-o", str(tmp_path / "t.csv")],
            "given twice")
-    _fails(capsys, ["detect", str(clips[0]), "-o", str(tmp_path / "missing" / "t.csv")],
+    fails(capsys, ["detect", str(clips[0]), "-o", str(tmp_path / "missing" / "t.csv")],
            "output folder does not exist")
     assert main(["detect", str(clips[0]), "-o", str(tmp_path / "t.csv"), "--frames", "5:2"]) == 2
     assert main(["detect", str(clips[0]), "-o", str(tmp_path / "t.csv"), "--every", "0"]) == 2
@@ -78,7 +73,7 @@ def test_detect_bad_input(clips, tmp_path, capsys):
 def test_without_the_extra_the_command_says_how_to_install_it(tmp_path, capsys):
     video = tmp_path / "cam01.mp4"
     video.write_bytes(b"\0" * 100)
-    _fails(capsys, ["detect", str(video), "-o", str(tmp_path / "t.csv")],
+    fails(capsys, ["detect", str(video), "-o", str(tmp_path / "t.csv")],
            "this command needs the optional package 'mediapipe': pip install 'factorcap[video]'")
-    _fails(capsys, ["recover", str(video), str(video), str(video), "-o", str(tmp_path / "m.c3d")],
+    fails(capsys, ["recover", str(video), str(video), str(video), "-o", str(tmp_path / "m.c3d")],
            "pip install 'factorcap[video]'")

@@ -16,16 +16,12 @@ from factorcap.io.deeplabcut import read_deeplabcut_people
 from factorcap.io.openpose import read_openpose_people
 from factorcap.testing import CALIBRATION, DATA, TRIAL, load_multicam
 
+from cli_helpers import fails
+
 pytestmark = pytest.mark.skipif(not (DATA / "cmu_hdm05").is_dir() or not TRIAL.is_dir(),
                                 reason="real data not available")
 
 
-def _fails(capsys, argv, match):
-    rc = main(argv)
-    err = capsys.readouterr().err.strip()
-    assert rc == 2, err
-    assert err.startswith("factorcap: error:") and "\n" not in err and "Traceback" not in err
-    assert match in err, err
 
 
 @pytest.fixture(scope="module")
@@ -64,19 +60,19 @@ def test_individual_picks_one_deeplabcut_individual(tmp_path, scene, capsys):
     rc = main(["recover", *map(str, paths), "-o", str(tmp_path / "b.csv"), "--individual", "ind2",
                "--quiet"])
     assert rc == 0
-    _fails(capsys, ["recover", *map(str, paths), "-o", str(tmp_path / "c.csv"), "--individual",
+    fails(capsys, ["recover", *map(str, paths), "-o", str(tmp_path / "c.csv"), "--individual",
                     "nobody"], "no individual 'nobody'")
 
 
 def test_people_options_refused_clearly(tmp_path, capsys):
     folders = sorted(str(p) for p in (TRIAL / "pose").glob("cam0*_json"))
     out = str(tmp_path / "o.c3d")
-    _fails(capsys, ["recover", *folders, "-o", out, "--people", "all", "--person", "2"],
+    fails(capsys, ["recover", *folders, "-o", out, "--people", "all", "--person", "2"],
            "give --people or --person, not both")
-    _fails(capsys, ["recover", *folders, "-o", out, "--person", "0"], "--person counts from 1")
-    _fails(capsys, ["recover", *folders, "-o", out, "--individual", "x"],
+    fails(capsys, ["recover", *folders, "-o", out, "--person", "0"], "--person counts from 1")
+    fails(capsys, ["recover", *folders, "-o", out, "--individual", "x"],
            "--individual applies to DeepLabCut CSV files")
-    _fails(capsys, ["recover", *folders, "-o", out, "--people", "all", "--calibration",
+    fails(capsys, ["recover", *folders, "-o", out, "--people", "all", "--calibration",
                     str(CALIBRATION)], "do not take --calibration")
 
 

@@ -13,6 +13,8 @@ from factorcap.io.calibration import read_calibration, read_camera_offsets, writ
 from factorcap.errors import InputError
 from factorcap.synth import demo_motion
 
+from cli_helpers import fails
+
 OFFSETS_S = (0.0, 0.4, -0.3)
 
 
@@ -21,13 +23,6 @@ def truth_file(tmp_path):
     return write_motion(demo_motion().to_units("mm"), tmp_path / "truth.trc")
 
 
-def _fails(capsys, argv, match):
-    rc = main(argv)
-    lines = capsys.readouterr().err.strip().splitlines()
-    err = "\n".join(x for x in lines if not x.startswith("factorcap: warning:"))
-    assert rc == 2, err
-    assert err.startswith("factorcap: error:") and "\n" not in err and "Traceback" not in err
-    assert match in err, err
 
 
 def _truth_at(truth_file, start, n):
@@ -74,15 +69,15 @@ def test_calibration_offsets_are_applied(tmp_path, truth_file, capsys):
     # offsets larger than the recordings' overlap: refused, naming the camera
     far = write_calibration(cams, tmp_path / "far.toml",
                             per_camera=[{"offset_s": s} for s in (0.0, 0.1, 11.0)])
-    _fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "f.trc"), "--calibration", str(far)],
+    fails(capsys, ["recover", str(tracks), "-o", str(tmp_path / "f.trc"), "--calibration", str(far)],
            "camera 'cam3'")
 
 
 def test_project_offsets_and_rates_refuse_nonsense(tmp_path, truth_file, capsys):
     out = str(tmp_path / "t.csv")
-    _fails(capsys, ["project", str(truth_file), "-o", out, "--offsets", "0,0.1"], "one value per camera")
-    _fails(capsys, ["project", str(truth_file), "-o", out, "--offsets", "0,a,1"], "comma-separated")
-    _fails(capsys, ["project", str(truth_file), "-o", out, "--rates", "1,0,1"], "positive")
+    fails(capsys, ["project", str(truth_file), "-o", out, "--offsets", "0,0.1"], "one value per camera")
+    fails(capsys, ["project", str(truth_file), "-o", out, "--offsets", "0,a,1"], "comma-separated")
+    fails(capsys, ["project", str(truth_file), "-o", out, "--rates", "1,0,1"], "positive")
 
 
 def test_camera_file_offsets_checked(tmp_path):
