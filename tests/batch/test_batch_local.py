@@ -75,6 +75,11 @@ def test_bad_input_is_one_line_exit_2(tmp_path, capsys):
     assert not (tmp_path / "out").exists()  # nothing run, nothing written
 
 
+# enough trials that a kill after the first report lands mid-batch also on a fast, idle machine
+# (with 4, an idle machine finished them all before the kill took effect)
+N_SLOW = 16
+
+
 def _slow_tree(root, n):
     root.mkdir(parents=True)
     (root / "factorcap.toml").write_text(AFFINE)
@@ -98,7 +103,7 @@ def _group_gone(proc):
 
 
 def test_ctrl_c_keeps_finished_trials_and_rerun_completes(tmp_path):
-    root, out = _slow_tree(tmp_path / "tree", 4), tmp_path / "out"
+    root, out = _slow_tree(tmp_path / "tree", N_SLOW), tmp_path / "out"
     proc = batch_process(root, "-o", out, "--workers", "2")
     assert _first_report(out)
     os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the batch and its workers
@@ -108,33 +113,33 @@ def test_ctrl_c_keeps_finished_trials_and_rerun_completes(tmp_path):
     done = check_complete(out)
     rows = summary_rows(out)
     assert sum(r["status"] == "done" for r in rows) == done >= 1
-    assert done < 4 and not hidden_temporaries(out)
+    assert done < N_SLOW and not hidden_temporaries(out)
     assert main(["batch", str(root), "-o", str(out), "--workers", "2"]) == 0
     statuses = [r["status"] for r in summary_rows(out)]
-    assert statuses.count("up to date") == done and statuses.count("done") == 4 - done
+    assert statuses.count("up to date") == done and statuses.count("done") == N_SLOW - done
 
 
 def test_kill_9_of_batch_interrupts_its_workers_cleanly(tmp_path):
-    root, out = _slow_tree(tmp_path / "tree", 4), tmp_path / "out"
+    root, out = _slow_tree(tmp_path / "tree", N_SLOW), tmp_path / "out"
     proc = batch_process(root, "-o", out, "--workers", "2")
     assert _first_report(out)
     os.kill(proc.pid, signal.SIGKILL)  # the batch process only: its workers are told (SIGINT)
     proc.wait(timeout=30)
     assert _group_gone(proc)
-    assert 1 <= check_complete(out) < 4 and not hidden_temporaries(out)
+    assert 1 <= check_complete(out) < N_SLOW and not hidden_temporaries(out)
 
 
 def test_kill_9_of_everything_leaves_no_partial_output(tmp_path):
-    root, out = _slow_tree(tmp_path / "tree", 4), tmp_path / "out"
+    root, out = _slow_tree(tmp_path / "tree", N_SLOW), tmp_path / "out"
     proc = batch_process(root, "-o", out, "--workers", "2")
     assert _first_report(out)
     kill_group(proc)  # the batch and its workers, wherever they are: nothing can clean up
     proc.wait(timeout=30)
     assert _group_gone(proc)
     done = check_complete(out)  # whatever is visible under its final name is whole
-    assert 1 <= done < 4
+    assert 1 <= done < N_SLOW
     assert main(["batch", str(root), "-o", str(out), "--workers", "2"]) == 0
-    assert check_complete(out) == 4 and not hidden_temporaries(out)  # temporaries swept
+    assert check_complete(out) == N_SLOW and not hidden_temporaries(out)  # temporaries swept
 
 
 def _workers_of(pid: int) -> list[int]:
@@ -149,17 +154,17 @@ def _workers_of(pid: int) -> list[int]:
 
 @pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="needs Linux /proc")
 def test_a_killed_worker_is_replaced_and_every_trial_finishes(tmp_path):
-    root, out = _slow_tree(tmp_path / "tree", 4), tmp_path / "out"
+    root, out = _slow_tree(tmp_path / "tree", N_SLOW), tmp_path / "out"
     proc = batch_process(root, "-o", out, "--workers", "2")
     assert _first_report(out)
     workers = _workers_of(proc.pid)
     assert workers, "no worker process found"
     os.kill(workers[0], signal.SIGKILL)  # out of memory, or a user's kill -9 of one worker
-    assert len(list(out.rglob("*.report.json"))) < 4  # in the middle of the batch
+    assert len(list(out.rglob("*.report.json"))) < N_SLOW  # in the middle of the batch
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
-    assert [r["status"] for r in summary_rows(out)] == ["done"] * 4
-    assert check_complete(out) == 4 and not hidden_temporaries(out)
+    assert [r["status"] for r in summary_rows(out)] == ["done"] * N_SLOW
+    assert check_complete(out) == N_SLOW and not hidden_temporaries(out)
 
 
 def test_dask_runner_without_the_batch_extra_says_how_to_install(tmp_path, capsys, monkeypatch):
