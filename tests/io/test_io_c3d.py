@@ -8,20 +8,10 @@ import pytest
 from conftest import data_path
 from factorcap import InputError, Motion
 from factorcap.io import read_motion, write_motion
+from factorcap.testing import MOTION_FILES
 from io_helpers import assert_same_motion, only_files, sha256
 
-C3D_FILES = [
-    "arm_raise/ktk_tennis_serve.c3d",
-    "arm_raise/ktk_tennis_serve_nan.c3d",
-    "arm_raise/pyomeca_box_lift_upper_limb.c3d",
-    "walking/c3dorg_sample01_Eb015pi_gait.c3d",
-    "walking/bts_walk_heavy_gaps.c3d",
-    "cmu_hdm05/cmu_85_02_jumptwist.c3d",
-    "cmu_hdm05/cmu_135_02_karate_empi.c3d",
-    "cmu_hdm05/hdm05_bd_05-01_01.c3d",
-    "cmu_hdm05/hdm05_mm_01-02_03_hop_crawl_getup.c3d",
-    "occlusion/numediart_03_rolling.c3d",
-]
+C3D_FILES = [f for f in MOTION_FILES if f.endswith(".c3d")]  # every real C3D of ../shared/data
 
 # (frames, points, rate, units, up) from the MANIFEST
 EXPECTED = {

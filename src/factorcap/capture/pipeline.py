@@ -269,8 +269,7 @@ def _calibrated(tracks, cameras, robust, confidence_threshold, units, rejection,
     handed = {"resolved": True, "score": None, "flipped": False, "mirror_corrected": False,
               "method": "calibration (a calibrated world is not mirrored)"}
     report = build_report(tracks, mm, pinhole_report_cameras(cameras, motion.points), info, err, motion,
-                          "pinhole (calibrated)", handed, "calibration")
-    report["warnings"] = [w for w in report["warnings"] if "affine" not in w]
+                          "pinhole (calibrated)", handed, "calibration", affine_warnings=False)
     report["calibrated"] = {k: options[k] for k in ("rejection", "threshold_px", "steps", "temporal")
                             if k in options}
     return Recovery(motion, list(cameras), report)

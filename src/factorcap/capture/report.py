@@ -77,10 +77,13 @@ def rejected_observations(rejected, errors, frame, point, camera_names, labels, 
             "items": items}
 
 
-def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, heading_from) -> dict:
+def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, heading_from,
+                 affine_warnings: bool = True) -> dict:
     """Assemble the report (see the module docstring for the schema).
 
     ``resid`` is the reprojection error per observation, shape (F, Q) in px (NaN = unobserved).
+    ``affine_warnings``: warn about the affine model's fit (rank-3 structure, a camera's rank-3
+    residual); off where no affine model was fitted (calibrated cameras).
     """
     from .. import __version__
 
@@ -121,7 +124,7 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
                   "n_frames_missing": int(missing[:, p].sum()), "n_rejected": int(rej_point[p])}
                  for p in range(P)]
     unsolved = int(np.sum(used & ~np.isfinite(resid)))
-    warnings = _warnings(handedness, sv, cams, info)
+    warnings = _warnings(handedness, sv, cams, info, affine_warnings)
     return {
         "factorcap_version": __version__,
         "model": model,
@@ -154,18 +157,19 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
 
 
 
-def _warnings(handedness, sv, cams, info) -> list:
-    """The report's warnings in words: handedness, rank-3 structure, a poorly fitting camera, PSD repair."""
+def _warnings(handedness, sv, cams, info, affine: bool = True) -> list:
+    """The report's warnings in words: handedness, rank-3 structure and a poorly fitting camera
+    (with ``affine``: an affine model was fitted), PSD repair."""
     warnings = []
     if not handedness["resolved"]:
         warnings.append("handedness unresolved: the labels give no left/right and front/back cues; "
                         "the result may be a mirror image (use --flip to mirror it)")
-    if len(sv) > 3 and sv[2] > 0 and sv[3] / sv[2] > 0.3:
+    if affine and len(sv) > 3 and sv[2] > 0 and sv[3] / sv[2] > 0.3:
         warnings.append(f"weak rank-3 structure (sigma4/sigma3 = {sv[3] / sv[2]:.2f}): the affine "
                         "camera model fits poorly (cameras too close, or wrong correspondences)")
     worst = max(cams, key=lambda c: c["rank3_rms_px"] or 0)
     med = np.median([c["rank3_rms_px"] or 0 for c in cams])
-    if worst["rank3_rms_px"] and worst["rank3_rms_px"] > max(3 * med, 5.0):
+    if affine and worst["rank3_rms_px"] and worst["rank3_rms_px"] > max(3 * med, 5.0):
         warnings.append(f"camera {worst['name']} fits the affine model poorly "
                         f"({worst['rank3_rms_px']:.1f} px rank-3 residual): subject too close to it?")
     if info["upgrade"]["psd_repaired"]:
