@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -27,14 +26,9 @@ from factorcap.io.motion_csv import read_motion_csv
 from factorcap.io.tracks_csv import read_tracks_csv
 from factorcap.io.trc import read_trc
 
+from timing import best_of
 
-def _best(fn, repeat):
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+
 
 
 def write_native_tracks(path: Path, n_frames: int, n_points: int, n_cams: int, rng) -> int:
@@ -107,8 +101,8 @@ def main():
         tracks = tmp / "tracks.csv"
         n_rows = write_native_tracks(tracks, args.frames, 40, 4, rng)
         mb = tracks.stat().st_size / 1e6
-        t_floor, xy = _best(lambda: floor_tracks(tracks), args.repeat)
-        t_ours, tr = _best(lambda: read_tracks_csv([tracks]), args.repeat)
+        t_floor, xy = best_of(lambda: floor_tracks(tracks), args.repeat)
+        t_ours, tr = best_of(lambda: read_tracks_csv([tracks]), args.repeat)
         assert np.array_equal(tr.xy, xy, equal_nan=True)
         print(f"tracks CSV {args.frames} x 40 x 4 ({n_rows:,} rows, {mb:.0f} MB): "
               f"factorcap {t_ours:.2f} s, pandas floor {t_floor:.2f} s, ratio {t_ours / t_floor:.2f}")
@@ -117,8 +111,8 @@ def main():
         for name, path, reader, floor in (("TRC", trc, read_trc, floor_trc),
                                           ("motion CSV", csv, read_motion_csv, floor_csv)):
             mb = path.stat().st_size / 1e6
-            t_floor, pts = _best(lambda: floor(path, 60), args.repeat)
-            t_ours, m = _best(lambda: reader(path), args.repeat)
+            t_floor, pts = best_of(lambda: floor(path, 60), args.repeat)
+            t_ours, m = best_of(lambda: reader(path), args.repeat)
             assert np.array_equal(m.points, pts, equal_nan=True)
             print(f"{name} {args.trc_frames} frames x 60 markers ({mb:.0f} MB): factorcap "
                   f"{t_ours:.2f} s ({mb / t_ours:.0f} MB/s), pandas floor {t_floor:.2f} s "

@@ -18,7 +18,6 @@ Run: ``python benchmarks/bench_skeleton.py [--files PATTERN ...]``
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
 import numpy as np
@@ -30,21 +29,16 @@ from factorcap.skeleton import fit_skeleton, largest_step_deg
 from factorcap.skeleton.centres import joint_centres
 from factorcap.skeleton.ik import kabsch
 
+from timing import best_of
+
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 _MM = {"m": 1000.0, "cm": 10.0, "mm": 1.0}
 
 
-def _best(fn, repeat=3):
-    best, out = np.inf, None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
 
 
 def _figures(m):
-    dt, sk = _best(lambda: fit_skeleton(m))
+    dt, sk = best_of(lambda: fit_skeleton(m))
     y = m.to_up_axis("+Y")
     centres, _, _ = joint_centres(y.labels, y.points, y.units)  # measured samples only (NaN else)
     P = sk.positions()
@@ -64,12 +58,12 @@ def _kabsch_vs_scipy(n=2000, k=4, seed=0):
     rest = rng.normal(size=(k, 3))
     truth = Rotation.random(n, random_state=seed).as_matrix()
     obs = np.einsum("nij,kj->nki", truth, rest) + 1e-3 * rng.normal(size=(n, k, 3))
-    t_ours, R = _best(lambda: kabsch(rest, obs))
+    t_ours, R = best_of(lambda: kabsch(rest, obs))
 
     def loop():
         return np.stack([Rotation.align_vectors(obs[f], rest)[0].as_matrix() for f in range(n)])
 
-    t_scipy, Rs = _best(loop, repeat=1)
+    t_scipy, Rs = best_of(loop, repeat=1)
     rel = np.einsum("nji,njk->nik", R, Rs)
     diff = np.degrees(np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1))).max()
     return n / t_ours, n / t_scipy, diff
