@@ -44,5 +44,5 @@ class Recovery:
         if up_axis == self.motion.up_axis:
             return self
         R = up_rotation(self.motion.up_axis, up_axis)
-        cams = [c.in_world(1.0, R) if hasattr(c, "in_world") else c for c in self.cameras]
+        cams = [c.in_world(1.0, R) for c in self.cameras]
         return Recovery(self.motion.to_up_axis(up_axis), cams, dict(self.report, up_axis=up_axis))
