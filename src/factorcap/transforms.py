@@ -13,7 +13,7 @@ import numpy as np
 
 from .errors import DegenerateError, FactorcapError
 
-__all__ = ["SimilarityTransform", "umeyama", "rotation_between"]
+__all__ = ["SimilarityTransform", "umeyama", "rotation_between", "rotvec_matrices"]
 
 
 def umeyama(src, dst, weights=None, with_scale: bool = True, allow_reflection: bool = False):
@@ -142,3 +142,24 @@ def rotation_between(a, b) -> np.ndarray:
         return 2.0 * np.outer(k, k) - np.eye(3)
     K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
     return np.eye(3) + K + K @ K / (1.0 + c)
+
+
+def rotvec_matrices(v) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) of rotation vectors ``v`` (n, 3) (axis times angle, rad).
+
+    Rodrigues' formula ``R = I + sin(a)/a K + (1 - cos(a))/a^2 K^2`` with ``K = [v]_x``, the two
+    coefficients by their Taylor series below 1e-4 rad. The same matrices as
+    ``scipy.spatial.transform.Rotation.from_rotvec(v).as_matrix()`` without its per-call overhead
+    (about 0.2 ms, which the optimisers of the self-calibration pay thousands of times).
+    """
+    v = np.asarray(v, dtype=np.float64).reshape(-1, 3)
+    a2 = np.sum(v * v, axis=1)
+    a = np.sqrt(a2)
+    small = a < 1e-4
+    safe = np.where(small, 1.0, a)
+    c1 = np.where(small, 1.0 - a2 / 6.0, np.sin(safe) / safe)
+    c2 = np.where(small, 0.5 - a2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    K = np.zeros((len(v), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+    return np.eye(3) + c1[:, None, None] * K + c2[:, None, None] * (K @ K)

@@ -15,7 +15,7 @@ Projection model (OpenCV, k1 and k2 only): ``c = R X + t``, ``x_n = c_xy / c_z``
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+from ...transforms import rotvec_matrices
 
 from ...cameras import PinholeCamera
 
@@ -69,7 +69,7 @@ class _Params:
         out = self.copy()
         D = np.zeros((self.F, 11))
         D[:, self.used] = d[self.idx]
-        out.R = Rotation.from_rotvec(D[:, :3]).as_matrix() @ self.R
+        out.R = rotvec_matrices(D[:, :3]) @ self.R
         out.t = self.t + D[:, 3:6]
         f = np.maximum(self.f + D[:, 6], 0.2 * self.f)  # focal lengths stay positive
         out.f = np.clip(f, self.focal_range[:, 0], self.focal_range[:, 1])
@@ -88,7 +88,7 @@ class _Params:
 
 def _project(par, cam, X, jac=False):
     """Pixels (n, 2) of points X (n, 3) seen by cameras ``cam`` (n,); with jac also the Jacobians."""
-    RX = (par.R[cam] @ X[:, :, None])[:, :, 0]
+    RX = np.einsum("nij,nj->ni", par.R[cam], X)
     c = RX + par.t[cam]
     z = c[:, 2]
     zs = np.where(np.abs(z) > 1e-12, z, 1e-12)
@@ -152,6 +152,9 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
     f_scale : float
         Scale of the robust loss (px).
     max_iterations : int
+    tol : float
+        Stop when an accepted step lowers the cost by less than this fraction (the iterations
+        converge linearly, about x0.3 a step with the robust loss).
     focal_range : array-like, shape (2,) or (F, 2), optional
         Bounds (px) the focal lengths are kept in (a guard against a focal length collapsing
         towards 0 or running off to infinity in a poorly determined scene).
@@ -167,6 +170,8 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
     par.f = np.clip(par.f, par.focal_range[:, 0], par.focal_range[:, 1])
     use = np.isfinite(xy).all(axis=2) & (weights > 0)
     cam, pt = np.nonzero(use)
+    by_cam = [slice(a, b) for a, b in zip(np.searchsorted(cam, np.arange(par.F)),
+                                          np.searchsorted(cam, np.arange(par.F), side="right"))]
     obs = xy[cam, pt]
     wc = weights[cam, pt]
     X = np.array(X, dtype=np.float64)
@@ -189,20 +194,26 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
         U = np.zeros((n, n))
         gc = np.zeros(n)
         Wb = np.zeros((N, n, 3))
-        for i in range(par.F):
-            s = cam == i
+        Jpw = Jp * w[:, None, None]
+        JpJp = Jpw.transpose(0, 2, 1) @ Jp  # (n_obs, 3, 3)
+        Jpe = (Jpw.transpose(0, 2, 1) @ e[..., None])[..., 0]  # (n_obs, 3)
+        Vb = np.zeros((N, 3, 3))
+        gp = np.zeros((N, 3))
+        for i, s in enumerate(by_cam):  # a camera sees a point once: plain fancy-index sums
             ix = par.idx[i]
             Jci = Jc[s]
             Jw = Jci * w[s][:, None, None]
             A, Aw = Jci.reshape(-1, ix.size), Jw.reshape(-1, ix.size)
             U[np.ix_(ix, ix)] += Aw.T @ A
             gc[ix] += Aw.T @ e[s].ravel()
-            Wb[pt[s][:, None], ix[None, :], :] += Jw.transpose(0, 2, 1) @ Jp[s]
-        Jpw = Jp * w[:, None, None]
-        Vb = np.zeros((N, 3, 3))
-        np.add.at(Vb, pt, Jpw.transpose(0, 2, 1) @ Jp)
-        gp = np.zeros((N, 3))
-        np.add.at(gp, pt, (Jpw.transpose(0, 2, 1) @ e[..., None])[..., 0])
+            ps = pt[s]
+            block = Jw.transpose(0, 2, 1) @ Jp[s]  # (n_i, p, 3)
+            if np.all(np.diff(ix) == 1):  # the camera's own columns: a slice (no shared focal)
+                Wb[ps, ix[0]:ix[-1] + 1, :] += block
+            else:
+                Wb[ps[:, None], ix[None, :], :] += block
+            Vb[ps] += JpJp[s]
+            gp[ps] += Jpe[s]
         Wflat = Wb.transpose(1, 0, 2).reshape(n, -1)
         improved = False
         for _ in range(10):

@@ -44,10 +44,17 @@ from ..affine.measurement import measurement_matrix
 from ..affine.orient import camera_up, world_frame
 from ..recovery import Recovery
 from ..report import build_report, pinhole_report_cameras
+from ..threads import single_blas_thread
 from ..calibrated.temporal import temporal_repair
 from ..calibrated.triangulate import reprojection_errors, triangulate_columns, undistort_pixels
 
 __all__ = ["self_calibrate", "pinhole_from_affine", "select_columns"]
+
+
+# relative cost decrease at which the final bundle adjustments stop (bundle_adjust's ``tol``): 1e-7
+# takes 40 % fewer iterations than 1e-9 and moves the points by 1e-7 of the subject's size
+# (0.0001 mm; measured on two real motions of 194 and 173 frames, 3 cameras at 3-6 m)
+FINAL_TOL = 1e-7
 
 
 def _spread(X, at_most: int = 200_000):
@@ -116,13 +123,15 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
     Xt, _, _ = triangulate_columns(cams, xy, w, robust=robust)
     Xt = np.where(np.isfinite(Xt), Xt, np.nanmean(Xt, axis=0))
     sigma = max(_robust_sigma(cams, xy, w, Xt), 0.3)
-    cams, Xb, _ = bundle_adjust(cams, xy, w, Xt, loss=loss, f_scale=2.0 * sigma, **options)
+    cams, Xb, _ = bundle_adjust(cams, xy, w, Xt, loss=loss, f_scale=2.0 * sigma, tol=FINAL_TOL,
+                                **options)
     if robust:
         # second round without the observations the refined cameras reject
         _, _, rej = triangulate_columns(cams, xy, w, robust=True)
         w2 = np.where(rej, 0.0, w)
         sigma = max(_robust_sigma(cams, xy, w2, Xb), 0.3)
-        cams, Xb, _ = bundle_adjust(cams, xy, w2, Xb, loss=loss, f_scale=2.0 * sigma, **options)
+        cams, Xb, _ = bundle_adjust(cams, xy, w2, Xb, loss=loss, f_scale=2.0 * sigma, tol=FINAL_TOL,
+                                    **options)
     if progress is not None:
         progress(len(starts) + 6, len(starts) + 6)
     return {"cameras": cams, "mirror": mirror, "focal_factor": best["focal_factor"],
@@ -158,6 +167,7 @@ def _extra_columns(tracks, extra_tracks, confidence_threshold):
     return np.concatenate(xs, axis=1), np.concatenate(ws, axis=1)
 
 
+@single_blas_thread
 def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                    free_principal_point: bool = False, distortion: bool = False, robust: bool = True,
                    confidence_threshold: float = 0.0, budget: int = 2000, extra_tracks=None,

@@ -61,7 +61,7 @@ def fundamental_matrix(a, b):
     an, Ta = norm(a)
     bn, Tb = norm(b)
     A = (bn[:, :, None] * an[:, None, :]).reshape(len(a), 9)
-    Fm = np.linalg.svd(A)[2][-1].reshape(3, 3)
+    Fm = np.linalg.svd(A, full_matrices=False)[2][-1].reshape(3, 3)  # not the (N, N) U
     U, s, Vt = np.linalg.svd(Fm)
     Fm = U @ np.diag([s[0], s[1], 0.0]) @ Vt
     return Tb.T @ Fm @ Ta
@@ -123,10 +123,15 @@ def projective_factorization(m, iterations: int = 50, tol: float = 1e-9):
     for _ in range(iterations):
         lam = _balance(lam, m_norm)
         W = (lam[..., None] * m).transpose(0, 2, 1).reshape(3 * F, N)
-        U, s, Vt = np.linalg.svd(W, full_matrices=False)
+        # the rank-4 SVD through the (3F, 3F) Gram matrix: W = U S V^T, so V^T = S^-1 U^T W
+        ev, U = np.linalg.eigh(W @ W.T)
+        ev, U = np.clip(ev[::-1], 0.0, None), U[:, ::-1]
+        s = np.sqrt(ev)
         P = (U[:, :4] * np.sqrt(s[:4])).reshape(F, 3, 4)
-        X = np.sqrt(s[:4])[:, None] * Vt[:4]
-        residual = float(np.sqrt((s[4:] ** 2).sum() / max((s ** 2).sum(), 1e-300)))
+        X = (U[:, :4].T @ W) / np.sqrt(np.maximum(s[:4], 1e-300))[:, None]
+        # from the matrices, not the eigenvalues (whose rounding would floor it at sqrt(eps))
+        P2 = P.reshape(3 * F, 4)
+        residual = float(np.linalg.norm(W - P2 @ X) / max(np.linalg.norm(W), 1e-300))
         lam = np.einsum("fj,jn->fn", P[:, 2], X)
         if abs(last - residual) < tol * max(residual, 1e-12):
             break

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.spatial.transform import Rotation
+from ...transforms import rotvec_matrices
 
 from ...cameras import PinholeCamera
 from ..calibrated.triangulate import triangulate_columns
@@ -46,9 +46,9 @@ def _sampson(E, a, b):
     """Squared Sampson distances (H, n) of correspondences (n, 2) to essential matrices E (H, 3, 3)."""
     ah = np.concatenate([a, np.ones((len(a), 1))], axis=1)
     bh = np.concatenate([b, np.ones((len(b), 1))], axis=1)
-    Ea = np.einsum("hij,nj->hni", E, ah)
-    Etb = np.einsum("hji,nj->hni", E, bh)
-    r = np.einsum("nj,hnj->hn", bh, Ea)
+    Ea = ah @ E.transpose(0, 2, 1)  # (H, n, 3): E a
+    Etb = bh @ E  # (H, n, 3): E^T b
+    r = np.sum(Ea * bh, axis=2)  # b^T E a
     return r * r / (Ea[..., 0] ** 2 + Ea[..., 1] ** 2 + Etb[..., 0] ** 2 + Etb[..., 1] ** 2 + 1e-30)
 
 
@@ -95,6 +95,9 @@ def essential_ransac(a, b, threshold: float, hypotheses: int = 128, seed: int = 
     return E, d < t2
 
 
+_STEP = float(np.sqrt(np.finfo(np.float64).eps))  # forward-difference step of scipy's "2-point"
+
+
 def _refine_essential(E, a, b, scale):
     """Essential matrix ``[t]_x R`` nearest ``E`` minimising the Cauchy-weighted Sampson distance."""
     U, _, Vt = np.linalg.svd(E)
@@ -104,17 +107,27 @@ def _refine_essential(E, a, b, scale):
     t0 = U[:, 2]
 
     def build(p):
-        R = Rotation.from_rotvec(p[:3]).as_matrix() @ R0
-        t = t0 + p[3:]
-        t = t / np.linalg.norm(t)
-        tx = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
+        """Essential matrices (H, 3, 3) of parameter rows p (H, 6)."""
+        R = rotvec_matrices(p[:, :3]) @ R0
+        t = t0 + p[:, 3:]
+        t = t / np.linalg.norm(t, axis=1, keepdims=True)
+        tx = np.zeros((len(p), 3, 3))
+        tx[:, 0, 1], tx[:, 0, 2], tx[:, 1, 2] = -t[:, 2], t[:, 1], -t[:, 0]
+        tx[:, 1, 0], tx[:, 2, 0], tx[:, 2, 1] = t[:, 2], -t[:, 1], t[:, 0]
         return tx @ R
 
     def resid(p):
-        return np.sqrt(_sampson(build(p)[None], a, b)[0] + 1e-30)
+        return np.sqrt(_sampson(build(p[None]), a, b)[0] + 1e-30)
 
-    sol = least_squares(resid, np.zeros(6), loss="cauchy", f_scale=scale, max_nfev=30, x_scale=1.0)
-    return build(sol.x)
+    def jac(p):
+        # forward differences (scipy's "2-point" step), the 6 perturbed matrices in one batch
+        h = _STEP * np.maximum(1.0, np.abs(p))
+        d = np.sqrt(_sampson(build(p + np.diag(h)), a, b) + 1e-30)  # (6, n)
+        return ((d - resid(p)) / h[:, None]).T
+
+    sol = least_squares(resid, np.zeros(6), jac=jac, loss="cauchy", f_scale=scale, max_nfev=30,
+                        x_scale=1.0)
+    return build(sol.x[None])[0]
 
 
 def _pose_from_essential(E, a, b):
