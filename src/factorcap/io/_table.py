@@ -13,34 +13,45 @@ NA spellings (``NA``, ``null``, ``None``...) are not accepted, as before.
 from __future__ import annotations
 
 import io
+import re
 
 import numpy as np
 
 from ._common import decode_text
 
 __all__ = ["NA_SPELLINGS", "fast_table", "field_counts_ok", "split_header", "head_lines",
-           "codes_in_order"]
+           "codes_in_order", "is_blank", "count_byte"]
 
 NA_SPELLINGS = ["", "nan", "NaN", "NAN", "Nan", "-nan", "+nan", "-NaN", "+NaN", "nAn"]
 
 
-def field_counts_ok(body: bytes, n_rows: int, width: int, sep: str) -> bool:
-    """Whether every one of the ``n_rows`` lines of ``body`` has exactly ``width`` fields.
+def field_counts_ok(body: bytes, n_rows: int, width: int, sep: str, start: int = 0) -> bool:
+    """Whether every one of the ``n_rows`` lines of ``body[start:]`` has exactly ``width`` fields.
 
     pandas fills short rows with NaN silently and refuses long ones, so a total of
     ``(width - 1) * n_rows`` separators, with no quoting, means every row has ``width`` fields.
     """
-    return b'"' not in body and body.count(sep.encode()) == (width - 1) * n_rows
+    return body.find(b'"', start) < 0 and count_byte(body, sep, start) == (width - 1) * n_rows
+
+
+def count_byte(body: bytes, char: str, start: int = 0, chunk: int = 1 << 18) -> int:
+    """Occurrences of the one-byte ``char`` in ``body[start:]``: numpy over 256 KB chunks (5x
+    faster than ``bytes.count`` on 120 MB here, and no copy of the bytes)."""
+    a = np.frombuffer(body, dtype=np.uint8, offset=start) if start < len(body) else np.zeros(0, np.uint8)
+    code = ord(char)
+    return sum(int(np.count_nonzero(a[i:i + chunk] == code)) for i in range(0, a.size, chunk))
 
 
 def fast_table(body: bytes, names: list[str], *, sep: str = ",", text_columns=(),
-               integer_columns=()) -> "object | None":
-    """Parse ``body`` (data rows only, UTF-8) into a pandas DataFrame, or None when in doubt.
+               integer_columns=(), start: int = 0, usecols=None,
+               check_finite: bool = True) -> "object | None":
+    """Parse ``body[start:]`` (data rows only, UTF-8) into a pandas DataFrame, or None when in doubt.
 
     Parameters
     ----------
     body : bytes
-        The data rows, one per line (blank lines are skipped).
+        The data rows, one per line (blank lines are skipped), from byte ``start`` on (the file's
+        bytes need not be copied to drop a header).
     names : list of str
         Column names, one per field.
     sep : str
@@ -50,6 +61,12 @@ def fast_table(body: bytes, names: list[str], *, sep: str = ",", text_columns=()
         NaN spelling there gives None (the caller's slow path decides).
     integer_columns : sequence of str
         Columns that must hold integers only.
+    start : int
+        Offset of the first data row in ``body``.
+    usecols : sequence of str, optional
+        The columns to convert (the others are only counted); default all.
+    check_finite : bool
+        Refuse infinite values here; with False the caller checks its own array (one pass fewer).
 
     Returns
     -------
@@ -60,15 +77,18 @@ def fast_table(body: bytes, names: list[str], *, sep: str = ",", text_columns=()
     """
     import pandas as pd
 
-    numeric = [c for c in names if c not in text_columns]
+    kept = names if usecols is None else list(usecols)
+    numeric = [c for c in kept if c not in text_columns]
+    handle = io.BytesIO(body)
+    handle.seek(start)
     try:
-        df = pd.read_csv(io.BytesIO(body), sep=sep, header=None, names=names, index_col=False,
-                         dtype={c: "category" for c in text_columns}, keep_default_na=False,
-                         na_values=NA_SPELLINGS, skip_blank_lines=True, engine="c",
-                         encoding="utf-8")
+        df = pd.read_csv(handle, sep=sep, header=None, names=names, index_col=False,
+                         usecols=usecols, dtype={c: "category" for c in text_columns if c in kept},
+                         keep_default_na=False, na_values=NA_SPELLINGS, skip_blank_lines=True,
+                         engine="c", encoding="utf-8")
     except (ValueError, pd.errors.ParserError, OverflowError):
         return None
-    if not field_counts_ok(body, len(df), len(names), sep):
+    if not field_counts_ok(body, len(df), len(names), sep, start):
         return None
     if any((df[c].cat.codes.to_numpy() < 0).any() for c in text_columns):
         return None
@@ -78,7 +98,7 @@ def fast_table(body: bytes, names: list[str], *, sep: str = ",", text_columns=()
         if kind not in ("iu" if c in integer_columns else "fiu"):
             return None
     floats = [c for c in numeric if kinds[c].kind == "f"]
-    if floats and np.isinf(df[floats].to_numpy(np.float64)).any():
+    if check_finite and floats and np.isinf(df[floats].to_numpy(np.float64)).any():
         return None
     return df
 
@@ -98,8 +118,27 @@ def head_lines(raw: bytes, n: int) -> list[str]:
     return out
 
 
+_NON_SPACE = re.compile(rb"\S")
+
+
+def is_blank(body: bytes, start: int = 0) -> bool:
+    """Whether ``body[start:]`` holds only white space (stops at the first other byte)."""
+    return _NON_SPACE.search(body, start) is None
+
+
+def _comment_among_rows(raw: bytes, pos: int) -> bool:
+    """Whether a line of ``raw[pos:]`` starts with ``#`` (a one-byte search first: a two-byte
+    pattern search is 10x slower over a whole file, and numeric rows hold no ``#`` at all)."""
+    hit = raw.find(b"#", pos)
+    while hit >= 0:
+        if hit == pos or raw[hit - 1:hit] == b"\n":
+            return True
+        hit = raw.find(b"#", hit + 1)
+    return False
+
+
 def split_header(raw: bytes):
-    """Split a CSV file's bytes into comments, header line and data.
+    """Split a CSV file's bytes into comments, header line and data, without copying the data.
 
     Returns
     -------
@@ -108,9 +147,12 @@ def split_header(raw: bytes):
     header : str or None
         The first line that is neither blank nor a comment (None if there is none).
     body : bytes
-        The bytes after the header, with comment lines among the rows blanked.
+        ``raw`` itself, or (when comment lines sit among the rows, which is rare) the bytes after
+        the header with those lines blanked.
     header_line : int
         1-based line number of the header.
+    start : int
+        Offset in ``body`` of the first byte after the header.
     """
     pos, comments, number = 0, [], 0
     while pos < len(raw):
@@ -119,13 +161,13 @@ def split_header(raw: bytes):
         if line.startswith("#"):
             comments.append(line)
         elif line.strip():
-            body = raw[pos:]
-            if body.startswith(b"#") or b"\n#" in body:  # comment lines among the rows (rare)
-                lines = body.split(b"\n")
+            if _comment_among_rows(raw, pos):
+                lines = raw[pos:].split(b"\n")
                 comments += [decode_text(ln).rstrip("\r") for ln in lines if ln.startswith(b"#")]
-                body = b"\n".join(b"" if ln.startswith(b"#") else ln for ln in lines)
-            return comments, line, body, number
-    return comments, None, b"", number
+                return comments, line, b"\n".join(b"" if ln.startswith(b"#") else ln
+                                                   for ln in lines), number, 0
+            return comments, line, raw, number, pos
+    return comments, None, b"", number, 0
 
 
 def codes_in_order(column) -> tuple[np.ndarray, list[str]]:

@@ -30,7 +30,7 @@ from ..motion import Motion
 from ._atomic import atomic_text
 from ._common import (csv_rows, decode_text, filters_record, format_float, parse_filters, parse_float,
                       read_bytes)
-from ._table import fast_table, split_header
+from ._table import fast_table, is_blank, split_header
 
 __all__ = ["read_motion_csv", "write_motion_csv", "parse_comment"]
 
@@ -48,31 +48,47 @@ def parse_comment(lines: list[str]) -> dict[str, str]:
     return out
 
 
-def _rows(path, header, body, first_data, coord_idx, extra_idx):
-    """(array (n_rows, 2 + n_coords): unused, time, coordinates; extra text columns as lists)."""
-    
+def _fast_rows(header, body, start, coord_idx, extra_idx):
+    """The fast path of :func:`_rows` (pandas), or None when a row needs a closer look."""
+    if is_blank(body, start):
+        return None
     names = [f"c{j}" for j in range(len(header))]
-    text_cols = [names[0]] + [names[j] for j in extra_idx]
-    df = fast_table(body, names, text_columns=text_cols) if body and not body.isspace() else None
-    if df is not None and len(df):
-        data = np.zeros((len(df), 2 + len(coord_idx)))
-        data[:, 1:] = df[[names[j] for j in [1] + coord_idx]].to_numpy(np.float64)
-        return data, [df[names[j]].astype(str).tolist() for j in extra_idx]
+    text_cols = [names[j] for j in extra_idx]
+    # the frame column is not converted (it is not used; the time and the rate are)
+    df = fast_table(body, names, text_columns=text_cols, usecols=names[1:], check_finite=False,
+                    start=start)
+    if df is None or not len(df):
+        return None
+    time = df[names[1]].to_numpy(np.float64)
+    coords = df[[names[j] for j in coord_idx]].to_numpy(np.float64)  # C-ordered (n_rows, n_coords)
+    if np.isinf(time).any() or np.isinf(coords).any():
+        return None
+    return time, coords, [df[names[j]].astype(str).tolist() for j in extra_idx]
+
+
+def _rows(path, header, body, start, first_data, coord_idx, extra_idx):
+    """(time (n_rows,), coordinates (n_rows, n_coords), the extra text columns as lists), from the
+    rows of ``body[start:]``."""
+    fast = _fast_rows(header, body, start, coord_idx, extra_idx)
+    if fast is not None:
+        return fast
     rows, extra = [], []
     numeric = [1] + coord_idx
     width = len(header)
-    for number, row in enumerate(csv_rows(decode_text(body), path, first_data), start=first_data):
+    for number, row in enumerate(csv_rows(decode_text(body[start:]), path, first_data),
+                                 start=first_data):
         if not row:
             continue
         if len(row) != width:
             raise InputError(f"row at line {number} has {len(row)} fields, expected {width} "
                              "(truncated file?)", path)
-        rows.append([0.0] + [parse_float(row[j], path, f"line {number}, column {j + 1}")
-                             for j in numeric])
+        rows.append([parse_float(row[j], path, f"line {number}, column {j + 1}") for j in numeric])
         extra.append([row[j] for j in extra_idx])
     if not rows:
         raise InputError("motion CSV has a header but no data rows", path)
-    return np.asarray(rows), [list(col) for col in zip(*extra)] if extra else [[] for _ in extra_idx]
+    data = np.asarray(rows)
+    return (data[:, 0], np.ascontiguousarray(data[:, 1:]),
+            [list(col) for col in zip(*extra)] if extra else [[] for _ in extra_idx])
 
 
 def read_motion_csv(path) -> Motion:
@@ -90,7 +106,7 @@ def read_motion_csv(path) -> Motion:
         Missing ``frame,time`` columns, columns not in x, y, z triplets, bad numbers.
     """
     path = Path(path)
-    all_comments, line, body, header_line = split_header(read_bytes(path))
+    all_comments, line, body, header_line, start = split_header(read_bytes(path))
     comments = [ln for ln in all_comments if not ln.startswith(_FILTERS)]
     records = [ln[len(_FILTERS):].strip() for ln in all_comments if ln.startswith(_FILTERS)]
     header = next(csv_rows(line, path), []) if line is not None else []
@@ -115,7 +131,7 @@ def read_motion_csv(path) -> Motion:
             raise InputError(f"columns {', '.join(coords[j:j + 3])} are not <label>_x, "
                              "<label>_y, <label>_z", path)
         labels.append(stems.pop())
-    data, extra = _rows(path, header, body, header_line + 1, coord_idx, extra_idx)
+    time, coords, extra = _rows(path, header, body, start, header_line + 1, coord_idx, extra_idx)
     info = parse_comment(comments)
     meta = {"source": str(path), "format": "csv"}
     if records:
@@ -125,8 +141,8 @@ def read_motion_csv(path) -> Motion:
     assumed = []
     if "rate" in info:
         rate = parse_float(info["rate"], path, "the comment line (rate)")
-    elif len(data) > 1 and np.all(np.isfinite(data[:, 1])):
-        rate = 1.0 / float(np.median(np.diff(data[:, 1])))
+    elif len(time) > 1 and np.all(np.isfinite(time)):
+        rate = 1.0 / float(np.median(np.diff(time)))
         assumed.append("rate from the time column")
     else:
         raise InputError("no rate: add a comment line '# rate=<Hz>'", path)
@@ -136,7 +152,7 @@ def read_motion_csv(path) -> Motion:
     if assumed:
         meta["assumed"] = "; ".join(assumed)
     try:
-        return Motion(data[:, 2:].reshape(len(data), len(labels), 3), labels, rate=rate,
+        return Motion(coords.reshape(len(coords), len(labels), 3), labels, rate=rate,
                       units=units, up_axis=up, metadata=meta)
     except ValueError as e:
         raise InputError(str(e), path) from None

@@ -39,7 +39,7 @@ from ..errors import InputError
 from ..tracks import Tracks
 from ._atomic import atomic_text
 from ._common import csv_rows, decode_text, parse_float, read_bytes
-from ._table import codes_in_order, fast_table, split_header
+from ._table import codes_in_order, fast_table, is_blank, split_header
 from ._tracks_common import DEFAULT_RATE
 from .motion_csv import parse_comment
 
@@ -64,18 +64,20 @@ def sniff_tracks_csv(path) -> str:
 
 def _split(path: Path):
     """(comment lines, header, data lines as one string, line number of the first data line)."""
-    comments, line, body, number = split_header(read_bytes(path))
+    comments, line, body, number, start = split_header(read_bytes(path))
     header = [c.strip() for c in next(csv_rows(line, path), [])] if line is not None else []
     if header[:5] != _COLUMNS or len(header) not in (5, 6) or header[5:] not in ([], ["confidence"]):
         raise InputError(f"tracks CSV columns must be 'frame,camera,point,x,y[,confidence]', got "
                          f"{','.join(header)!r}", path)
-    if not body or body.isspace():
+    if is_blank(body, start):
         raise InputError("tracks CSV has a header but no rows", path)
-    return comments, header, body, number + 1
+    return comments, header, (body, start), number + 1
 
 
-def _rows_fast(body: str, header: list[str]):
-    df = fast_table(body, header, text_columns=("camera", "point"), integer_columns=("frame",))
+def _rows_fast(data: tuple, header: list[str]):
+    body, start = data
+    df = fast_table(body, header, text_columns=("camera", "point"), integer_columns=("frame",),
+                    start=start)
     if df is None or len(df) == 0:
         return None
     frames = df["frame"].to_numpy(np.int64)
@@ -92,11 +94,13 @@ def _rows_fast(body: str, header: list[str]):
     return out
 
 
-def _rows_slow(path: Path, body: str, header: list[str], first_line: int):
+def _rows_slow(path: Path, data: tuple, header: list[str], first_line: int):
     """Row-by-row parse, whose errors name the line (files the fast path refused)."""
     frames, cams, points, vals = [], {}, {}, []
     cam_codes, point_codes = [], []
-    for number, row in enumerate(csv_rows(decode_text(body), path, first_line), start=first_line):
+    body, start = data
+    for number, row in enumerate(csv_rows(decode_text(body[start:]), path, first_line),
+                                 start=first_line):
         if not row:
             continue
         if len(row) != len(header):

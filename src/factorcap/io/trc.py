@@ -53,31 +53,40 @@ def _cells(line: str, sep: str = "\t") -> list[str]:
     return [c.strip() for c in line.rstrip("\r\n").split(sep) if c.strip()]
 
 
-def _body(raw: bytes) -> bytes:
-    """The bytes after the five header lines."""
+def _body_start(raw: bytes) -> int:
+    """Offset of the bytes after the five header lines (``len(raw)`` when there are fewer)."""
     pos = 0
     for _ in range(5):
         pos = raw.find(b"\n", pos) + 1
         if pos == 0:
-            return b""
-    return raw[pos:]
+            return len(raw)
+    return pos
 
 
-def _rows_fast(body: bytes, width: int, sep: str):
-    """Data rows as an array (n_rows, width) by pandas, or None when a row needs a closer look."""
-    
-    first = next((ln for ln in head_lines(body, 3) if ln.strip()), "")
+def _rows_fast(raw: bytes, start: int, width: int, sep: str):
+    """(Frame# and Time (n_rows, 2), coordinates (n_rows, width - 2)) by pandas, or None when a
+    row needs a closer look. The coordinates come out C-ordered, so that they reshape to
+    (n_frames, n_points, 3) without a copy."""
+    first = next((ln for ln in head_lines(raw[start:start + 65536], 3) if ln.strip()), "")
     n_fields = first.count(sep) + 1
     if n_fields < width:
         return None
-    df = fast_table(body, [f"c{j}" for j in range(n_fields)], sep=sep)
+    names = [f"c{j}" for j in range(n_fields)]
+    df = fast_table(raw, names, sep=sep, start=start, check_finite=False)
     if df is None or len(df) == 0:
         return None
-    data = df.to_numpy(np.float64)
-    if n_fields > width and not np.isnan(data[:, width:]).all():
+    if n_fields > width and not df[names[width:]].isna().all(axis=None):
         return None
-    data = data[:, :width]
-    return data[~np.isnan(data).all(axis=1)]  # rows of empty fields only (a spreadsheet's blank line)
+    head = df[names[:2]].to_numpy(np.float64)
+    coords = df[names[2:width]].to_numpy(np.float64)
+    if np.isinf(head).any() or np.isinf(coords).any():
+        return None
+    blank = np.isnan(head[:, 0])  # a row of empty fields only (a spreadsheet's blank line)?
+    if blank.any():
+        blank &= np.isnan(head[:, 1]) & np.isnan(coords).all(axis=1)
+        if blank.any():
+            head, coords = head[~blank], coords[~blank]
+    return head, coords
 
 
 def _rows_slow(body: bytes, width: int, sep: str, path) -> np.ndarray:
@@ -95,16 +104,19 @@ def _rows_slow(body: bytes, width: int, sep: str, path) -> np.ndarray:
                              f"(Frame#, Time and 3 per marker)", path)
         rows.append([parse_float(f, path, f"line {number}, column {j + 1}")
                      for j, f in enumerate(fields)])
-    return np.asarray(rows, dtype=np.float64).reshape(len(rows), width)
+    data = np.asarray(rows, dtype=np.float64).reshape(len(rows), width)
+    return data[:, :2], np.ascontiguousarray(data[:, 2:])
 
 
-def _check_rows(data: np.ndarray, n_announced: int, rate: float, meta: dict, path) -> float:
-    """Warn about a stale NumFrames and a Time column that contradicts DataRate; the rate to use."""
-    if len(data) != n_announced:
-        warn_input(meta, f"header says NumFrames = {n_announced} but the file holds {len(data)} "
-                         f"rows; all {len(data)} read (a cropped file with a stale header, or a "
+def _check_rows(head: np.ndarray, n_announced: int, rate: float, meta: dict, path) -> float:
+    """Warn about a stale NumFrames and a Time column that contradicts DataRate; the rate to use.
+
+    ``head``: the Frame# and Time columns, shape (n_rows, 2)."""
+    if len(head) != n_announced:
+        warn_input(meta, f"header says NumFrames = {n_announced} but the file holds {len(head)} "
+                         f"rows; all {len(head)} read (a cropped file with a stale header, or a "
                          "truncated copy)", path)
-    time = data[:, 1]
+    time = head[:, 1]
     if len(time) < 3 or not np.all(np.isfinite(time)):
         return rate
     steps = np.diff(time)
@@ -166,19 +178,20 @@ def read_trc(path) -> Motion:
         raise InputError(f"TRC header says NumMarkers = {header['NumMarkers']} but line 4 names "
                          f"{n_points} markers", path)
     width = 2 + 3 * n_points
-    body = _body(raw)
-    data = _rows_fast(body, width, sep)
-    if data is None:
-        data = _rows_slow(body, width, sep, path)
-    if not len(data):
+    start = _body_start(raw)
+    rows = _rows_fast(raw, start, width, sep)
+    if rows is None:
+        rows = _rows_slow(raw[start:], width, sep, path)
+    head, coords = rows
+    if not len(head):
         raise InputError("TRC file has a header but no data rows", path)
-    first = data[0, 0]
+    first = head[0, 0]
     meta = {"source": str(Path(path)), "format": "trc",
             "first_frame": int(first) if math.isfinite(first) and abs(first) < 2**62 else 1}
     if renamed:
         meta["labels_renamed"] = True
-    rate = _check_rows(data, int(n_announced) if math.isfinite(n_announced) else -1, rate, meta, path)
-    points = data[:, 2:].reshape(len(data), n_points, 3)
+    rate = _check_rows(head, int(n_announced) if math.isfinite(n_announced) else -1, rate, meta, path)
+    points = coords.reshape(len(coords), n_points, 3)
     zeros = np.all(points == 0.0, axis=2)
     if zeros.any():
         points[zeros] = np.nan
