@@ -117,7 +117,9 @@ class Motion:
             raise FactorcapError(
                 f"Motion points must have shape (n_frames, n_points, 3), got {pts.shape}"
             )
-        if np.isinf(pts).any():
+        finite = np.isfinite(pts)
+        all_finite = bool(finite.all())
+        if not all_finite and np.isinf(pts).any():
             raise FactorcapError("Motion points contain infinite values; use NaN for missing samples")
         self.points = pts
         self.labels = [str(label) for label in self.labels]
@@ -135,9 +137,10 @@ class Motion:
             raise FactorcapError(f"Motion units must be one of {', '.join(UNITS)}, got {self.units!r}")
         _axis_vector(self.up_axis)
         # a sample is missing as a whole: make partial NaN rows fully NaN
-        bad = np.isnan(pts).any(axis=2)
-        if bad.any():
-            pts[bad] = np.nan
+        if not all_finite:
+            bad = ~finite.all(axis=2)
+            if bad.any():
+                pts[bad] = np.nan
 
     # -- shape -------------------------------------------------------------------------------
     @property

@@ -47,6 +47,14 @@ def _f(x):
     return None if not np.isfinite(x) else round(x, 6)
 
 
+def _floats(a) -> list:
+    """``[_f(v) for v in a]`` without a Python call per value (per-frame lists are long)."""
+    a = np.asarray(a, dtype=np.float64)
+    fin = np.isfinite(a)
+    vals = np.round(np.where(fin, a, 0.0), 6).tolist()
+    return vals if fin.all() else [v if ok else None for v, ok in zip(vals, fin.tolist())]
+
+
 def rejected_observations(rejected, errors, frame, point, camera_names, labels, n_frames) -> dict:
     """Where observations were rejected: counts per frame and the worst ones one by one.
 
@@ -94,10 +102,11 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
     n_obs = int(tracks.observed.sum())
     sv = info["singular_values"]
     # squared reprojection errors of the observations used (0 elsewhere), and their counts
-    r2 = np.square(resid)
-    r2[~(used & np.isfinite(r2))] = 0.0
-    n_used = (used & np.isfinite(resid)).astype(np.float64)
-    cam_rms = np.sqrt(r2.sum(axis=1) / np.maximum(n_used.sum(axis=1), 1))
+    n_used = used & np.isfinite(resid)  # (F, Q) bool
+    r2 = np.square(resid, where=n_used, out=np.zeros(resid.shape))
+    n_cam = n_used.sum(axis=1)
+    cam_rms = np.sqrt(r2.sum(axis=1) / np.maximum(n_cam, 1))
+    n_obs_cam = used.sum(axis=1)
     cams = []
     for f, cam in enumerate(cameras):
         cams.append({
@@ -106,15 +115,16 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
             "image_down": [_f(v) for v in cam.image_down],
             "scale": _f(cam.scale),
             "rank3_rms_px": _f(info["rank3_rms_px"][f]),
-            "reprojection_rms_px": _f(cam_rms[f]) if n_used[f].any() else None,
-            "n_observations": int(used[f].sum()),
+            "reprojection_rms_px": _f(cam_rms[f]) if n_cam[f] else None,
+            "n_observations": int(n_obs_cam[f]),
             "n_rejected": int(rej[f].sum()),
         })
     P = mm.n_points
     cells = mm.n_frames * P
     flat = mm.frame * P + mm.point
     grid_s = np.bincount(flat, weights=r2.sum(axis=0), minlength=cells).reshape(mm.n_frames, P)
-    grid_n = np.bincount(flat, weights=n_used.sum(axis=0), minlength=cells).reshape(mm.n_frames, P)
+    grid_n = np.bincount(flat, weights=n_used.sum(axis=0, dtype=np.float64),
+                         minlength=cells).reshape(mm.n_frames, P)
     missing = motion.missing
     with np.errstate(invalid="ignore", divide="ignore"):
         point_rms = np.sqrt(grid_s.sum(axis=0) / grid_n.sum(axis=0))
@@ -123,7 +133,7 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
     per_point = [{"label": motion.labels[p], "reprojection_rms_px": _f(point_rms[p]),
                   "n_frames_missing": int(missing[:, p].sum()), "n_rejected": int(rej_point[p])}
                  for p in range(P)]
-    unsolved = int(np.sum(used & ~np.isfinite(resid)))
+    unsolved = int(n_obs_cam.sum() - n_cam.sum())
     warnings = _warnings(handedness, sv, cams, info, affine_warnings)
     return {
         "factorcap_version": __version__,
@@ -136,13 +146,13 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
         "singular_values": [_f(v) for v in sv],
         "cameras": cams,
         "points": per_point,
-        "reprojection_rms_per_frame_px": [_f(v) for v in per_frame],
-        "reprojection_rms_px": _f(np.sqrt(r2.sum() / max(n_used.sum(), 1))),
+        "reprojection_rms_per_frame_px": _floats(per_frame),
+        "reprojection_rms_px": _f(np.sqrt(r2.sum() / max(n_cam.sum(), 1))),
         "rejected": rejected_observations(rej, resid, mm.frame, mm.point, [c.name for c in cameras],
                                           motion.labels, mm.n_frames),
         "observations": {
             "total": n_obs,
-            "used": int(used.sum()),
+            "used": int(n_obs_cam.sum()),
             "single_camera_dropped": int(mm.n_single),
             "rejected_outliers": int(rej.sum()),
             "unsolved": unsolved,

@@ -71,6 +71,14 @@ def initial_factors(mm: MeasurementMatrix, robust: bool = False, rounds: int = 3
     return M_hat, t, U3, sq, sv, rank3_rms, use
 
 
+def apply_columns(A: np.ndarray, W: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``A (W - t)`` of shape (3, Q), as the transpose of a C-ordered (Q, 3) array.
+
+    That layout is the motion's (n_frames, n_points, 3) order, so :func:`_to_grid` needs no copy.
+    """
+    return (W.T @ A.T - A @ t).T
+
+
 def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bool = True,
               iterations: int = 10, progress=None):
     """Affine factorization with missing data, confidence weights and outlier rejection.
@@ -108,9 +116,9 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
     uniform = complete.all() and np.all(base == 1.0)
     rejected = np.zeros_like(base, dtype=bool)
     w = base
-    if uniform:
-        # Eq. (7) directly: S^ = Sigma^1/2 V^T = U3^T W~ / sqrt(sigma)
-        S_hat = (U3.T @ mm.W - (U3.T @ t)[:, None]) / sq[:, None]
+    # Eq. (7) directly where every column is complete: S^ = Sigma^1/2 V^T = B W~, B = U3^T / sqrt(sigma)
+    B = U3.T / sq[:, None]
+    S_hat = None  # None: S^ = B W~ (formed once at the end, with the upgrade folded in)
     if not uniform or robust:
         # the few camera parameters are fitted on at most FIT_COLUMNS columns; every column is
         # then solved once with the final cameras (the points are independent given the cameras)
@@ -119,8 +127,7 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
                np.sort(np.random.default_rng(0).choice(Qn, FIT_COLUMNS, replace=False)))
         Wf = mm.W if fit is None else mm.W[:, fit]
         wf = base if fit is None else base[:, fit]
-        S_f = (solve_points(Wf, t, M_hat, wf) if not uniform
-               else S_hat if fit is None else S_hat[:, fit])
+        S_f = solve_points(Wf, t, M_hat, wf) if not uniform else apply_columns(B, Wf, t)
         rej_f = np.zeros_like(wf, dtype=bool)
         for it in range(iterations):
             if progress is not None:
@@ -159,7 +166,8 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
                 S_hat = solve_points(mm.W, t, M_hat, w)
     Q, up_info = upgrade_matrix(M_hat, model)
     M = M_hat @ Q
-    S = np.linalg.inv(Q) @ S_hat  # NaN columns stay NaN
+    # NaN columns stay NaN
+    S = apply_columns(np.linalg.inv(Q) @ B, mm.W, t) if S_hat is None else np.linalg.inv(Q) @ S_hat
     info = {"singular_values": sv, "rank3_rms_px": rank3_rms, "weights": w, "rejected": rejected,
             "upgrade": up_info, "n_complete_columns": int(complete.sum())}
     return M, t, S, info
