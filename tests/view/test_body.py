@@ -128,7 +128,7 @@ def test_limb_box_ground_truth():
 
 def test_head_box_sits_on_a_neck():
     """The head box holds the head markers' centre, reaches above them and down to a neck box
-    from C7 (a head, not a horizontal plate through the four markers)."""
+    from the shoulders' midpoint (a head, not a horizontal plate through the four markers)."""
     pts = standing_points(2)
     model = body_model(PIG)
     v = model.vertices(pts)
@@ -138,7 +138,8 @@ def test_head_box_sits_on_a_neck():
     centre = pts[:, [PIG.index(k) for k in ("LFHD", "RFHD", "LBHD", "RBHD")]].mean(axis=1)
     assert (hv[..., 2].max(axis=1) > centre[:, 2] + 0.05).all()   # top above the markers
     assert (hv[..., 2].min(axis=1) < centre[:, 2] - 0.08).all()   # chin below them
-    np.testing.assert_allclose(nv[:, :4].mean(axis=1), pts[:, PIG.index("C7")], atol=1e-12)
+    np.testing.assert_allclose(nv[:, :4].mean(axis=1),
+                               pts[:, [PIG.index("LSHO"), PIG.index("RSHO")]].mean(axis=1), atol=1e-12)
     np.testing.assert_allclose(nv[:, 4:].mean(axis=1), hv[:, :4].mean(axis=1), atol=1e-12)
 
 

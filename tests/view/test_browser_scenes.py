@@ -33,12 +33,11 @@ SETS = {
     "opencap_sts": "sit_to_stand/opencap_STS1_sit_to_stand_x5.trc",
     "pose2sim_body25b": "multicam/pose2sim_S00_balancing/S00_P00_SingleParticipant/"
                         "S00_P00_T01_BalancingTrial/pose-3d/S00_P00_T01_BalancingTrial_0-100.trc",
-    # no anatomical landmarks: technical clusters (c3d.org) and a one-armed upper-limb set with
-    # unsided arm markers (pyomeca): stick figures, screenshots only
+    # no anatomical landmarks: technical clusters (c3d.org, joints between the clusters by SCoRE)
+    # and a one-armed upper-limb set whose suffixes mean lateral/medial (pyomeca)
     "c3dorg_clusters": "walking/c3dorg_sample01_Eb015pi_gait.c3d",
     "pyomeca_upper_limb": "arm_raise/pyomeca_box_lift_upper_limb.c3d",
 }
-STICK = {"c3dorg_clusters", "pyomeca_upper_limb"}
 # the eye in front of (the side-by-side layout turns every body to face -Y), beside, above the body
 VIEWS = {"front": (-math.pi / 2, 0.05), "side": (0.0, 0.05), "above": (-math.pi / 2, 1.52)}
 LIMBS = ("upper_arm", "lower_arm", "hand", "thigh", "shank", "foot")
@@ -61,6 +60,7 @@ def test_every_marker_set_is_solid_from_front_side_and_above(tmp_path):
     flat quad seen edge-on covers a line: ~0.01 %); the screenshots are kept."""
     from factorcap.io import read_motion
     from factorcap.view.html import write_viewer_html
+    from factorcap.view.scene import prepare_scene
 
     art = tmp_path / "artefacts"
     art.mkdir()
@@ -68,14 +68,23 @@ def test_every_marker_set_is_solid_from_front_side_and_above(tmp_path):
     with browser() as open_page:
         for name, rel in SETS.items():
             motion = read_motion(data_path(rel))
-            k = _best_frame(motion)
+            best = _best_frame(motion)
+            first = max(0, best - 300)  # the solids of cluster sets are fitted over the motion
+            part = motion.frames(first, min(motion.n_frames, best + 300))
+            k = best - first
             html = tmp_path / f"{name}.html"
-            write_viewer_html([motion.frames(k, k + 1)], html, names=[f"{name} frame {k}"])
+            write_viewer_html([part], html, names=[f"{name} frame {best}"])
             page = open_page(html)
+            page.evaluate(f"window.factorcap.setFrame({k})")
+            page.keyboard.press("f")  # fit the view to the body in this frame
+            assert page.evaluate("window.factorcap.state.fitBody") is True
             area = page.evaluate("window.factorcap.state && (document.getElementById('fc-canvas')"
                                  ".clientWidth * document.getElementById('fc-canvas').clientHeight)")
-            kind = page.evaluate("window.factorcap.motions[0].kind")
-            assert (kind == "stick") == (name in STICK), (name, kind)
+            assert page.evaluate("window.factorcap.motions[0].kind") == "planes", name
+            # the page derives the solids' corners from the points as body.py does
+            sm = prepare_scene(part).motions[0]
+            js = np.array(page.evaluate(f"window.factorcap.vertices(0, {k})"), float).reshape(-1, 3)
+            np.testing.assert_allclose(js, sm.vertices[k], atol=2e-3 * sm.size, err_msg=name)
             for view, (yaw, pitch) in VIEWS.items():
                 cover = page.evaluate(f"window.factorcap.coverage({yaw}, {pitch})")
                 page.evaluate(f"window.factorcap.setView({yaw}, {pitch})")

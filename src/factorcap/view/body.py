@@ -35,6 +35,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..markersets import parse_label, parse_labels, strip_prefix
+from .clusters import ClusterLandmarks, local_points, mirror_points
+from .segments import FINGERS as _FINGERS
 from .segments import HEAD_SIZES as _HEAD_SIZES
 from .segments import MIDLINE as _MIDLINE
 from .segments import SEGMENTS as _SEGMENTS
@@ -70,7 +72,8 @@ class Segment:
 
 # vertices made by each derived op (see BodyModel.vertices)
 _OP_SIZE = {"mean": lambda op: 1, "extend": lambda op: 1, "along": lambda op: 1,
-            "box": lambda op: 8, "prism": lambda op: 2 * len(op[1])}
+            "local": lambda op: 1, "mirror": lambda op: 1, "box": lambda op: 8,
+            "prism": lambda op: 2 * len(op[1])}
 
 
 @dataclass
@@ -109,6 +112,9 @@ class BodyModel:
 
         ``["mean", [i, ...]]``, ``["extend", a, b, f]`` (``v_b + f (v_b - v_a)``),
         ``["along", a, p, q, s]`` (``v_a + s * size * unit(v_p - v_q)``),
+        ``["local", a, b, c, x, y, z]`` (a point fixed in the frame of three markers, see
+        :func:`factorcap.view.clusters.triad_frames`), ``["mirror", p, a, b]`` (``v_p`` reflected in
+        the plane bisecting ``v_a v_b``),
         ``["box", a, b, width, depth, r0, r1]`` (8 corners, width axis toward ``v_r1 - v_r0``, see
         :func:`factorcap.view.solids.box_corners`) and ``["prism", [i, ...], thickness]`` (2 n corners); sizes are fractions of
         the body height; ``r0 = -1`` means the body's right.
@@ -159,6 +165,10 @@ class BodyModel:
                 elif kind == "along":
                     _, a, p, q, s = op
                     out[:, k] = out[:, a] + s * size * unit(out[:, p] - out[:, q])
+                elif kind == "local":
+                    out[:, k] = local_points(out, op)
+                elif kind == "mirror":
+                    out[:, k] = mirror_points(out, op)
                 elif kind == "prism":
                     out[:, k:k + 2 * len(op[1])] = prism_corners(out[:, list(op[1])], op[2] * size)
             right = self._body_frame(out, up)[1]
@@ -240,7 +250,9 @@ class _Resolver:
         self.points = points
         self.by_role: dict[tuple[str, str], int] = {}
         index = {x: i for i, x in enumerate(labels)}
-        for i, (lab, info) in enumerate(zip(labels, parse_labels(labels))):
+        infos = parse_labels(labels)
+        self.roles = [(info.side, _norm_role(info.role)) for info in infos]
+        for i, (lab, info) in enumerate(zip(labels, infos)):
             end = re.match(r"^(.+?)[_\-]?(?:End|end|END|Site|site)$", strip_prefix(lab))
             if end:  # a BVH end site, "Hand_L_End": the role of the joint plus "end"
                 joint = index.get(lab[:len(lab) - len(strip_prefix(lab))] + end.group(1))
@@ -252,6 +264,13 @@ class _Resolver:
             self.by_role.setdefault((info.side, _norm_role(info.role)), i)
         self.cache: dict[str, int | None] = {}
         self.mean_cache: dict[tuple, int] = {}
+        self.extra = ClusterLandmarks(self, labels)
+
+    def vertices_of(self, v: int) -> np.ndarray:
+        """Positions (n_frames, 3) of vertex ``v`` as the ops made so far give them."""
+        if v < self.model.n_points:
+            return self.points[:, v]
+        return self.model.vertices(self.points)[:, v]
 
     def distance(self, a: int, b: int) -> float | None:
         """Median distance between motion points ``a`` and ``b`` (None without points)."""
@@ -292,6 +311,9 @@ class _Resolver:
                 if all(i is not None for i in idx):
                     result = self.mean(tuple(idx))
                     break
+        if result is None:  # clusters, a one-sided arm, a mirrored shoulder (view.clusters)
+            self.cache[name] = None  # no recursion through the mirror
+            result = self.extra.landmark(name)
         self.cache[name] = result
         return result
 
@@ -307,10 +329,16 @@ class _Resolver:
 def _instantiate(alt, resolver: _Resolver):
     """``(vertices, faces)`` of one segment alternative, or None when a landmark is absent."""
     kind = alt[0]
-    if kind == "prism":
+    if kind in ("prism", "palm"):
         idx = [resolver.landmark(n) for n in alt[2:]]
         if any(i is None for i in idx) or len(set(idx)) < 3:
             return None
+        if kind == "palm":  # the fingers beyond the knuckles
+            if len(idx) == 3:
+                idx[1] = resolver.add_op(("extend", resolver.mean((idx[0], idx[2])), idx[1], _FINGERS))
+            else:
+                idx[1:3] = [resolver.add_op(("extend", w, k, _FINGERS))
+                            for w, k in ((idx[0], idx[1]), (idx[3], idx[2]))]
         return resolver.prism(idx, alt[1])
     a, b = resolver.landmark(alt[1]), resolver.landmark(alt[2])
     ref = resolver.landmark(alt[5]) if len(alt) > 5 else None
@@ -322,7 +350,8 @@ def _instantiate(alt, resolver: _Resolver):
 
 
 def _head(resolver: _Resolver) -> list[Segment]:
-    """Head box and neck box from the head landmarks there are (or above the torso if none)."""
+    """Head box and neck box from the head landmarks there are (or above the torso if none); the
+    neck from the shoulders' midpoint up to the head."""
     L = resolver.landmark
     hs = _HEAD_SIZES
     sho = [L("shoulder_L"), L("shoulder_R")]
@@ -359,6 +388,8 @@ def _head(resolver: _Resolver) -> list[Segment]:
         return []
     v, f = resolver.box(bottom, top, hs["width"], hs["depth"], r0, r1)
     out = [Segment("head", v, "", f)]
+    if None not in sho:  # the neck rises from the torso's top edge (C7 lies above and behind it)
+        neck = resolver.mean(tuple(sho))
     if neck is not None and neck != bottom:
         v, f = resolver.box(neck, bottom, hs["neck"], hs["neck"], r0, r1)
         out.append(Segment("neck", v, "", f))

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["SIDED", "MIDLINE", "SEGMENTS", "HEAD_SIZES", "load_segments_file"]
+__all__ = ["SIDED", "MIDLINE", "SEGMENTS", "HEAD_SIZES", "FINGERS", "load_segments_file"]
 
 # landmark -> alternatives; each alternative is a tuple of roles averaged together. "X" landmarks are
 # looked up on each side; the others on the midline (side '') first, then on any side averaged.
@@ -28,6 +28,7 @@ SIDED = {
     "wrist_a": [("wra",), ("wristradius",), ("wristlat",), ("lwrist",), ("rsp",)],
     "wrist_b": [("wrb",), ("wristulna",), ("wristmed",), ("mwrist",), ("usp",)],
     "finger": [("fin",), ("finger",), ("hm1",), ("index",), ("handend",)],
+    "finger_b": [("hl5",), ("mh5",)],
     "upper_arm_marker": [("upa",), ("humerus",), ("bicep",), ("biceps",), ("ua1",)],
     "asis": [("asi",), ("asis",), ("fwt",), ("ias",)],
     "psis": [("psi",), ("psis",), ("bwt",), ("ips",)],
@@ -51,7 +52,7 @@ MIDLINE = {
     "head_top": [("tophead",), ("headend",), ("head",)],
     "head_base": [("head",)],
     "nose": [("nose",)],
-    "neck": [("neck",), ("c7",), ("cv7",), ("clav",)],
+    "neck": [("neck",), ("c7",), ("cv7",), ("clav",), ("t1", "ster")],
     "sacrum": [("sacrum",), ("vsacral",), ("s2",), ("midhip",), ("hips",)],
 }
 
@@ -61,18 +62,26 @@ MIDLINE = {
 #                                         through; its across axis points to the marker ``ref`` on the
 #                                         segment (Plug-in Gait's LUPA, LTHI, ...), else to the body's right;
 #   ("hand", elbow, wrist, width, depth)  a box beyond the wrist, 40 % of the forearm long;
+#   ("palm", thickness, wrist_a, knuckle[, knuckle_b], wrist_b)  the hand through its wrist and
+#                                         knuckle markers, the fingers added beyond the knuckles
+#                                         (FINGERS times the palm long), extruded;
 #   ("prism", thickness, landmarks...)    the polygon through the landmarks, extruded along its normal.
-# Landmark names ending in "_X" are sided; sizes are fractions of the body height. The head and neck
+# Landmark names ending in "_X" are sided; sizes are fractions of the body height. Landmarks no
+# label names (joints between marker clusters, "pelvis_top_X", a one-sided arm, a missing
+# shoulder) come from :mod:`factorcap.view.clusters`. The head and neck
 # are built by :func:`factorcap.view.body` from whatever head landmarks there are (HEAD_SIZES).
 SEGMENTS = [
     ("torso", [("prism", 0.11, "shoulder_L", "shoulder_R", "torso_hip_R", "torso_hip_L")]),
     ("pelvis", [("prism", 0.05, "asis_L", "asis_R", "psis_R", "psis_L"),
-                ("prism", 0.05, "asis_L", "asis_R", "sacrum")]),
+                ("prism", 0.05, "asis_L", "asis_R", "sacrum"),
+                # upright, through the hip joints: as deep as the torso
+                ("prism", 0.11, "pelvis_top_L", "pelvis_top_R", "hip_R", "hip_L")]),
     ("upper_arm_X", [("limb", "shoulder_X", "elbow_X", 0.055, 0.05, "upper_arm_marker_X"),
                      ("limb", "shoulder_X", "elbow_X", 0.055, 0.05)]),
     ("lower_arm_X", [("limb", "elbow_X", "wrist_X", 0.045, 0.04, "wrist_a_X"),
                      ("limb", "elbow_X", "wrist_X", 0.045, 0.04)]),
-    ("hand_X", [("prism", 0.03, "wrist_a_X", "finger_X", "wrist_b_X"),
+    ("hand_X", [("palm", 0.03, "wrist_a_X", "finger_X", "finger_b_X", "wrist_b_X"),
+                ("palm", 0.03, "wrist_a_X", "finger_X", "wrist_b_X"),
                 ("limb", "wrist_X", "finger_X", 0.05, 0.03),
                 ("hand", "elbow_X", "wrist_X", 0.05, 0.03)]),
     ("thigh_X", [("limb", "hip_X", "knee_X", 0.085, 0.08, "thigh_marker_X"),
@@ -81,8 +90,11 @@ SEGMENTS = [
                  ("limb", "knee_X", "ankle_X", 0.06, 0.055)]),
     ("foot_X", [("prism", 0.04, "heel_X", "toe_b_X", "toe_X"),
                 ("prism", 0.05, "ankle_X", "heel_X", "toe_X"),
-                ("limb", "ankle_X", "toe_X", 0.055, 0.03)]),
+                ("limb", "ankle_X", "toe_X", 0.055, 0.045)]),
 ]
+# finger length as a fraction of the palm's (wrist to knuckles): the hand is about 0.108 of the
+# body height long (Drillis & Contini 1966), its palm about 0.06
+FINGERS = 0.8
 # head box: width (left-right), depth (front-back), and how far the top and the chin lie above and
 # below the head markers' centre, as fractions of the body height; neck width.
 HEAD_SIZES = {"width": 0.085, "depth": 0.105, "above": 0.055, "below": 0.075, "neck": 0.05}

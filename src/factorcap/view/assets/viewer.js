@@ -44,7 +44,7 @@
     yaw: DATA.view[DATA.layout], pitch: DATA.view.pitch, dist: 4, target: [0, 0, 1], fov: 0.6,
     planes: true, markers: false, labels: false, trails: false, grid: true, cameras: true,
     layout: DATA.layout, fps: 0, drawMs: 0, ready: false, camView: null, hover: null,
-    selected: null, noData: false
+    selected: null, noData: false, fitBody: false
   };
   var drawCount = 0, dirty = true;
 
@@ -113,6 +113,15 @@
         var dx = V[p2] - V[q2], dy = V[p2 + 1] - V[q2 + 1], dz = V[p2 + 2] - V[q2 + 2];
         var s = op[4] * size / Math.hypot(dx, dy, dz);
         V[q] = V[a2] + s * dx; V[q + 1] = V[a2 + 1] + s * dy; V[q + 2] = V[a2 + 2] + s * dz; k += 1;
+      } else if (kind === "local") {   /* a point fixed in the frame of three markers */
+        local(V, op, q); k += 1;
+      } else if (kind === "mirror") {   /* v_p reflected in the plane bisecting v_a v_b */
+        var pm = 3 * op[1], am = 3 * op[2], bm = 3 * op[3];
+        var mx = V[bm] - V[am], my = V[bm + 1] - V[am + 1], mz = V[bm + 2] - V[am + 2], mn = Math.hypot(mx, my, mz);
+        mx /= mn; my /= mn; mz /= mn;
+        var dm = (V[pm] - 0.5 * (V[am] + V[bm])) * mx + (V[pm + 1] - 0.5 * (V[am + 1] + V[bm + 1])) * my +
+                 (V[pm + 2] - 0.5 * (V[am + 2] + V[bm + 2])) * mz;
+        V[q] = V[pm] - 2 * dm * mx; V[q + 1] = V[pm + 1] - 2 * dm * my; V[q + 2] = V[pm + 2] - 2 * dm * mz; k += 1;
       } else if (kind === "box") {
         boxes.push([op, q]); k += 8;
       } else {
@@ -148,6 +157,16 @@
       o += 3;
     }
   }
+  function local(V, op, q) {   /* as clusters.triad_frames: x to v_b, z normal to the triangle */
+    var a = 3 * op[1], b = 3 * op[2], c = 3 * op[3];
+    var e1 = [V[b] - V[a], V[b + 1] - V[a + 1], V[b + 2] - V[a + 2]], n1 = Math.hypot(e1[0], e1[1], e1[2]);
+    e1 = [e1[0] / n1, e1[1] / n1, e1[2] / n1];
+    var d = [V[c] - V[a], V[c + 1] - V[a + 1], V[c + 2] - V[a + 2]];
+    var e3 = [e1[1] * d[2] - e1[2] * d[1], e1[2] * d[0] - e1[0] * d[2], e1[0] * d[1] - e1[1] * d[0]];
+    var n3 = Math.hypot(e3[0], e3[1], e3[2]); e3 = [e3[0] / n3, e3[1] / n3, e3[2] / n3];
+    var e2 = [e3[1] * e1[2] - e3[2] * e1[1], e3[2] * e1[0] - e3[0] * e1[2], e3[0] * e1[1] - e3[1] * e1[0]];
+    for (var i = 0; i < 3; i++) V[q + i] = V[a + i] + op[4] * e1[i] + op[5] * e2[i] + op[6] * e3[i];
+  }
   function prism(V, idx, t, q) {
     var n = idx.length, nx = 0, ny = 0, nz = 0;
     for (var i = 0; i < n; i++) {
@@ -175,8 +194,17 @@
     return [f, r, u];
   }
   /* the eye distance at which the scene's box fits the canvas seen from the current direction */
-  function fit() {
-    var e = DATA.extent[state.layout], lo = e[0], hi = e[1];
+  function bodyExtent() {   /* the placed bodies of the shown frame (null when nothing is seen) */
+    var lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+    motions.forEach(function (m) {
+      var V = verticesOf(m, frameOf(m, state.time)), tr = placementOf(m);
+      for (var o = 0; o < V.length; o += 3) if (place(V, o, tr))
+        for (var c = 0; c < 3; c++) { lo[c] = Math.min(lo[c], W[c]); hi[c] = Math.max(hi[c], W[c]); }
+    });
+    return lo[0] <= hi[0] ? [lo, hi] : null;
+  }
+  function fit() {   /* the whole scene, or with "f" (state.fitBody) the bodies of this frame */
+    var e = (state.fitBody && bodyExtent()) || DATA.extent[state.layout], lo = e[0], hi = e[1];
     state.target = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2];
     var ax = viewAxes(), t = Math.tan(state.fov / 2);
     var aspect = Math.max(1, canvas.clientWidth) / Math.max(1, canvas.clientHeight), need = 1e-6;
@@ -703,7 +731,8 @@
     if (e.key === " ") { state.playing ? pause() : play(); e.preventDefault(); }
     else if (e.key === "ArrowRight") setFrame(state.frame + 1);
     else if (e.key === "ArrowLeft") setFrame(state.frame - 1);
-    else if (e.key === "r") { state.yaw = DATA.view[state.layout]; state.pitch = DATA.view.pitch; fit(); }
+    else if (e.key === "r") { state.yaw = DATA.view[state.layout]; state.pitch = DATA.view.pitch; state.fitBody = false; fit(); }
+    else if (e.key === "f") { state.fitBody = !state.fitBody; fit(); }
   });
 
   function selectCamera(value) {   /* "" = the 3-D view, else "motion:camera" */
