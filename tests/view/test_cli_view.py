@@ -105,3 +105,48 @@ def test_view_takes_the_composers_record_with_provenance_given(tmp_path):
                  "--provenance", str(moved)]) == 0
     trans = np.flatnonzero(composed.segment == 1)
     assert f'[{trans[0]},{trans[-1] + 1},"transition:linear",true]' in page.read_text()
+
+
+def test_progress_bar_ticks_in_a_terminal_while_a_big_file_is_read(tmp_path):
+    """In a terminal (a pty 100 columns wide), the bar names the bytes to read and its elapsed
+    time keeps ticking while one file is read (the readers report no progress of their own)."""
+    import fcntl
+    import os
+    import pty
+    import struct
+    import subprocess
+    import sys
+    import termios
+
+    big = tmp_path / "big.trc"
+    big.write_bytes(b"x" * 3_000_000)
+    code = ("import time; from factorcap.cli.progress import file_progress\n"
+            f"with file_progress([{str(big)!r}], min_bytes=1) as done:\n"
+            f"    time.sleep(2.2); done({str(big)!r})\n")
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 40, 100, 0, 0))
+    proc = subprocess.Popen([sys.executable, "-c", code], stderr=slave, stdout=slave)
+    os.close(slave)
+    out = b""
+    while True:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:
+            break
+        if not chunk:
+            break
+        out += chunk
+    assert proc.wait(timeout=30) == 0
+    text = out.decode("utf-8", "replace")
+    assert "read:" in text and "3.00M" in text
+    # refreshed while the file was being read: still at 0 %, a second or more elapsed
+    assert any("  0%" in s and ("[00:01<" in s or "[00:02<" in s) for s in text.split("\r")), text
+
+
+def test_view_of_a_big_file_says_it_builds_the_page(tmp_path, capsys, monkeypatch):
+    from factorcap.cli import progress
+
+    monkeypatch.setattr(progress, "BIG_FILES", 1)
+    out = tmp_path / "v.html"
+    assert main(["view", str(data_path(BVH)), "-o", str(out), "--no-open"]) == 0
+    assert "factorcap: building the page (59 x 27 frames x points) ..." in capsys.readouterr().err

@@ -106,6 +106,7 @@ def view_cmd(motions, output, no_open, overlay, frames, provenance, cameras, tra
     from ..view.html import write_viewer_html
     from ..view.segments import load_segments_file
     from ..view.cameras import read_cameras, read_view_tracks, read_video_frames
+    from . import progress
 
     ms = _read(motions, _frame_range(frames))
     prov = _provenance(motions, provenance) if frames is None else [None] * len(ms)
@@ -117,6 +118,9 @@ def view_cmd(motions, output, no_open, overlay, frames, provenance, cameras, tra
         import tempfile
 
         output = Path(tempfile.gettempdir()) / f"factorcap-view-{Path(motions[0]).stem}.html"
+    if progress.total_bytes(motions) >= progress.BIG_FILES:  # the read showed a bar
+        shape = ", ".join(f"{m.n_frames} x {m.n_points}" for m in ms)
+        click.echo(f"factorcap: building the page ({shape} frames x points) ...", err=True)
     scene = write_viewer_html(ms, output, provenance=prov, layout="overlay" if overlay else "side",
                               max_frames=max_frames,
                               segments=load_segments_file(segments) if segments else None,
