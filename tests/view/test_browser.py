@@ -104,6 +104,12 @@ def test_viewer_in_headless_chromium(tmp_path, page_file):
         assert page.evaluate("window.factorcap.state.frame") == 42
         runs = page.evaluate("window.factorcap.motions[0].runs")
         assert [r for r in runs if r[3]] == [[n // 2 - 6, n // 2 + 6, "transition", True]]
+        # the missing-data strip: a dark red bar where frame 200 has no data, nowhere else
+        strip = image(page.locator("#fc-strip").screenshot(path=str(art / "5_strip.png")))
+        r, g, b = strip[..., 0], strip[..., 1], strip[..., 2]  # rgba(120,20,40,.85) on the strip
+        red = (r > 110) & (r < 170) & (g < 80) & (b > 40) & (b < 100)
+        cols = np.flatnonzero(red.any(axis=0)) / strip.shape[1]
+        assert cols.size and np.abs(cols - 200 / n).max() < 0.01, cols
 
         # 6. a frame without data says so
         assert not page.is_visible("#fc-nodata")

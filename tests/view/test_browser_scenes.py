@@ -43,6 +43,12 @@ VIEWS = {"front": (-math.pi / 2, 0.05), "side": (0.0, 0.05), "above": (-math.pi 
 LIMBS = ("upper_arm", "lower_arm", "hand", "thigh", "shank", "foot")
 
 
+def _look(page, yaw, pitch):
+    """Turn the view and fit it to the body (with the page's "f" on), drawn at once."""
+    page.evaluate(f"(() => {{ const fc = window.factorcap; fc.state.yaw = {yaw}; "
+                  f"fc.state.pitch = {pitch}; fc.fit(); fc.setView(); }})()")
+
+
 def _best_frame(motion):
     """The frame where most segments are complete (ties: nearest the middle)."""
     from factorcap.view.scene import prepare_scene
@@ -87,7 +93,7 @@ def test_every_marker_set_is_solid_from_front_side_and_above(tmp_path):
             np.testing.assert_allclose(js, sm.vertices[k], atol=2e-3 * sm.size, err_msg=name)
             for view, (yaw, pitch) in VIEWS.items():
                 cover = page.evaluate(f"window.factorcap.coverage({yaw}, {pitch})")
-                page.evaluate(f"window.factorcap.setView({yaw}, {pitch})")
+                _look(page, yaw, pitch)
                 png = page.locator("#fc-canvas").screenshot(path=str(art / f"{name}_{view}.png"))
                 assert coloured(image(png)).mean() > 0.003, (name, view)
                 limbs = {seg: px for seg, px in cover.items() if seg.startswith(LIMBS)}
@@ -95,7 +101,7 @@ def test_every_marker_set_is_solid_from_front_side_and_above(tmp_path):
                 assert len(seen) >= 0.8 * len(limbs), (name, view, limbs)
                 failures += [(name, view, seg, px) for seg, px in seen.items() if px < 5e-4 * area]
             if name == "hdm05":  # hover a marker: its name without the subject prefix
-                page.evaluate("window.factorcap.setView(-Math.PI / 2, 0.05)")
+                _look(page, *VIEWS["front"])
                 page.check("#fc-markers")
                 xy = np.array([page.evaluate(f"window.factorcap.screenPoint(0, {i})")
                                for i in range(motion.n_points)], dtype=float)
@@ -111,6 +117,21 @@ def test_every_marker_set_is_solid_from_front_side_and_above(tmp_path):
                 assert re.fullmatch(r"(\w+)  \(Bastian:\1\)", first), first  # prefix dropped
                 assert "frame" in tip and " m" in tip
                 page.locator("#fc-canvas").screenshot(path=str(art / "hdm05_hover.png"))
+                # click selects: its label stays when the pointer leaves
+                page.mouse.click(box["x"] + x, box["y"] + y)
+                page.mouse.move(box["x"] + 2, box["y"] + 2)
+                page.wait_for_timeout(100)
+                name = re.match(r"\w+", first).group(0)
+                assert [t[0] for t in page.evaluate("window.factorcap.labels()")] == [name]
+                # every label on: none overlaps another, none keeps the subject prefix
+                page.check("#fc-labels")
+                page.wait_for_timeout(100)
+                boxes = page.evaluate("window.factorcap.labels()")
+                page.locator("#fc-canvas").screenshot(path=str(art / "hdm05_labels.png"))
+                assert len(boxes) >= 15 and not any(":" in t[0] for t in boxes)
+                for i, (_, x0, y0, w0, h0) in enumerate(boxes):
+                    for _, x1, y1, w1, h1 in boxes[i + 1:]:
+                        assert not (x0 < x1 + w1 and x1 < x0 + w0 and y0 < y1 + h1 and y1 < y0 + h0)
             page.close()
         assert open_page.errors == []
     keep_artefacts(art)

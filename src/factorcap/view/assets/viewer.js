@@ -436,8 +436,10 @@
     ctx.stroke();
   }
   /* labels: the hovered and selected points always; all with "labels" on, skipping overlaps */
+  var drawnLabels = [];   /* [text, x, y, w, h] of the labels of the last frame (tests) */
   function drawLabels() {
     var boxes = [];
+    drawnLabels = [];
     ctx.font = "12px sans-serif"; ctx.textBaseline = "bottom";
     function put(m, q, strong) {
       var x = m.screen[2 * q], y = m.screen[2 * q + 1];
@@ -447,7 +449,7 @@
         var b = boxes[i];
         if (bx < b[0] + b[2] && b[0] < bx + w && by < b[1] + b[3] && b[1] < by + 16) return;
       }
-      boxes.push([bx, by, w, 16]);
+      boxes.push([bx, by, w, 16]); drawnLabels.push([txt, bx, by, w, 16]);
       ctx.fillStyle = strong ? "rgba(20,24,35,0.88)" : "rgba(255,255,255,0.8)";
       ctx.fillRect(bx, by, w, 16);
       ctx.fillStyle = strong ? "#fff" : "#223"; ctx.fillText(txt, bx + 3, by + 15);
@@ -759,7 +761,7 @@
   /* per segment, the canvas pixels it covers drawn alone from a view (tests: never edge-on);
    * -1 for a segment with missing data in this frame */
   function coverage(yaw, pitch) {
-    var saved = [state.yaw, state.pitch], w = canvas.clientWidth, h = canvas.clientHeight;
+    var saved = [state.yaw, state.pitch, state.dist, state.target], w = canvas.clientWidth, h = canvas.clientHeight;
     state.yaw = yaw; state.pitch = pitch; fit();
     setupCamera(w, h); project = projectOrbit;
     var off = document.createElement("canvas"); off.width = w; off.height = h;
@@ -778,7 +780,7 @@
         out[(motions.length > 1 ? mi + ":" : "") + s[0]] = n;
       });
     });
-    state.yaw = saved[0]; state.pitch = saved[1]; dirty = true;
+    state.yaw = saved[0]; state.pitch = saved[1]; state.dist = saved[2]; state.target = saved[3]; dirty = true;
     return out;
   }
 
@@ -863,6 +865,7 @@
         dirty = true; draw();
       },
       drawCount: function () { return drawCount; },
+      labels: function () { return drawnLabels.slice(); },
       screenPoint: function (mi, p) { var m = motions[mi]; return [m.screen[2 * p], m.screen[2 * p + 1]]; },
       vertices: function (mi, f) { return Array.from(verticesOf(motions[mi], f)); },
       points: function (mi, f) { var m = motions[mi]; return Array.from(m.pos.subarray(f * m.n_points * 3, (f + 1) * m.n_points * 3)); },
