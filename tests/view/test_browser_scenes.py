@@ -33,6 +33,10 @@ SETS = {
     "opencap_sts": "sit_to_stand/opencap_STS1_sit_to_stand_x5.trc",
     "pose2sim_body25b": "multicam/pose2sim_S00_balancing/S00_P00_SingleParticipant/"
                         "S00_P00_T01_BalancingTrial/pose-3d/S00_P00_T01_BalancingTrial_0-100.trc",
+    # the same trial's model-augmented set (OpenCap's LSTM: 64 markers from the keypoints)
+    "pose2sim_lstm": "multicam/pose2sim_S00_balancing/S00_P00_SingleParticipant/"
+                     "S00_P00_T01_BalancingTrial/pose-3d/"
+                     "S00_P00_T01_BalancingTrial_0-100_filt_butterworth_LSTM.trc",
     # no anatomical landmarks: technical clusters (c3d.org, joints between the clusters by SCoRE)
     # and a one-armed upper-limb set whose suffixes mean lateral/medial (pyomeca)
     "c3dorg_clusters": "walking/c3dorg_sample01_Eb015pi_gait.c3d",
