@@ -166,18 +166,14 @@ class ClusterLandmarks:
         """Three markers of a cluster: the most often seen together, then the widest triangle."""
         if key not in self.clusters or self.r.points is None:
             return None
-        pts = self.r.points
-        best, score = None, -1.0
+        pts, scored = self.r.points, []
         for tri in itertools.combinations(self.clusters[key], 3):
             seen = np.isfinite(pts[:, list(tri)]).all(axis=(1, 2))
-            if not seen.any():
-                continue
-            p = np.median(pts[seen][:, list(tri)], axis=0)
-            area = 0.5 * np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0]))
-            s = round(seen.mean(), 2) + 1e-6 * area
-            if s > score:
-                best, score = tri, s
-        return best
+            if seen.any():
+                p = np.median(pts[seen][:, list(tri)], axis=0)
+                area = 0.5 * np.linalg.norm(np.cross(p[1] - p[0], p[2] - p[0]))
+                scored.append(((round(float(seen.mean()), 2), float(area)), tri))
+        return max(scored)[1] if scored else None
 
     def _joint(self, base, side):
         parent, child = _JOINTS[base]
