@@ -8,7 +8,9 @@ module closes every segment into a solid of planes:
   by its role and side (:func:`factorcap.markersets.parse_labels`, so ``Male:LSHO``, ``LShoulder``,
   ``left_shoulder``, ``R.Acromium``, ``r_shoulder_study``, ``UpperArm_R`` and numediart's
   ``LL_HLE`` all match); a landmark can be the mean of two markers (``LWRA``/``LWRB``); a BVH end
-  site on its joint (zero offset) is ignored;
+  site on its joint (zero offset) is ignored; sets without anatomical landmarks get theirs from
+  :mod:`factorcap.view.clusters` (joints between marker clusters, a one-sided arm); the lookup
+  and the solids of one segment are in :mod:`factorcap.view.landmarks`;
 - each *segment* (torso, pelvis, upper and lower arms, hands, thighs, shanks, feet) has a list of
   alternatives tried in order (:data:`factorcap.view.segments.SEGMENTS`): a *box* along the bone,
   sized as a fraction of the body height and turned by the segment's own frame (a marker on the
@@ -28,21 +30,17 @@ use it. :func:`factorcap.view.solids.body_solids` gives the result as one mesh.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import InputError
-from ..markersets import parse_label, parse_labels, strip_prefix
-from .clusters import ClusterLandmarks, local_points, mirror_points
-from .segments import FINGERS as _FINGERS
-from .segments import HEAD_SIZES as _HEAD_SIZES
-from .segments import MIDLINE as _MIDLINE
+from ..markersets import parse_label, strip_prefix
+from .clusters import local_points, mirror_points
+from .landmarks import Resolver, head_solids, segment_solid
 from .segments import SEGMENTS as _SEGMENTS
-from .segments import SIDED as _SIDED
 from .segments import load_segments_file
-from .solids import box_corners, box_faces, prism_corners, prism_faces, unit
+from .solids import body_size, box_corners, prism_corners, quiet_nan, unit
 
 __all__ = ["Segment", "BodyModel", "body_model", "body_size", "load_segments_file"]
 
@@ -105,6 +103,12 @@ class BodyModel:
     @property
     def n_vertices(self) -> int:
         return self.n_points + sum(_OP_SIZE[op[0]](op) for op in self._ops)
+
+    def add_op(self, op) -> int:
+        """Append a derived op (see :attr:`ops`); returns the index of its first vertex."""
+        first = self.n_vertices
+        self._ops.append(op)
+        return first
 
     @property
     def ops(self) -> list:
@@ -216,186 +220,6 @@ class BodyModel:
         return fwd, right, fallback
 
 
-def body_size(pts) -> float:
-    """Typical body height of ``pts`` (n_frames, n_points, 3): median per-frame extent, 1.0 if none."""
-    if pts.shape[1] < 2:
-        return 1.0
-    with np.errstate(invalid="ignore"), _quiet():
-        ext = np.nanmax(pts, axis=1) - np.nanmin(pts, axis=1)
-        size = np.nanmedian(np.nanmax(ext, axis=1))
-    return float(size) if np.isfinite(size) and size > 0 else 1.0
-
-
-class _quiet:
-    def __enter__(self):
-        import warnings
-
-        self._w = warnings.catch_warnings()
-        self._w.__enter__()
-        warnings.simplefilter("ignore", RuntimeWarning)
-
-    def __exit__(self, *exc):
-        return self._w.__exit__(*exc)
-
-
-def _norm_role(role: str) -> str:
-    return re.sub(r"study$", "", role)
-
-
-class _Resolver:
-    """Looks landmarks up among labels and records derived vertices."""
-
-    def __init__(self, labels, model: BodyModel, points=None):
-        self.model = model
-        self.points = points
-        self.by_role: dict[tuple[str, str], int] = {}
-        index = {x: i for i, x in enumerate(labels)}
-        infos = parse_labels(labels)
-        self.roles = [(info.side, _norm_role(info.role)) for info in infos]
-        for i, (lab, info) in enumerate(zip(labels, infos)):
-            end = re.match(r"^(.+?)[_\-]?(?:End|end|END|Site|site)$", strip_prefix(lab))
-            if end:  # a BVH end site, "Hand_L_End": the role of the joint plus "end"
-                joint = index.get(lab[:len(lab) - len(strip_prefix(lab))] + end.group(1))
-                if joint is not None and self.distance(i, joint) == 0.0:
-                    continue  # an end site on its joint (zero offset) says nothing
-                info = parse_label(end.group(1))
-                self.by_role.setdefault((info.side, _norm_role(info.role) + "end"), i)
-                continue
-            self.by_role.setdefault((info.side, _norm_role(info.role)), i)
-        self.cache: dict[str, int | None] = {}
-        self.mean_cache: dict[tuple, int] = {}
-        self.extra = ClusterLandmarks(self, labels)
-
-    def vertices_of(self, v: int) -> np.ndarray:
-        """Positions (n_frames, 3) of vertex ``v`` as the ops made so far give them."""
-        if v < self.model.n_points:
-            return self.points[:, v]
-        return self.model.vertices(self.points)[:, v]
-
-    def distance(self, a: int, b: int) -> float | None:
-        """Median distance between motion points ``a`` and ``b`` (None without points)."""
-        if self.points is None or a >= self.model.n_points or b >= self.model.n_points:
-            return None
-        with np.errstate(invalid="ignore"), _quiet():
-            d = np.nanmedian(np.linalg.norm(self.points[:, a] - self.points[:, b], axis=-1))
-        return float(d) if np.isfinite(d) else None
-
-    def add_op(self, op) -> int:
-        """Append a derived op; returns the index of its first vertex."""
-        first = self.model.n_vertices
-        self.model._ops.append(op)
-        return first
-
-    def mean(self, idx: tuple[int, ...]) -> int:
-        if len(idx) == 1:
-            return idx[0]
-        key = tuple(sorted(idx))
-        if key not in self.mean_cache:
-            self.mean_cache[key] = self.add_op(("mean", key))
-        return self.mean_cache[key]
-
-    def landmark(self, name: str) -> int | None:
-        if name in self.cache:
-            return self.cache[name]
-        result = None
-        if name[-2:] in ("_L", "_R") and name[:-2] in _SIDED:
-            side, alts = name[-1], _SIDED[name[:-2]]
-            for alt in alts:
-                idx = [self.by_role.get((side, r)) for r in alt]
-                if all(i is not None for i in idx):
-                    result = self.mean(tuple(idx))
-                    break
-        elif name in _MIDLINE:
-            for alt in _MIDLINE[name]:
-                idx = [self.by_role.get(("", r)) for r in alt]
-                if all(i is not None for i in idx):
-                    result = self.mean(tuple(idx))
-                    break
-        if result is None:  # clusters, a one-sided arm, a mirrored shoulder (view.clusters)
-            self.cache[name] = None  # no recursion through the mirror
-            result = self.extra.landmark(name)
-        self.cache[name] = result
-        return result
-
-    def box(self, a, b, width, depth, r0=-1, r1=-1) -> tuple[tuple[int, ...], tuple]:
-        first = self.add_op(("box", a, b, float(width), float(depth), r0, r1))
-        return tuple(range(first, first + 8)), box_faces(first)
-
-    def prism(self, idx, thickness) -> tuple[tuple[int, ...], tuple]:
-        first = self.add_op(("prism", tuple(idx), float(thickness)))
-        return tuple(range(first, first + 2 * len(idx))), prism_faces(first, len(idx))
-
-
-def _instantiate(alt, resolver: _Resolver):
-    """``(vertices, faces)`` of one segment alternative, or None when a landmark is absent."""
-    kind = alt[0]
-    if kind in ("prism", "palm"):
-        idx = [resolver.landmark(n) for n in alt[2:]]
-        if any(i is None for i in idx) or len(set(idx)) < 3:
-            return None
-        if kind == "palm":  # the fingers beyond the knuckles
-            if len(idx) == 3:
-                idx[1] = resolver.add_op(("extend", resolver.mean((idx[0], idx[2])), idx[1], _FINGERS))
-            else:
-                idx[1:3] = [resolver.add_op(("extend", w, k, _FINGERS))
-                            for w, k in ((idx[0], idx[1]), (idx[3], idx[2]))]
-        return resolver.prism(idx, alt[1])
-    a, b = resolver.landmark(alt[1]), resolver.landmark(alt[2])
-    ref = resolver.landmark(alt[5]) if len(alt) > 5 else None
-    if a is None or b is None or a == b or (len(alt) > 5 and ref in (None, a, b)):
-        return None
-    if kind == "hand":  # a hand beyond the wrist, 40 % of the forearm long
-        a, b = b, resolver.add_op(("extend", a, b, 0.4))
-    return resolver.box(a, b, alt[3], alt[4], *((a, ref) if ref is not None else (-1, -1)))
-
-
-def _head(resolver: _Resolver) -> list[Segment]:
-    """Head box and neck box from the head landmarks there are (or above the torso if none); the
-    neck from the shoulders' midpoint up to the head."""
-    L = resolver.landmark
-    hs = _HEAD_SIZES
-    sho = [L("shoulder_L"), L("shoulder_R")]
-    hips = [L("torso_hip_L"), L("torso_hip_R")]
-    neck = L("neck")
-    if neck is None and None not in sho:
-        neck = resolver.mean(tuple(sho))
-    refs = [(L("head_front_L"), L("head_front_R")), (L("head_back_L"), L("head_back_R"))]
-    ears = (L("head_back_L"), L("head_back_R"))
-    r0, r1 = next(((a, b) for a, b in refs if a is not None and b is not None),
-                  (sho[0], sho[1]) if None not in sho else (-1, -1))
-    four = [x for pair in refs for x in pair]
-    top, base = L("head_top"), L("head_base")
-    if None not in four or (None not in ears and L("nose") is not None):
-        centre = resolver.mean(tuple(four) if None not in four else ears)
-        if neck is None:
-            return []
-        bottom = resolver.add_op(("along", centre, neck, centre, hs["below"]))
-        top = resolver.add_op(("along", centre, centre, neck, hs["above"]))
-    elif top is not None and neck is not None and top != neck:
-        gap = resolver.distance(top, neck)
-        if gap is not None and gap < 0.07 * body_size(resolver.points):
-            # a skeleton's head joint (the skull's base, BVH) rather than the top of the head
-            bottom = top
-            top = resolver.add_op(("along", top, top, neck, hs["above"] + hs["below"]))
-        else:
-            bottom = base if base not in (None, top, neck) else \
-                resolver.add_op(("extend", top, neck, -0.35))
-    elif neck is not None and None not in hips:
-        hip = resolver.mean(tuple(hips))
-        bottom = resolver.add_op(("along", neck, neck, hip, 0.03))
-        top = resolver.add_op(("along", neck, neck, hip, 0.03 + hs["above"] + hs["below"]))
-    else:
-        return []
-    v, f = resolver.box(bottom, top, hs["width"], hs["depth"], r0, r1)
-    out = [Segment("head", v, "", f)]
-    if None not in sho:  # the neck rises from the torso's top edge (C7 lies above and behind it)
-        neck = resolver.mean(tuple(sho))
-    if neck is not None and neck != bottom:
-        v, f = resolver.box(neck, bottom, hs["neck"], hs["neck"], r0, r1)
-        out.append(Segment("neck", v, "", f))
-    return out
-
-
 def _sources(model: BodyModel, v: int) -> set[int]:
     """Motion points that vertex ``v`` depends on."""
     if v < model.n_points:
@@ -441,7 +265,7 @@ def body_model(labels, points=None, segments=None) -> BodyModel:
     pts = None if points is None else np.asarray(points, dtype=np.float64)
     if pts is not None and (pts.ndim != 3 or pts.shape[1:] != (len(labels), 3)):
         pts = None
-    resolver = _Resolver(labels, model, pts)
+    resolver = Resolver(labels, model, pts)
     if segments is not None:
         _user_segments(model, labels, resolver, segments)
     else:
@@ -450,13 +274,13 @@ def body_model(labels, points=None, segments=None) -> BodyModel:
                 for alt in alts:
                     concrete = tuple(a.replace("_X", f"_{side}") if isinstance(a, str) else a
                                      for a in alt)
-                    made = _instantiate(concrete, resolver)
+                    made = segment_solid(concrete, resolver)
                     if made is not None:
                         model.segments.append(Segment(name.replace("_X", f"_{side}"), made[0],
                                                       side, made[1]))
                         break
         if len(model.segments) >= 3:
-            model.segments[:0] = _head(resolver)
+            model.segments[:0] = [Segment(*h) for h in head_solids(resolver)]
     for pair in (("shoulder_L", "shoulder_R"), ("torso_hip_L", "torso_hip_R"), ("hip_L", "hip_R")):
         a, b = resolver.landmark(pair[0]), resolver.landmark(pair[1])
         if a is not None and b is not None:
@@ -508,7 +332,7 @@ def _stick_lines(points) -> list[tuple[int, int]]:
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 3 or pts.shape[1] < 2:
         return []
-    with _quiet():
+    with quiet_nan():
         med = np.nanmedian(pts, axis=0)
     ok = np.flatnonzero(np.isfinite(med).all(axis=1))
     if ok.size < 2:

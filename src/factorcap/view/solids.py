@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["BodySolids", "body_solids", "box_corners", "prism_corners", "box_faces",
-           "prism_faces", "unit"]
+           "prism_faces", "unit", "body_size", "quiet_nan"]
 
 
 def unit(d):
@@ -76,6 +76,29 @@ def prism_faces(first, m):
     sides = tuple((lo[i], lo[(i + 1) % m], hi[(i + 1) % m], hi[i]) for i in range(m))
     return (tuple(reversed(lo)), tuple(hi)) + sides
 
+
+def body_size(pts) -> float:
+    """Typical body height of ``pts`` (n_frames, n_points, 3): median per-frame extent, 1.0 if none."""
+    if pts.shape[1] < 2:
+        return 1.0
+    with np.errstate(invalid="ignore"), quiet_nan():
+        ext = np.nanmax(pts, axis=1) - np.nanmin(pts, axis=1)
+        size = np.nanmedian(np.nanmax(ext, axis=1))
+    return float(size) if np.isfinite(size) and size > 0 else 1.0
+
+
+class quiet_nan:
+    """Silences the RuntimeWarnings of NaN reductions (all-NaN slices) in a with block."""
+
+    def __enter__(self):
+        import warnings
+
+        self._w = warnings.catch_warnings()
+        self._w.__enter__()
+        warnings.simplefilter("ignore", RuntimeWarning)
+
+    def __exit__(self, *exc):
+        return self._w.__exit__(*exc)
 
 
 @dataclass
