@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .distortion import distort, distortion_coefficients
 from .errors import FactorcapError
 
 __all__ = ["AffineCamera", "PinholeCamera", "affine_from_measurement_rows", "measurement_rows_from_affine"]
@@ -38,6 +39,7 @@ class AffineCamera:
     b: np.ndarray
     name: str = "cam"
     size: tuple | None = None
+    fisheye: bool = False
 
     def __post_init__(self):
         self.A = np.asarray(self.A, dtype=np.float64)
@@ -79,7 +81,7 @@ class AffineCamera:
 
 @dataclass
 class PinholeCamera:
-    """A pinhole camera: ``x ~ K (R X + t)`` with optional radial distortion (k1, k2).
+    """A pinhole camera: ``x ~ K (R X + t)`` with optional lens distortion (:mod:`.distortion`).
 
     Attributes
     ----------
@@ -89,11 +91,14 @@ class PinholeCamera:
         World-to-camera rotation.
     t : ndarray, shape (3,)
         World-to-camera translation (world units).
-    dist : ndarray, shape (4,)
-        k1, k2, p1, p2 as in OpenCV; zeros for none.
+    dist : ndarray, shape (5,) or (4,)
+        k1, k2, p1, p2, k3 as in OpenCV (4 values are read as k3 = 0); with ``fisheye``, the
+        fisheye model's k1, k2, k3, k4. Zeros for none.
     name : str
     size : tuple of float, optional
         Image width and height in px.
+    fisheye : bool
+        OpenCV's fisheye (Kannala-Brandt) model instead of the radial-tangential one.
     """
 
     K: np.ndarray
@@ -102,12 +107,16 @@ class PinholeCamera:
     dist: np.ndarray | None = None
     name: str = "cam"
     size: tuple | None = None
+    fisheye: bool = False
 
     def __post_init__(self):
         self.K = np.asarray(self.K, dtype=np.float64)
         self.R = np.asarray(self.R, dtype=np.float64)
         self.t = np.asarray(self.t, dtype=np.float64)
-        self.dist = np.zeros(4) if self.dist is None else np.asarray(self.dist, dtype=np.float64)
+        try:
+            self.dist = distortion_coefficients(self.dist, self.fisheye)
+        except ValueError as e:
+            raise FactorcapError(f"PinholeCamera {self.name!r}: {e}") from None
         if self.K.shape != (3, 3) or self.R.shape != (3, 3) or self.t.shape != (3,):
             raise FactorcapError("PinholeCamera needs K (3, 3), R (3, 3) and t (3,)")
 
@@ -130,12 +139,8 @@ class PinholeCamera:
             xn = c[..., 0] / z
             yn = c[..., 1] / z
         if np.any(self.dist):
-            k1, k2, p1, p2 = self.dist[:4]
-            r2 = xn * xn + yn * yn
-            radial = 1 + k1 * r2 + k2 * r2 * r2
-            xd = xn * radial + 2 * p1 * xn * yn + p2 * (r2 + 2 * xn * xn)
-            yd = yn * radial + p1 * (r2 + 2 * yn * yn) + 2 * p2 * xn * yn
-            xn, yn = xd, yd
+            xy = distort(np.stack([xn, yn], axis=-1), self.dist, self.fisheye)
+            xn, yn = xy[..., 0], xy[..., 1]
         u = self.K[0, 0] * xn + self.K[0, 1] * yn + self.K[0, 2]
         v = self.K[1, 1] * yn + self.K[1, 2]
         out = np.stack([u, v], axis=-1)
@@ -161,7 +166,8 @@ class PinholeCamera:
         G = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
         c = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
         R = self.R @ G.T
-        return PinholeCamera(self.K, R, scale * self.t - R @ c, self.dist, self.name, self.size)
+        return PinholeCamera(self.K, R, scale * self.t - R @ c, self.dist, self.name, self.size,
+                             self.fisheye)
 
 
 def affine_from_measurement_rows(M, t, names=None, sizes=None) -> list[AffineCamera]:

@@ -1,4 +1,5 @@
-"""--calibration against tracks: cameras paired by name, units, fisheye / k3 refused, Pose2Sim tables."""
+"""--calibration against tracks: cameras paired by name, units, lens models read (k3, fisheye; the
+rational model's extra terms refused), Pose2Sim tables."""
 
 from __future__ import annotations
 
@@ -101,21 +102,34 @@ def test_calibration_in_mm_gives_a_motion_in_mm(tmp_path, projected):
 
 
 @pytest.mark.parametrize("edit, message", [
-    (lambda t: dict(t, fisheye=True), r"\[cam_01\] has fisheye = true; the fisheye lens model is not supported"),
-    (lambda t: dict(t, distortions=t["distortions"] + [0.01]), r"\[cam_01\] has 5 distortion coefficients with k3 = 0.01"),
+    (lambda t: dict(t, distortions=t["distortions"] + [0.01, 0.02, 0, 0]),
+     r"\[cam_01\] has 8 distortion coefficients with non-zero terms after k3"),
+    (lambda t: dict(t, fisheye=True, distortions=t["distortions"] + [0.01]),
+     r"\[cam_01\] is a fisheye camera with 5 distortion coefficients; the fisheye model has 4"),
+    (lambda t: dict(t, fisheye="yes"), r"\[cam_01\] fisheye = 'yes'; expected true or false"),
     (lambda t: dict(t, distortions=["a", 1]), r"\[cam_01\] distortions is not a list of numbers"),
 ])
-def test_fisheye_and_k3_refused(tmp_path, edit, message):
+def test_lens_models_not_modelled_are_refused(tmp_path, edit, message):
     bad = _rewrite(data_path(CALIB), tmp_path / "bad.toml",
                    lambda d: dict(d, cam_01=edit(d["cam_01"])))
     with pytest.raises(InputError, match=r"bad\.toml: " + message):
         read_calibration(bad)
 
 
-def test_k3_of_zero_is_accepted(tmp_path):
-    ok = _rewrite(data_path(CALIB), tmp_path / "ok.toml",
-                  lambda d: dict(d, cam_01=dict(d["cam_01"], distortions=d["cam_01"]["distortions"] + [0.0])))
-    np.testing.assert_array_equal(read_calibration(ok)[0].dist, read_calibration(data_path(CALIB))[0].dist)
+def test_k3_and_fisheye_are_read(tmp_path):
+    base = read_calibration(data_path(CALIB))[0]
+    zero = _rewrite(data_path(CALIB), tmp_path / "ok.toml",
+                    lambda d: dict(d, cam_01=dict(d["cam_01"], distortions=d["cam_01"]["distortions"] + [0.0])))
+    np.testing.assert_array_equal(read_calibration(zero)[0].dist, base.dist)
+    k3 = _rewrite(data_path(CALIB), tmp_path / "k3.toml",
+                  lambda d: dict(d, cam_01=dict(d["cam_01"], distortions=d["cam_01"]["distortions"] + [0.01])))
+    cam = read_calibration(k3)[0]
+    assert cam.dist[4] == 0.01 and not cam.fisheye
+    np.testing.assert_array_equal(cam.dist[:4], base.dist[:4])
+    fish = _rewrite(data_path(CALIB), tmp_path / "f.toml",
+                    lambda d: dict(d, cam_01=dict(d["cam_01"], fisheye=True, distortions=[0.1, 0.01])))
+    cam = read_calibration(fish)[0]
+    assert cam.fisheye and cam.dist.tolist() == [0.1, 0.01, 0.0, 0.0]
 
 
 def test_pose2sim_int_cam_tables(tmp_path):

@@ -6,15 +6,17 @@ Pinhole cameras (the anipose / FreeMoCap / Pose2Sim layout), one table per camer
     name = "cam_01"
     size = [1088.0, 1920.0]                  # width, height in px
     matrix = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]
-    distortions = [k1, k2, p1, p2]
+    distortions = [k1, k2, p1, p2]          # or [k1, k2, p1, p2, k3]; [k1, k2, k3, k4] if fisheye
     rotation = [rx, ry, rz]                  # Rodrigues vector (rad), world -> camera
     translation = [tx, ty, tz]               # world -> camera, world units
     fisheye = false
 
     [metadata]                               # optional, free-form
 
-Pose2Sim's ``[int_cam01_img]``-style table names are read too. ``fisheye = true`` and a non-zero
-fifth coefficient k3 are refused (the triangulation models k1, k2, p1, p2 only). The translations
+Pose2Sim's ``[int_cam01_img]``-style table names are read too. Lenses follow OpenCV
+(:mod:`factorcap.distortion`): the radial-tangential model with k1, k2, p1, p2 and an optional
+k3, or, with ``fisheye = true`` (anipose / aniposelib), the fisheye model with k1..k4; the
+higher terms of OpenCV's rational model are refused when non-zero. The translations
 are in the calibration's units: ``[metadata] units = "mm"`` says so, else :func:`calibration_units`
 infers them from the camera positions. :func:`match_cameras` pairs a calibration with tracks by
 camera name.
@@ -142,7 +144,9 @@ def read_calibration(path) -> list[PinholeCamera]:
     Returns
     -------
     list of PinholeCamera
-        ``K`` (3, 3) px, ``R`` (3, 3) world -> camera, ``t`` (3,), ``dist`` (4,), ``name``, ``size``.
+        ``K`` (3, 3) px, ``R`` (3, 3) world -> camera, ``t`` (3,), ``dist`` (5,) k1, k2, p1, p2,
+        k3 or, with ``fisheye = true``, (4,) k1..k4 (:mod:`factorcap.distortion`), ``name``,
+        ``size``, ``fisheye``.
     """
     doc = _load(path)
     cams = []
@@ -152,13 +156,13 @@ def read_calibration(path) -> list[PinholeCamera]:
         K = _array(table, "matrix", (3, 3), key, path)
         r = _array(table, "rotation", (3,), key, path)
         t = _array(table, "translation", (3,), key, path)
-        if table.get("fisheye", False) not in (False, 0):
-            raise InputError(f"[{key}] has fisheye = true; the fisheye lens model is not supported "
-                             "(undistort the detections first, or calibrate with the pinhole "
-                             "model)", path)
-        dist = _distortions(table, key, path)
+        fisheye = table.get("fisheye", False)
+        if fisheye not in (True, False, 0, 1):
+            raise InputError(f"[{key}] fisheye = {fisheye!r}; expected true or false", path)
+        dist = _distortions(table, key, bool(fisheye), path)
         cams.append(PinholeCamera(K, Rotation.from_rotvec(r).as_matrix(), t, dist,
-                                  str(table.get("name", key)), _size(table, key, path)))
+                                  str(table.get("name", key)), _size(table, key, path),
+                                  bool(fisheye)))
     return cams
 
 
@@ -200,23 +204,29 @@ def read_camera_offsets(path):
     return out
 
 
-def _distortions(table: dict, key: str, path) -> np.ndarray:
-    """k1, k2, p1, p2 (OpenCV order); a non-zero k3 or higher term is refused, not dropped."""
-    dist = np.zeros(4)
+def _distortions(table: dict, key: str, fisheye: bool, path) -> np.ndarray:
+    """k1, k2, p1, p2, k3 (OpenCV order), or k1..k4 for a fisheye camera; higher terms of
+    OpenCV's rational model (k4, k5, k6, ...) are refused when non-zero, not dropped."""
     if "distortions" not in table:
-        return dist
+        return np.zeros(4 if fisheye else 5)
     try:
         d = np.asarray(table["distortions"], dtype=np.float64).ravel()
     except (TypeError, ValueError):
         raise InputError(f"[{key}] distortions is not a list of numbers", path) from None
     if not np.all(np.isfinite(d)):
         raise InputError(f"[{key}] distortions holds non-finite values", path)
-    if d.size > 4 and np.any(d[4:] != 0):
-        raise InputError(f"[{key}] has {d.size} distortion coefficients with k3 = {d[4]:g}; only "
-                         "k1, k2, p1, p2 are modelled (recalibrate with k3 fixed at 0, e.g. "
-                         "OpenCV's CALIB_FIX_K3)", path)
-    dist[: min(4, d.size)] = d[:4]
-    return dist
+    if fisheye:
+        if d.size > 4:
+            raise InputError(f"[{key}] is a fisheye camera with {d.size} distortion coefficients; "
+                             "the fisheye model has 4 (k1, k2, k3, k4)", path)
+        return np.concatenate([d, np.zeros(4 - d.size)])
+    if d.size > 5 and np.any(d[5:] != 0):
+        raise InputError(f"[{key}] has {d.size} distortion coefficients with non-zero terms after "
+                         "k3 (OpenCV's rational or thin-prism model); only k1, k2, p1, p2, k3 are "
+                         "modelled (recalibrate without CALIB_RATIONAL_MODEL)", path)
+    out = np.zeros(5)
+    out[: min(5, d.size)] = d[:5]
+    return out
 
 
 def calibration_units(path) -> str:
@@ -317,9 +327,10 @@ def write_calibration(cameras: list[PinholeCamera], path, metadata: dict | None 
         table = {"name": cam.name}
         if cam.size is not None:
             table["size"] = [float(v) for v in cam.size]
-        table.update(matrix=cam.K.tolist(), distortions=cam.dist[:4].tolist(),
+        dist = cam.dist if cam.fisheye or cam.dist[4:].any() else cam.dist[:4]
+        table.update(matrix=cam.K.tolist(), distortions=dist.tolist(),
                      rotation=Rotation.from_matrix(cam.R).as_rotvec().tolist(),
-                     translation=cam.t.tolist(), fisheye=False)
+                     translation=cam.t.tolist(), fisheye=bool(cam.fisheye))
         doc[f"cam_{i + 1:02d}"] = _with_extra(table, per_camera[i] if per_camera else None)
     if metadata:
         doc["metadata"] = metadata

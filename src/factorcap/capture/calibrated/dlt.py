@@ -2,7 +2,7 @@
 
 Each 3-D point (a column of the measurement matrix, Eq. 2) is independent given the cameras:
 
-1. observations are undistorted to ideal pinhole pixels (k1, k2, p1, p2; fixed-point iteration);
+1. observations are undistorted to ideal pinhole pixels (:mod:`factorcap.distortion`);
 2. linear DLT: the inhomogeneous least squares ``min ||w (x P3 - P1) X~||`` over the cameras that saw
    the column (a batched 3 x 3 solve), or the homogeneous DLT (SVD) when no refinement follows;
 3. a few Gauss-Newton steps on the weighted reprojection error (batched 3 x 3 normal equations).
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...distortion import undistort
 from ..kernels import SYM3_PAIRS, solve_sym3
 
 __all__ = ["undistort_pixels", "reprojection_errors", "projection_matrices", "solve_columns"]
@@ -25,30 +26,22 @@ def projection_matrices(cameras):
     return P
 
 
-def undistort_pixels(xy, camera, iterations: int = 8) -> np.ndarray:
+def undistort_pixels(xy, camera) -> np.ndarray:
     """Ideal (distortion-free) pixels of observed pixels ``xy`` (..., 2) in ``camera``.
 
-    Inverts OpenCV's k1, k2, p1, p2 model by fixed-point iteration (exact to well below 0.01 px for
-    the distortions of real lenses). Returns ``xy`` unchanged when the camera has no distortion.
+    Inverts the camera's lens model (OpenCV's k1, k2, p1, p2, k3, or its fisheye k1..k4;
+    :func:`factorcap.distortion.undistort`, Newton's method to about 1e-9 px). Returns ``xy``
+    unchanged when the camera has no distortion; NaN where the model has no inverse.
     """
     xy = np.asarray(xy, dtype=np.float64)
     if not np.any(camera.dist):
         return xy
     K = camera.K
-    k1, k2, p1, p2 = camera.dist[:4]
     yd = (xy[..., 1] - K[1, 2]) / K[1, 1]
     xd = (xy[..., 0] - K[0, 2] - K[0, 1] * yd) / K[0, 0]
-    x, y = xd.copy(), yd.copy()
-    for _ in range(iterations):
-        r2 = x * x + y * y
-        radial = 1 + k1 * r2 + k2 * r2 * r2
-        dx = 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-        dy = p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-        x = (xd - dx) / radial
-        y = (yd - dy) / radial
+    und = undistort(np.stack([xd, yd], axis=-1), camera.dist, camera.fisheye)
+    x, y = und[..., 0], und[..., 1]
     return np.stack([K[0, 0] * x + K[0, 1] * y + K[0, 2], K[1, 1] * y + K[1, 2]], axis=-1)
-
-
 
 
 def _dlt(P, xy, w):
