@@ -88,6 +88,31 @@ def test_over_65535_frames_refused(tmp_path):
     assert back.n_frames == 65535
 
 
+def test_ezc3d_does_not_round_trip_70000_frames(tmp_path):
+    """Why the writer refuses: ezc3d 1.7 writes the data of all 70,000 frames but caps POINT:FRAMES
+    and the header at 65,535, and reads 65,535 back, even with the TRIAL:ACTUAL_END_FIELD
+    convention (Vicon, Qualisys) stored as integers. If this test fails, ezc3d round-trips long
+    files and the refusal can be lifted."""
+    import ezc3d
+
+    n = 70000
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = [100.0]
+    c["parameters"]["POINT"]["LABELS"]["value"] = ("A",)
+    data = np.ones((4, 1, n))
+    data[:3] = np.arange(n)
+    c["data"]["points"] = data
+    for name, value in (("ACTUAL_START_FIELD", [1, 0]), ("ACTUAL_END_FIELD", [n & 0xFFFF, n >> 16])):
+        c.add_parameter("TRIAL", name, [0.0, 0.0])
+        c["parameters"]["TRIAL"][name].update(type=2, value=np.array(value))  # int16, as Vicon
+    path = tmp_path / "long.c3d"
+    c.write(str(path))
+    assert path.stat().st_size >= n * 16  # the frames are on disk...
+    back = ezc3d.c3d(str(path))
+    assert back["parameters"]["TRIAL"]["ACTUAL_END_FIELD"]["value"].tolist() == [n & 0xFFFF, n >> 16]
+    assert back["data"]["points"].shape[2] == 65535  # ...and not read back
+
+
 @pytest.mark.parametrize("ext", ["c3d", "trc", "csv"])
 def test_zero_points_refused_on_write(tmp_path, ext):
     empty = Motion(np.zeros((10, 0, 3)), [], rate=100, units="mm")

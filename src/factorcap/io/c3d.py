@@ -27,8 +27,10 @@ Reading
 
 Writing
 -------
-ezc3d writes float C3D (float32 on disk), at most 65,535 frames (the header's 16-bit counter; a
-longer motion is refused: ezc3d would cut it silently) and at least one point. Missing samples are written as NaN with residual ``-1``;
+ezc3d writes float C3D (float32 on disk), at most 65,535 frames and at least one point. A longer
+motion is refused: ezc3d 1.7 writes the data of every frame but caps POINT:FRAMES and the header
+at 65,535 and reads 65,535 back, also with the TRIAL:ACTUAL_END_FIELD convention of Vicon and
+Qualisys (tests/io/test_io_c3d_vendor.py checks that this is still so). Missing samples are written as NaN with residual ``-1``;
 present ones with residual 0. ``POINT:UNITS`` is set for metric units, ``POINT:Y_SCREEN`` and
 ``X_SCREEN`` describe the up axis, and a ``FACTORCAP`` group keeps ``UNITS`` (also ``unknown``,
 whose numbers are written as they are), ``UP_AXIS`` and ``RATE`` (as text: ``POINT:RATE`` is
