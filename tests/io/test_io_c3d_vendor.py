@@ -74,7 +74,7 @@ def test_model_outputs_left_out_by_default(tmp_path):
 
 def test_convert_says_what_is_not_carried(tmp_path, capsys):
     src = data_path("arm_raise/pyomeca_box_lift_upper_limb.c3d")
-    assert main(["convert", str(src), str(tmp_path / "o.c3d")]) == 0
+    assert main(["convert", str(src), str(tmp_path / "o.trc")]) == 0
     out = capsys.readouterr().out
     assert "not carried over from pyomeca_box_lift_upper_limb.c3d: 38 analog channels" in out
 

@@ -81,6 +81,41 @@ def test_fuzz_c3d(tmp_path):
     assert not bad, bad[:5]
 
 
+def _record_starts(data: bytes) -> dict:
+    """{name: byte offset} of the parameter records of a little-endian C3D."""
+    import struct
+
+    start = (data[0] - 1) * 512
+    pos, out = start + 4, {}
+    while True:
+        n, _ = struct.unpack("bb", data[pos:pos + 2])
+        if n == 0:
+            return out
+        at = pos + 2 + abs(n)
+        out.setdefault(data[pos + 2:at].decode(), pos)
+        (offset,) = struct.unpack("<H", data[at:at + 2])
+        if offset == 0:
+            return out
+        pos = at + offset
+
+
+def test_parameter_turned_into_a_group_is_refused_not_a_crash(tmp_path):
+    """The segfault the 1,000-case run found (case 964, seed 2026): one flipped byte makes the
+    group id of POINT:DESCRIPTIONS negative, so ezc3d reads it as a group whose description
+    length is the data type -1 and crashes (signal 11). It must be the one-line error."""
+    m = Motion(np.zeros((3, 2, 3)) + 1.0, ["A", "B"], rate=100, units="mm")
+    data = bytearray(write_motion(m, tmp_path / "seed.c3d").read_bytes())
+    data[_record_starts(bytes(data))["DESCRIPTIONS"] + 1] = 256 - 100  # group id 1 -> -100
+    bad = tmp_path / "bad.c3d"
+    bad.write_bytes(bytes(data))
+    proc = subprocess.run([sys.executable, "-m", "factorcap", "convert", str(bad),
+                           str(tmp_path / "o.trc")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert proc.stderr.strip() == (f"factorcap: error: {bad}: not a readable C3D file: record "
+                                   "DESCRIPTIONS has a description of impossible length -1; use "
+                                   "an undamaged copy")
+
+
 def _read_in_children(files: list[str]) -> list[str]:
     """Outcome per file; a child killed by a signal counts as "crash" and the next one resumes."""
     outcomes: list[str] = []

@@ -8,6 +8,7 @@ import click
 
 from ..errors import InputError
 from ..io import read_motion, write_motion
+from ..io.c3d import carried_from_source
 
 __all__ = ["register"]
 
@@ -29,7 +30,8 @@ def convert(src: Path, dst: Path, units: str | None, up_axis: str | None,
             input_units: str | None, input_up: str | None):
     """Convert motion SRC (.c3d .trc .bvh .csv) to DST (.c3d .trc .csv .bvh .glb).
 
-    BVH out: a skeleton (the input BVH's own, or one fitted to the markers), Y-up, cm unless
+    C3D -> C3D carries the analog channels, force plates and events over; what is not carried
+    over is listed. BVH out: a skeleton (the input BVH's own, or one fitted to the markers), Y-up, cm unless
     --units says, rotations Z X Y in degrees. GLB out: glTF 2.0, the body as boxes on the joints,
     Y-up, metres.
     """
@@ -53,14 +55,22 @@ def convert(src: Path, dst: Path, units: str | None, up_axis: str | None,
         note = f", {n_missing} missing samples kept as missing" if n_missing else ""
     click.echo(f"{out}: {motion.n_frames} frames x {motion.n_points} points, "
                f"{motion.rate:g} Hz, units={out_units}, up={out_up}" + note)
-    dropped = [f"{n} {what.replace('_', ' ')}" for what, n in
-               motion.metadata.get("c3d_not_read", {}).items()]
+    carried, reason = carried_from_source(motion)
+    carried = carried if kind == ".c3d" and reason is None else {}
+    if carried:
+        click.echo(f"carried over from {src.name}: " + _counts(carried))
+    dropped = [_counts({k: n}) for k, n in motion.metadata.get("c3d_not_read", {}).items()
+               if k not in carried]
     outputs = motion.metadata.get("model_outputs_left_out", [])
     if outputs:
         dropped.append(f"{len(outputs)} model outputs ({', '.join(outputs[:5])}"
                        + (", ..." if len(outputs) > 5 else "") + ")")
     if dropped:
         click.echo(f"not carried over from {src.name}: " + ", ".join(dropped))
+
+
+def _counts(counts: dict) -> str:
+    return ", ".join(f"{n} {what.replace('_', ' ')}" for what, n in counts.items())
 
 
 def register(group: click.Group) -> None:

@@ -22,8 +22,8 @@ Reading
   ``POWERS``, ``SCALARS``, ``REACTIONS`` and ``CentreOfMass`` / ``CentreOfMassFloor`` are left out
   (``all_points=True`` keeps them) and named in ``metadata["model_outputs_left_out"]``;
 - analog channels, force plates and events are not part of a motion: their counts are in
-  ``metadata["c3d_not_read"]`` (``factorcap convert`` says what was not carried over); a file with
-  analogs and no points is refused with a message saying so.
+  ``metadata["c3d_not_read"]``; a file with analogs and no points is refused with a message
+  saying so. The raw header and parameter section are checked first (:mod:`.c3d_raw`).
 
 Writing
 -------
@@ -36,22 +36,27 @@ present ones with residual 0. ``POINT:UNITS`` is set for metric units, ``POINT:Y
 whose numbers are written as they are), ``UP_AXIS`` and ``RATE`` (as text: ``POINT:RATE`` is
 float32, 59.94 would come back as 59.939998) so that a round trip restores the motion, and, for a
 temporally filtered motion, ``FILTERS`` (the JSON list of ``metadata["filters"]``).
+
+A motion read from a C3D file and written as C3D with the same frames carries the source's
+analog channels, force plates and events over (:mod:`.c3d_extras`); what cannot be carried
+(a cropped or resampled motion, events of the old header block) is said in an
+:class:`~factorcap.errors.InputWarning`.
 """
 
 from __future__ import annotations
 
-import os
-import struct
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
-from ..motion import Motion
+from ..motion import Motion, unit_scale, up_rotation
 from ._atomic import atomic_path
-from ._common import check_input, filters_record, parse_filters, unique_labels
+from ._common import check_input, filters_record, parse_filters, unique_labels, warn_input
+from .c3d_extras import copy_extras, extras_of
+from .c3d_raw import announced_frames, check_raw
 
-__all__ = ["read_c3d", "write_c3d"]
+__all__ = ["read_c3d", "write_c3d", "carried_from_source"]
 
 _UNIT_NAMES = {"mm": "mm", "millimeters": "mm", "millimetres": "mm", "cm": "cm", "m": "m",
                "meters": "m", "metres": "m"}
@@ -69,29 +74,6 @@ def _first_str(value) -> str:
     if value is None or len(value) == 0:
         return ""
     return str(value[0]).strip()
-
-
-def _announced_frames(path: Path, scale: float) -> tuple[int, int, int] | None:
-    """Frames, data start (bytes) and bytes per frame announced by the raw C3D header, or None.
-
-    The header (first 512-byte block) holds, as 16-bit words: number of points (word 2), analog
-    samples per frame (3), first and last frame (4, 5), first data block (9); the processor type in
-    the parameter section (byte 4) gives the byte order; ``scale`` (POINT:SCALE, negative for
-    float data) the word size.
-    """
-    with open(path, "rb") as fh:
-        head = fh.read(512)
-        if len(head) < 512:
-            return None
-        fh.seek((head[0] - 1) * 512 + 3)
-        proc = fh.read(1)
-    order = ">" if proc and proc[0] == 86 else "<"
-    n_points, n_analog, first, last = struct.unpack(order + "4H", head[2:10])
-    (data_start,) = struct.unpack(order + "H", head[16:18])
-    if last == 0xFFFF or last < first:
-        return None
-    word = 4 if scale < 0 else 2
-    return last - first + 1, (data_start - 1) * 512, (4 * n_points + n_analog) * word
 
 
 def read_c3d(path, *, all_points: bool = False) -> Motion:
@@ -116,30 +98,20 @@ def read_c3d(path, *, all_points: bool = False) -> Motion:
     InputError
         Empty, truncated or unreadable file.
     """
-    import ezc3d
-
     path = check_input(path)
-    ints, problem = _parameters(path)
-    if problem is not None:
-        raise InputError(f"not a readable C3D file: {problem}; use an undamaged copy", path)
-    _check_layout(path, ints)
-    want_frames = _check_complete(path, ints.get(("POINT", "FRAMES")))
-    try:
-        c3d = ezc3d.c3d(str(path))
-    except (RuntimeError, OSError, ValueError) as e:
-        raise InputError(f"not a readable C3D file ({e})", path) from None
+    c3d, want_frames = _open_checked(path)
     raw = c3d["data"]["points"]
     n_points, n_frames = raw.shape[1], raw.shape[2]
-    extra = _not_read(c3d)
+    extra = extras_of(c3d)
     if n_points == 0:
         held = ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in extra.items()) or "nothing else"
         raise InputError(f"C3D file holds no 3-D points ({held}); there is no motion to read", path)
     scale = _param(c3d, "POINT", "SCALE")
     float_data = scale is not None and len(scale) and float(scale[0]) < 0
-    announced = _announced_frames(path, -1.0 if float_data else 1.0)
+    announced = announced_frames(path, -1.0 if float_data else 1.0)
     if want_frames is not None and announced is not None:
         _, start, per_frame = announced
-        if n_frames < want_frames or os.path.getsize(path) < start + want_frames * per_frame:
+        if n_frames < want_frames or path.stat().st_size < start + want_frames * per_frame:
             raise InputError(f"truncated C3D file: header announces {want_frames} frames, "
                              f"{n_frames} present; use a complete copy", path)
     pts = np.array(raw[:3].transpose(2, 1, 0), dtype=np.float64)
@@ -168,6 +140,8 @@ def read_c3d(path, *, all_points: bool = False) -> Motion:
     if renamed:
         meta["labels_renamed"] = True
     rate, units, up = _rate_units_up(c3d, path, meta)
+    if extra:  # what write_c3d needs to carry them into another C3D
+        meta["c3d_source"] = {"n_frames": int(n_frames), "rate": rate, "units": units, "up_axis": up}
     chunks = _param(c3d, "FACTORCAP", "FILTERS")
     if chunks is not None and len(chunks):
         meta["filters"] = parse_filters("".join(str(c) for c in chunks), path)
@@ -176,6 +150,18 @@ def read_c3d(path, *, all_points: bool = False) -> Motion:
     except ValueError as e:
         raise InputError(str(e), path) from None
 
+
+
+def _open_checked(path: Path):
+    """The ezc3d object of ``path`` after the raw checks that keep ezc3d from crashing or
+    allocating for minutes on a damaged file, and the frames the file must hold (or None)."""
+    import ezc3d
+
+    want_frames = check_raw(path)
+    try:
+        return ezc3d.c3d(str(path)), want_frames
+    except (RuntimeError, OSError, ValueError) as e:
+        raise InputError(f"not a readable C3D file ({e})", path) from None
 
 
 def _labels(c3d, n_points: int) -> list:
@@ -229,109 +215,7 @@ def _rate_units_up(c3d, path, meta):
     meta.update({f"c3d_{k.lower()}": v for k, v in screen.items() if v})
     return rate, units, up
 
-def _check_complete(path: Path, stored_frames: int | None) -> int | None:
-    """Frames the file must hold, refusing a truncated copy before ezc3d reads it (a damaged
-    header would make ezc3d allocate for frames that are not there); POINT:FRAMES as stored wins
-    over a stale header frame count (NDI files)."""
-    announced = _announced_frames(path, 1.0)  # POINT:SCALE unknown yet: the smaller (int) word
-    if announced is None:
-        return None
-    want_frames, start, per_frame_int = announced
-    if stored_frames is not None and 0 < stored_frames < want_frames:
-        want_frames = stored_frames
-    present = (os.path.getsize(path) - start) // per_frame_int if per_frame_int else want_frames
-    if present < want_frames:
-        raise InputError(f"truncated C3D file: header announces {want_frames} frames, "
-                         f"{max(present, 0)} present; use a complete copy", path)
-    return want_frames
-
-
-def _check_layout(path: Path, ints: dict) -> None:
-    """Refuse a file whose data start is contradictory or beyond its end (ezc3d crashes on it)."""
-    with open(path, "rb") as fh:
-        head = fh.read(512)
-    if len(head) < 512:
-        raise InputError("not a readable C3D file (shorter than its 512-byte header)", path)
-    words = [struct.unpack(o + "H", head[16:18])[0] for o in "<>"]  # either byte order
-    stored = ints.get(("POINT", "DATA_START"))
-    if stored is not None and stored not in words:
-        raise InputError(f"not a readable C3D file: the header puts the data at block {words[0]} "
-                         f"and POINT:DATA_START at block {stored}; use an undamaged copy", path)
-    block = stored if stored is not None else words[0]
-    if block == 0 or (block - 1) * 512 > os.path.getsize(path):
-        raise InputError(f"not a readable C3D file: its data would start at block {block}, beyond "
-                         "the end of the file; use a complete copy", path)
-
-
-def _parameters(path: Path) -> tuple[dict, str | None]:
-    """Walk the raw parameter section: ({(GROUP, NAME): first integer value}, problem or None).
-
-    Records are (int8 name length, int8 group id, name, int16 offset to the next record, then for a
-    parameter int8 type, int8 number of dimensions, the dimensions, the data); a group has a
-    negative id, its parameters the positive one. A record whose sizes do not fit in the section
-    is a problem (ezc3d would allocate from the garbage: minutes and gigabytes), named here.
-    """
-    with open(path, "rb") as fh:
-        first = fh.read(2)
-        if len(first) < 2 or first[0] == 0:
-            return {}, "no parameter section (header byte 1 is 0)"
-        fh.seek((first[0] - 1) * 512)
-        section = fh.read(512 * 255)
-    if len(section) < 4:
-        return {}, "the parameter section is missing (file too short)"
-    n_blocks = section[2]
-    if n_blocks == 0 or len(section) < 512 * n_blocks:
-        return {}, f"the parameter section announces {n_blocks} blocks, {len(section) // 512} present"
-    order = ">" if section[3] == 86 else "<"
-    end, pos, groups, ints, raw, kinds = 512 * n_blocks, 4, {}, {}, {}, {}
-    while pos + 2 <= end:
-        n, gid = struct.unpack("bb", section[pos:pos + 2])
-        n = abs(n)
-        if n == 0:
-            break
-        at = pos + 2 + n
-        if at + 2 > end:
-            return {}, f"a parameter record at byte {pos} runs past the section"
-        name = section[pos + 2:at].decode("latin-1").upper()
-        (offset,) = struct.unpack(order + "h", section[at:at + 2])
-        if gid < 0:
-            groups[-gid] = name
-        else:
-            if at + 4 > end:
-                return {}, f"parameter {name} runs past the section"
-            kind, ndim = struct.unpack("bb", section[at + 2:at + 4])
-            dims = section[at + 4:at + 4 + max(ndim, 0)]
-            size = abs(kind) * int(np.prod(list(dims), dtype=np.int64))
-            if kind not in (-1, 1, 2, 4) or not 0 <= ndim <= 7 or at + 4 + ndim + size > end:
-                return {}, f"parameter {name} has an impossible type or size"
-            if offset > 0 and at + offset < at + 4 + ndim + size:
-                return {}, f"parameter {name} overlaps the next record"
-            kinds[(gid, name)] = kind
-            if kind == 2 and ndim == 0:
-                raw[(gid, name)] = struct.unpack(order + "H", section[at + 4 + ndim:at + 6 + ndim])[0]
-        if offset <= 0:
-            break
-        pos = at + offset
-    for (gid, name), kind in kinds.items():
-        want = _KINDS.get((groups.get(gid, "?"), name))
-        if want is not None and kind not in want:
-            return {}, f"parameter {groups.get(gid, '?')}:{name} has data type {kind}"
-    for (gid, name), value in raw.items():
-        ints[(groups.get(gid, "?"), name)] = value
-    return ints, None
-
-
-# data types (1 byte char = -1, int8 = 1, int16 = 2, float = 4) that ezc3d relies on
-_KINDS = {("POINT", "LABELS"): (-1,), ("POINT", "DESCRIPTIONS"): (-1,), ("POINT", "UNITS"): (-1,),
-          ("ANALOG", "LABELS"): (-1,), ("ANALOG", "UNITS"): (-1,), ("ANALOG", "DESCRIPTIONS"): (-1,),
-          ("POINT", "USED"): (2,), ("POINT", "FRAMES"): (2, 4), ("POINT", "DATA_START"): (2,),
-          ("ANALOG", "USED"): (2,), ("POINT", "RATE"): (4,), ("POINT", "SCALE"): (4,),
-          ("ANALOG", "RATE"): (4,), ("ANALOG", "GEN_SCALE"): (4,), ("ANALOG", "SCALE"): (4,),
-          ("ANALOG", "OFFSET"): (1, 2), ("EVENT", "USED"): (2,), ("EVENT", "LABELS"): (-1,),
-          ("FORCE_PLATFORM", "USED"): (2,)}
-
-
-# POINT parameters that list# POINT parameters that list model outputs (not markers) in Vicon and Motion Analysis files
+# POINT parameters that list model outputs (not markers) in Vicon and Motion Analysis files
 _OUTPUT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS")
 _OUTPUT_NAME = ("centreofmass", "centerofmass", "centreofmassfloor", "centerofmassfloor")
 
@@ -345,19 +229,6 @@ def _model_outputs(c3d, labels: list[str]) -> set[str]:
             listed.update(str(v).strip() for v in value)
     return {lab for lab in labels
             if lab in listed or lab.split(":")[-1].lower() in _OUTPUT_NAME}
-
-
-def _not_read(c3d) -> dict:
-    """Counts of what the motion does not carry: analog channels, force plates, events."""
-    out = {}
-    analogs = c3d["data"]["analogs"]
-    if analogs.size:
-        out["analog_channels"] = int(analogs.shape[1])
-    for key, group in (("force_plates", "FORCE_PLATFORM"), ("events", "EVENT")):
-        used = _param(c3d, group, "USED")
-        if used is not None and len(used) and int(used[0]) > 0:
-            out[key] = int(used[0])
-    return out
 
 
 _SCREEN_X = {"X": "+Y", "Y": "+X", "Z": "+X"}
@@ -412,6 +283,61 @@ def write_c3d(motion: Motion, path) -> Path:
         # C3D strings hold at most 255 characters: the JSON in pieces (only the last is padded)
         c3d.add_parameter("FACTORCAP", "FILTERS",
                           tuple(record[i:i + _PIECE] for i in range(0, len(record), _PIECE)))
+    _carry(motion, c3d, path)
     with atomic_path(path) as tmp:
         c3d.write(str(tmp))
     return path
+
+
+def carried_from_source(motion: Motion) -> tuple[dict, str | None]:
+    """What :func:`write_c3d` carries into a C3D file from the C3D file ``motion`` was read from.
+
+    Returns
+    -------
+    (dict, str or None)
+        The counts of ``metadata["c3d_not_read"]`` that a C3D output carries over (analog
+        channels, force plates, events; not the header's event block, which ezc3d does not
+        write) and None; ``({}, None)`` when there is nothing to carry; the counts and the reason
+        when they cannot be carried (the motion no longer has the source's frames).
+    """
+    meta = motion.metadata
+    extra = {k: v for k, v in (meta.get("c3d_not_read") or {}).items() if k != "header_events"}
+    source = meta.get("c3d_source")
+    if not extra or not source:
+        return {}, None
+    if motion.n_frames != source["n_frames"] or abs(motion.rate - source["rate"]) > 1e-9 * source["rate"]:
+        return extra, (f"the motion has {motion.n_frames} frames at {motion.rate:g} Hz, its source "
+                       f"{source['n_frames']} at {source['rate']:g} Hz")
+    if motion.units == "unknown":
+        return extra, "the motion's units are unknown, the force plates' are not"
+    return extra, None
+
+
+def _carry(motion: Motion, c3d, path: Path) -> None:
+    """Analogs, force plates and events of the motion's source C3D copied into ``c3d`` (the file
+    being written), or a warning saying why not and what is lost."""
+    extra, reason = carried_from_source(motion)
+    header = motion.metadata.get("c3d_not_read", {}).get("header_events")
+    if header:
+        warn_input({}, f"{header} events of the header's event block of "
+                       f"{Path(motion.metadata.get('source', '')).name} not carried over (ezc3d "
+                       "does not write that block)", path)
+    if not extra:
+        return
+    source = Path(motion.metadata.get("source", ""))
+    what = ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in extra.items())
+    if reason is None:
+        try:
+            src, _ = _open_checked(check_input(source))
+            if src["data"]["points"].shape[2] != motion.n_frames:
+                reason = "the source file changed since it was read"
+        except InputError as e:
+            reason = f"the source can no longer be read ({e})"
+    if reason is not None:
+        warn_input({}, f"{what} of {source.name} not carried over: {reason}", path)
+        return
+    info = motion.metadata["c3d_source"]
+    _, notes = copy_extras(src, c3d, scale=unit_scale(info["units"], motion.units),
+                           rotation=up_rotation(info["up_axis"], motion.up_axis))
+    for note in notes:
+        warn_input({}, f"from {source.name}: {note}", path)
