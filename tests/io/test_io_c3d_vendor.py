@@ -72,6 +72,34 @@ def test_model_outputs_left_out_by_default(tmp_path):
     assert main(["convert", str(p), str(tmp_path / "v.trc")]) == 0
 
 
+def _vicon_file(tmp_path):
+    import ezc3d
+
+    labels = ["LASI", "RASI", "LKneeAngles", "CentreOfMass", "LTOE"]
+    p = write_motion(_motion(labels=labels), tmp_path / "v.c3d")
+    c = ezc3d.c3d(str(p))
+    c.add_parameter("POINT", "ANGLES", ("LKneeAngles",))
+    c.write(str(p))
+    return p, labels
+
+
+def test_all_points_flag(tmp_path, capsys):
+    p, labels = _vicon_file(tmp_path)
+    assert main(["convert", str(p), str(tmp_path / "all.trc"), "--all-points"]) == 0
+    assert "model outputs" not in capsys.readouterr().out
+    assert read_motion(tmp_path / "all.trc").labels == labels
+    assert main(["convert", str(p), str(tmp_path / "some.trc")]) == 0
+    assert "not carried over from v.c3d: 2 model outputs (LKneeAngles, CentreOfMass)" in capsys.readouterr().out
+    assert read_motion(tmp_path / "some.trc").labels == ["LASI", "RASI", "LTOE"]
+    lib = tmp_path / "lib"
+    assert main(["library", "add", str(p), "--name", "v", "--all-points", "--library", str(lib)]) == 0
+    assert "5 points" in capsys.readouterr().out
+    assert main(["fill", str(p), "-o", str(tmp_path / "f.trc"), "--all-points"]) == 0
+    assert read_motion(tmp_path / "f.trc").labels == labels
+    # formats without model outputs ignore it
+    assert main(["convert", str(tmp_path / "all.trc"), str(tmp_path / "again.csv"), "--all-points"]) == 0
+
+
 def test_convert_says_what_is_not_carried(tmp_path, capsys):
     src = data_path("arm_raise/pyomeca_box_lift_upper_limb.c3d")
     assert main(["convert", str(src), str(tmp_path / "o.trc")]) == 0

@@ -9,6 +9,7 @@ from pathlib import Path
 import click
 
 from ..errors import InputError
+from .motion_options import all_points_option
 
 __all__ = ["register"]
 
@@ -58,7 +59,8 @@ def _label_map(path):
               help="Label mapping file (.toml .json .csv: old -> new).")
 @click.option("--resample", is_flag=True, help="Resample motions whose rate differs from the first's.")
 @click.option("--up-only", is_flag=True, help="Align by turning about the up axis only.")
-def connect_cmd(motions, output, transition, length, mapping, resample, up_only):
+@all_points_option
+def connect_cmd(motions, output, transition, length, mapping, resample, up_only, all_points):
     """Connect MOTIONS (two or more files) one after another into OUTPUT."""
     from ..compose import connect
     from ..compose.output import write_composed
@@ -71,7 +73,7 @@ def connect_cmd(motions, output, transition, length, mapping, resample, up_only)
         n = None if length is None or auto else int(length)
     except ValueError:
         raise InputError(f"--length must be a number of frames or 'auto', got {length!r}") from None
-    ms = [read_motion(p) for p in motions]
+    ms = [read_motion(p, all_points=all_points) for p in motions]
     composed = connect(ms, transition, n, names=[p.stem for p in motions], label_map=_label_map(mapping),
                        resample_rates=resample, up_only=up_only,
                        auto_window=int(round(0.25 * ms[0].rate)) if auto else None)
@@ -116,7 +118,8 @@ def compose_cmd(plan, output, lib, mapping, resample, up_only):
               help="Filled motion (.c3d .trc .csv); a .fill.json report of every filled sample beside it.")
 @click.option("--max-gap", type=click.IntRange(min=1), default=None,
               help="Leave gaps longer than this many frames unfilled.")
-def fill_cmd(motion, output, max_gap):
+@all_points_option
+def fill_cmd(motion, output, max_gap, all_points):
     """Fill the gaps of MOTION; report every filled sample.
 
     A neighbour-based fill is used for a gap only when it rebuilds held-out stretches of the same
@@ -125,7 +128,7 @@ def fill_cmd(motion, output, max_gap):
     from ..compose.fill import fill_motion, write_filled
     from ..io import read_motion
 
-    filled, report = fill_motion(read_motion(motion), max_gap=max_gap)
+    filled, report = fill_motion(read_motion(motion, all_points=all_points), max_gap=max_gap)
     path, side = write_filled(filled, report, output)
     methods = ", ".join(f"{k} {v}" for k, v in sorted(report["methods"].items())) or "none"
     click.echo(f"{path}: {report['n_filled']} of {report['n_missing']} missing samples filled in "
@@ -144,12 +147,13 @@ def library_group():
 @click.option("--frames", default=None, help="Cut frames A:B (stop exclusive) out of a longer take.")
 @click.option("--replace", is_flag=True, help="Replace a primitive of the same name.")
 @click.option("--library", "lib", default=None, help=_LIB_HELP)
-def library_add(motion, name, tags, frames, replace, lib):
+@all_points_option
+def library_add(motion, name, tags, frames, replace, lib, all_points):
     """Add MOTION (any motion format) to the library."""
     from ..ranges import parse_range
     from ..io import read_motion
 
-    m = read_motion(motion)
+    m = read_motion(motion, all_points=all_points)
     if frames:
         a, b = parse_range(frames, "--frames")
         if b > m.n_frames:

@@ -9,6 +9,7 @@ import click
 from ..errors import InputError
 from ..io import read_motion, write_motion
 from ..io.c3d import carried_from_source
+from .motion_options import all_points_option
 
 __all__ = ["register"]
 
@@ -26,8 +27,9 @@ __all__ = ["register"]
 @click.option("--input-up", type=click.Choice(["+X", "+Y", "+Z", "-X", "-Y", "-Z"]), default=None,
               help="Up axis of SRC when the file does not say (BVH; default: guessed from where "
                    "the head and feet are).")
+@all_points_option
 def convert(src: Path, dst: Path, units: str | None, up_axis: str | None,
-            input_units: str | None, input_up: str | None):
+            input_units: str | None, input_up: str | None, all_points: bool):
     """Convert motion SRC (.c3d .trc .bvh .csv) to DST (.c3d .trc .csv .bvh .glb).
 
     C3D -> C3D carries the analog channels, force plates and events over; what is not carried
@@ -41,7 +43,7 @@ def convert(src: Path, dst: Path, units: str | None, up_axis: str | None,
     if options and src.suffix.lower() != ".bvh":
         raise InputError("--input-units/--input-up apply to BVH inputs only (the other formats "
                          "state their units and axes)", src)
-    motion = read_motion(src, **options)
+    motion = read_motion(src, all_points=all_points, **options)
     for warning in motion.metadata.get("warnings", []):
         click.echo(f"factorcap: warning: {src}: {warning}", err=True)
     out = write_motion(motion, dst, units=units, up_axis=up_axis)

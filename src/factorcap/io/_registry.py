@@ -44,13 +44,17 @@ def _function(table: dict, path: Path, what: str):
     return getattr(importlib.import_module(f"{__package__}.{module}"), name)
 
 
-def read_motion(path, **options) -> Motion:
+def read_motion(path, *, all_points: bool = False, **options) -> Motion:
     """Read a motion file, choosing the reader by extension.
 
     Parameters
     ----------
     path : path-like
         ``.c3d``, ``.trc``, ``.bvh`` or ``.csv``.
+    all_points : bool
+        C3D: keep the model outputs (angles, forces, moments... of Vicon and Motion Analysis
+        files) among the points (:func:`~factorcap.io.c3d.read_c3d`); the other formats hold
+        none, and ignore it.
     **options
         Passed to the format's reader (e.g. ``units="m"`` for BVH).
 
@@ -59,6 +63,8 @@ def read_motion(path, **options) -> Motion:
     Motion
     """
     path = Path(path)
+    if all_points and path.suffix.lower() == ".c3d":
+        options["all_points"] = True
     return _function(MOTION_READERS, path, "motion")(path, **options)
 
 
