@@ -13,7 +13,9 @@ from conftest import DATA, ROOT
 from factorcap.io.c3d import read_c3d
 from factorcap.io.trc import read_trc
 
-C3D = sorted(DATA.rglob("*.c3d")) if DATA.is_dir() else []
+# every C3D but the MIPS one, which ezc3d cannot read (test_io_corpus_tools.py: refused)
+C3D = (sorted(DATA.rglob("*.c3d")) if DATA.is_dir() else []) + sorted(
+    p for p in (ROOT / "tests" / "data").glob("*.c3d") if "sgi" not in p.name)
 TRC = sorted(DATA.rglob("*.trc")) + sorted((ROOT / "tests" / "data").glob("*.trc"))
 
 

@@ -12,11 +12,15 @@ import sys
 
 import numpy as np
 
-from conftest import data_path
+from conftest import ROOT, data_path
 from factorcap import Motion
 from factorcap.io import read_motion, write_motion
 
-CASES = int(os.environ.get("FACTORCAP_FUZZ_CASES", "80"))
+CASES = int(os.environ.get("FACTORCAP_FUZZ_CASES", "120"))
+# Qualisys (69 analogs, events), AMASS/Vicon 370 in DEC integer and Intel float, a parameter
+# section at block 11 (Motion Lab Systems)
+CORPUS_SEEDS = ("qualisys_gait_ezc3d_100frames.c3d", "c3dorg_sample02_dec_int.c3d",
+                "c3dorg_sample02_pc_real.c3d", "c3dorg_sample08_TESTBPI.c3d")
 
 _CHILD = r"""
 import json, sys, warnings
@@ -66,13 +70,15 @@ def test_fuzz_c3d(tmp_path):
     real = read_motion(data_path("walking/c3dorg_sample01_Eb015pi_gait.c3d"))
     small = Motion(real.points[:12, :6], real.labels[:6], rate=real.rate, units=real.units,
                    up_axis=real.up_axis)
+    corpus = ROOT / "tests" / "data"  # C3D files of other systems (tests/data/README.md)
     seeds = [write_motion(small, tmp_path / "seed.c3d").read_bytes(),
-             data_path("walking/c3dorg_sample01_Eb015pi_gait.c3d").read_bytes()[:40000]]
+             data_path("walking/c3dorg_sample01_Eb015pi_gait.c3d").read_bytes()[:40000],
+             *((corpus / name).read_bytes() for name in CORPUS_SEEDS)]  # whole: readable seeds
     rng = np.random.default_rng(int(os.environ.get("FACTORCAP_FUZZ_SEED", "2026")))
     files = []
     for k in range(CASES):
         p = tmp_path / f"f{k:04d}.c3d"
-        p.write_bytes(_mutate(seeds[k % 2], rng))
+        p.write_bytes(_mutate(seeds[k % len(seeds)], rng))
         files.append(str(p))
     outcomes = _read_in_children(files)
     counts = {o: outcomes.count(o) for o in set(outcomes)}

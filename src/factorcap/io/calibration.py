@@ -108,6 +108,13 @@ def _array(table: dict, key: str, shape: tuple, where: str, path) -> np.ndarray:
     return a
 
 
+def _vector(table: dict, key: str, where: str, path) -> np.ndarray:
+    """A 3-vector; Pose2Sim also writes it as a column, ``[[x], [y], [z]]``."""
+    if key in table and np.shape(table[key]) in ((3, 1), (1, 3)):
+        table = dict(table, **{key: np.ravel(table[key]).tolist()})
+    return _array(table, key, (3,), where, path)
+
+
 def _size(table: dict, where: str, path):
     if "size" not in table:
         return None
@@ -154,8 +161,8 @@ def read_calibration(path) -> list[PinholeCamera]:
         if table.get("model") == "affine":
             raise InputError(f"[{key}] is an affine camera; read it with read_affine_cameras", path)
         K = _array(table, "matrix", (3, 3), key, path)
-        r = _array(table, "rotation", (3,), key, path)
-        t = _array(table, "translation", (3,), key, path)
+        r = _vector(table, "rotation", key, path)
+        t = _vector(table, "translation", key, path)
         fisheye = table.get("fisheye", False)
         if fisheye not in (True, False, 0, 1):
             raise InputError(f"[{key}] fisheye = {fisheye!r}; expected true or false", path)
@@ -229,12 +236,19 @@ def _distortions(table: dict, key: str, fisheye: bool, path) -> np.ndarray:
     return out
 
 
+# Cameras of a capture rig stand between about 5 cm (a small-animal rig, anipose) and 30 m (a
+# sports hall) from the rig's centre: read in metres that is 0.05 to 30 units, in millimetres 50
+# to 30,000. The two ranges do not overlap; a spread above 40 units is taken as millimetres.
+_MM_ABOVE = 40.0
+
+
 def calibration_units(path) -> str:
     """Units of a calibration's translations: ``[metadata] units``, else inferred (and warned).
 
     A calibration made with a board measured in mm has translations in mm; the triangulated
     motion is in the same units. Without a ``units`` key the spread of the camera centres decides:
-    above 100 units from their centroid (median) is taken as mm, else m.
+    above 40 units from their centroid (median) is taken as mm, else m (cameras stand 5 cm to
+    30 m from a rig's centre).
 
     Returns
     -------
@@ -254,7 +268,7 @@ def calibration_units(path) -> str:
     cams = read_calibration(path)
     centres = np.array([-c.R.T @ c.t for c in cams])
     spread = float(np.median(np.linalg.norm(centres - centres.mean(axis=0), axis=1)))
-    units = "mm" if spread > 100 else "m"
+    units = "mm" if spread > _MM_ABOVE else "m"
     warn_input({}, f"no [metadata] units key; {units} inferred from the camera positions (median "
                    f"{spread:.3g} units from their centre); add units = \"{units}\" to say so", path)
     return units
