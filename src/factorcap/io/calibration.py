@@ -110,8 +110,11 @@ def _array(table: dict, key: str, shape: tuple, where: str, path) -> np.ndarray:
 
 def _vector(table: dict, key: str, where: str, path) -> np.ndarray:
     """A 3-vector; Pose2Sim also writes it as a column, ``[[x], [y], [z]]``."""
-    if key in table and np.shape(table[key]) in ((3, 1), (1, 3)):
-        table = dict(table, **{key: np.ravel(table[key]).tolist()})
+    value = table.get(key)
+    if isinstance(value, list) and len(value) in (1, 3) and all(isinstance(v, list) for v in value):
+        flat = [x for v in value for x in v]
+        if len(flat) == 3:  # [[x], [y], [z]] or [[x, y, z]]
+            table = dict(table, **{key: flat})
     return _array(table, key, (3,), where, path)
 
 
