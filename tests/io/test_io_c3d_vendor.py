@@ -72,9 +72,37 @@ def test_model_outputs_left_out_by_default(tmp_path):
     assert main(["convert", str(p), str(tmp_path / "v.trc")]) == 0
 
 
+def _vicon_file(tmp_path):
+    import ezc3d
+
+    labels = ["LASI", "RASI", "LKneeAngles", "CentreOfMass", "LTOE"]
+    p = write_motion(_motion(labels=labels), tmp_path / "v.c3d")
+    c = ezc3d.c3d(str(p))
+    c.add_parameter("POINT", "ANGLES", ("LKneeAngles",))
+    c.write(str(p))
+    return p, labels
+
+
+def test_all_points_flag(tmp_path, capsys):
+    p, labels = _vicon_file(tmp_path)
+    assert main(["convert", str(p), str(tmp_path / "all.trc"), "--all-points"]) == 0
+    assert "model outputs" not in capsys.readouterr().out
+    assert read_motion(tmp_path / "all.trc").labels == labels
+    assert main(["convert", str(p), str(tmp_path / "some.trc")]) == 0
+    assert "not carried over from v.c3d: 2 model outputs (LKneeAngles, CentreOfMass)" in capsys.readouterr().out
+    assert read_motion(tmp_path / "some.trc").labels == ["LASI", "RASI", "LTOE"]
+    lib = tmp_path / "lib"
+    assert main(["library", "add", str(p), "--name", "v", "--all-points", "--library", str(lib)]) == 0
+    assert "5 points" in capsys.readouterr().out
+    assert main(["fill", str(p), "-o", str(tmp_path / "f.trc"), "--all-points"]) == 0
+    assert read_motion(tmp_path / "f.trc").labels == labels
+    # formats without model outputs ignore it
+    assert main(["convert", str(tmp_path / "all.trc"), str(tmp_path / "again.csv"), "--all-points"]) == 0
+
+
 def test_convert_says_what_is_not_carried(tmp_path, capsys):
     src = data_path("arm_raise/pyomeca_box_lift_upper_limb.c3d")
-    assert main(["convert", str(src), str(tmp_path / "o.c3d")]) == 0
+    assert main(["convert", str(src), str(tmp_path / "o.trc")]) == 0
     out = capsys.readouterr().out
     assert "not carried over from pyomeca_box_lift_upper_limb.c3d: 38 analog channels" in out
 
@@ -86,6 +114,31 @@ def test_over_65535_frames_refused(tmp_path):
     assert not (tmp_path / "big.c3d").exists()
     back = read_motion(write_motion(_motion(65535, ("A",)), tmp_path / "ok.c3d"))
     assert back.n_frames == 65535
+
+
+def test_ezc3d_does_not_round_trip_70000_frames(tmp_path):
+    """Why the writer refuses: ezc3d 1.7 writes the data of all 70,000 frames but caps POINT:FRAMES
+    and the header at 65,535, and reads 65,535 back, even with the TRIAL:ACTUAL_END_FIELD
+    convention (Vicon, Qualisys) stored as integers. If this test fails, ezc3d round-trips long
+    files and the refusal can be lifted."""
+    import ezc3d
+
+    n = 70000
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = [100.0]
+    c["parameters"]["POINT"]["LABELS"]["value"] = ("A",)
+    data = np.ones((4, 1, n))
+    data[:3] = np.arange(n)
+    c["data"]["points"] = data
+    for name, value in (("ACTUAL_START_FIELD", [1, 0]), ("ACTUAL_END_FIELD", [n & 0xFFFF, n >> 16])):
+        c.add_parameter("TRIAL", name, [0.0, 0.0])
+        c["parameters"]["TRIAL"][name].update(type=2, value=np.array(value))  # int16, as Vicon
+    path = tmp_path / "long.c3d"
+    c.write(str(path))
+    assert path.stat().st_size >= n * 16  # the frames are on disk...
+    back = ezc3d.c3d(str(path))
+    assert back["parameters"]["TRIAL"]["ACTUAL_END_FIELD"]["value"].tolist() == [n & 0xFFFF, n >> 16]
+    assert back["data"]["points"].shape[2] == 65535  # ...and not read back
 
 
 @pytest.mark.parametrize("ext", ["c3d", "trc", "csv"])

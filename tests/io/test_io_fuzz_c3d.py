@@ -12,11 +12,15 @@ import sys
 
 import numpy as np
 
-from conftest import data_path
+from conftest import ROOT, data_path
 from factorcap import Motion
 from factorcap.io import read_motion, write_motion
 
-CASES = int(os.environ.get("FACTORCAP_FUZZ_CASES", "80"))
+CASES = int(os.environ.get("FACTORCAP_FUZZ_CASES", "120"))
+# Qualisys (69 analogs, events), AMASS/Vicon 370 in DEC integer and Intel float, a parameter
+# section at block 11 (Motion Lab Systems)
+CORPUS_SEEDS = ("qualisys_gait_ezc3d_100frames.c3d", "c3dorg_sample02_dec_int.c3d",
+                "c3dorg_sample02_pc_real.c3d", "c3dorg_sample08_TESTBPI.c3d")
 
 _CHILD = r"""
 import json, sys, warnings
@@ -66,19 +70,56 @@ def test_fuzz_c3d(tmp_path):
     real = read_motion(data_path("walking/c3dorg_sample01_Eb015pi_gait.c3d"))
     small = Motion(real.points[:12, :6], real.labels[:6], rate=real.rate, units=real.units,
                    up_axis=real.up_axis)
+    corpus = ROOT / "tests" / "data"  # C3D files of other systems (tests/data/README.md)
     seeds = [write_motion(small, tmp_path / "seed.c3d").read_bytes(),
-             data_path("walking/c3dorg_sample01_Eb015pi_gait.c3d").read_bytes()[:40000]]
+             data_path("walking/c3dorg_sample01_Eb015pi_gait.c3d").read_bytes()[:40000],
+             *((corpus / name).read_bytes() for name in CORPUS_SEEDS)]  # whole: readable seeds
     rng = np.random.default_rng(int(os.environ.get("FACTORCAP_FUZZ_SEED", "2026")))
     files = []
     for k in range(CASES):
         p = tmp_path / f"f{k:04d}.c3d"
-        p.write_bytes(_mutate(seeds[k % 2], rng))
+        p.write_bytes(_mutate(seeds[k % len(seeds)], rng))
         files.append(str(p))
     outcomes = _read_in_children(files)
     counts = {o: outcomes.count(o) for o in set(outcomes)}
     print(f"fuzz c3d: {CASES} cases: {counts}")
     bad = [(f, o) for f, o in zip(files, outcomes) if o not in ("result", "one-line error")]
     assert not bad, bad[:5]
+
+
+def _record_starts(data: bytes) -> dict:
+    """{name: byte offset} of the parameter records of a little-endian C3D."""
+    import struct
+
+    start = (data[0] - 1) * 512
+    pos, out = start + 4, {}
+    while True:
+        n, _ = struct.unpack("bb", data[pos:pos + 2])
+        if n == 0:
+            return out
+        at = pos + 2 + abs(n)
+        out.setdefault(data[pos + 2:at].decode(), pos)
+        (offset,) = struct.unpack("<H", data[at:at + 2])
+        if offset == 0:
+            return out
+        pos = at + offset
+
+
+def test_parameter_turned_into_a_group_is_refused_not_a_crash(tmp_path):
+    """The segfault the 1,000-case run found (case 964, seed 2026): one flipped byte makes the
+    group id of POINT:DESCRIPTIONS negative, so ezc3d reads it as a group whose description
+    length is the data type -1 and crashes (signal 11). It must be the one-line error."""
+    m = Motion(np.zeros((3, 2, 3)) + 1.0, ["A", "B"], rate=100, units="mm")
+    data = bytearray(write_motion(m, tmp_path / "seed.c3d").read_bytes())
+    data[_record_starts(bytes(data))["DESCRIPTIONS"] + 1] = 256 - 100  # group id 1 -> -100
+    bad = tmp_path / "bad.c3d"
+    bad.write_bytes(bytes(data))
+    proc = subprocess.run([sys.executable, "-m", "factorcap", "convert", str(bad),
+                           str(tmp_path / "o.trc")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert proc.stderr.strip() == (f"factorcap: error: {bad}: not a readable C3D file: record "
+                                   "DESCRIPTIONS has a description of impossible length -1; use "
+                                   "an undamaged copy")
 
 
 def _read_in_children(files: list[str]) -> list[str]:

@@ -8,6 +8,8 @@ import click
 
 from ..errors import InputError
 from ..io import read_motion, write_motion
+from ..io.c3d import carried_from_source
+from .motion_options import all_points_option
 
 __all__ = ["register"]
 
@@ -25,11 +27,13 @@ __all__ = ["register"]
 @click.option("--input-up", type=click.Choice(["+X", "+Y", "+Z", "-X", "-Y", "-Z"]), default=None,
               help="Up axis of SRC when the file does not say (BVH; default: guessed from where "
                    "the head and feet are).")
+@all_points_option
 def convert(src: Path, dst: Path, units: str | None, up_axis: str | None,
-            input_units: str | None, input_up: str | None):
+            input_units: str | None, input_up: str | None, all_points: bool):
     """Convert motion SRC (.c3d .trc .bvh .csv) to DST (.c3d .trc .csv .bvh .glb).
 
-    BVH out: a skeleton (the input BVH's own, or one fitted to the markers), Y-up, cm unless
+    C3D -> C3D carries the analog channels, force plates and events over; what is not carried
+    over is listed. BVH out: a skeleton (the input BVH's own, or one fitted to the markers), Y-up, cm unless
     --units says, rotations Z X Y in degrees. GLB out: glTF 2.0, the body as boxes on the joints,
     Y-up, metres.
     """
@@ -39,7 +43,7 @@ def convert(src: Path, dst: Path, units: str | None, up_axis: str | None,
     if options and src.suffix.lower() != ".bvh":
         raise InputError("--input-units/--input-up apply to BVH inputs only (the other formats "
                          "state their units and axes)", src)
-    motion = read_motion(src, **options)
+    motion = read_motion(src, all_points=all_points, **options)
     for warning in motion.metadata.get("warnings", []):
         click.echo(f"factorcap: warning: {src}: {warning}", err=True)
     out = write_motion(motion, dst, units=units, up_axis=up_axis)
@@ -53,14 +57,22 @@ def convert(src: Path, dst: Path, units: str | None, up_axis: str | None,
         note = f", {n_missing} missing samples kept as missing" if n_missing else ""
     click.echo(f"{out}: {motion.n_frames} frames x {motion.n_points} points, "
                f"{motion.rate:g} Hz, units={out_units}, up={out_up}" + note)
-    dropped = [f"{n} {what.replace('_', ' ')}" for what, n in
-               motion.metadata.get("c3d_not_read", {}).items()]
+    carried, reason = carried_from_source(motion)
+    carried = carried if kind == ".c3d" and reason is None else {}
+    if carried:
+        click.echo(f"carried over from {src.name}: " + _counts(carried))
+    dropped = [_counts({k: n}) for k, n in motion.metadata.get("c3d_not_read", {}).items()
+               if k not in carried]
     outputs = motion.metadata.get("model_outputs_left_out", [])
     if outputs:
         dropped.append(f"{len(outputs)} model outputs ({', '.join(outputs[:5])}"
                        + (", ..." if len(outputs) > 5 else "") + ")")
     if dropped:
         click.echo(f"not carried over from {src.name}: " + ", ".join(dropped))
+
+
+def _counts(counts: dict) -> str:
+    return ", ".join(f"{n} {what.replace('_', ' ')}" for what, n in counts.items())
 
 
 def register(group: click.Group) -> None:

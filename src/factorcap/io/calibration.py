@@ -6,15 +6,17 @@ Pinhole cameras (the anipose / FreeMoCap / Pose2Sim layout), one table per camer
     name = "cam_01"
     size = [1088.0, 1920.0]                  # width, height in px
     matrix = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]
-    distortions = [k1, k2, p1, p2]
+    distortions = [k1, k2, p1, p2]          # or [k1, k2, p1, p2, k3]; [k1, k2, k3, k4] if fisheye
     rotation = [rx, ry, rz]                  # Rodrigues vector (rad), world -> camera
     translation = [tx, ty, tz]               # world -> camera, world units
     fisheye = false
 
     [metadata]                               # optional, free-form
 
-Pose2Sim's ``[int_cam01_img]``-style table names are read too. ``fisheye = true`` and a non-zero
-fifth coefficient k3 are refused (the triangulation models k1, k2, p1, p2 only). The translations
+Pose2Sim's ``[int_cam01_img]``-style table names are read too. Lenses follow OpenCV
+(:mod:`factorcap.distortion`): the radial-tangential model with k1, k2, p1, p2 and an optional
+k3, or, with ``fisheye = true`` (anipose / aniposelib), the fisheye model with k1..k4; the
+higher terms of OpenCV's rational model are refused when non-zero. The translations
 are in the calibration's units: ``[metadata] units = "mm"`` says so, else :func:`calibration_units`
 infers them from the camera positions. :func:`match_cameras` pairs a calibration with tracks by
 camera name.
@@ -106,6 +108,16 @@ def _array(table: dict, key: str, shape: tuple, where: str, path) -> np.ndarray:
     return a
 
 
+def _vector(table: dict, key: str, where: str, path) -> np.ndarray:
+    """A 3-vector; Pose2Sim also writes it as a column, ``[[x], [y], [z]]``."""
+    value = table.get(key)
+    if isinstance(value, list) and len(value) in (1, 3) and all(isinstance(v, list) for v in value):
+        flat = [x for v in value for x in v]
+        if len(flat) == 3:  # [[x], [y], [z]] or [[x, y, z]]
+            table = dict(table, **{key: flat})
+    return _array(table, key, (3,), where, path)
+
+
 def _size(table: dict, where: str, path):
     if "size" not in table:
         return None
@@ -142,7 +154,9 @@ def read_calibration(path) -> list[PinholeCamera]:
     Returns
     -------
     list of PinholeCamera
-        ``K`` (3, 3) px, ``R`` (3, 3) world -> camera, ``t`` (3,), ``dist`` (4,), ``name``, ``size``.
+        ``K`` (3, 3) px, ``R`` (3, 3) world -> camera, ``t`` (3,), ``dist`` (5,) k1, k2, p1, p2,
+        k3 or, with ``fisheye = true``, (4,) k1..k4 (:mod:`factorcap.distortion`), ``name``,
+        ``size``, ``fisheye``.
     """
     doc = _load(path)
     cams = []
@@ -150,15 +164,15 @@ def read_calibration(path) -> list[PinholeCamera]:
         if table.get("model") == "affine":
             raise InputError(f"[{key}] is an affine camera; read it with read_affine_cameras", path)
         K = _array(table, "matrix", (3, 3), key, path)
-        r = _array(table, "rotation", (3,), key, path)
-        t = _array(table, "translation", (3,), key, path)
-        if table.get("fisheye", False) not in (False, 0):
-            raise InputError(f"[{key}] has fisheye = true; the fisheye lens model is not supported "
-                             "(undistort the detections first, or calibrate with the pinhole "
-                             "model)", path)
-        dist = _distortions(table, key, path)
+        r = _vector(table, "rotation", key, path)
+        t = _vector(table, "translation", key, path)
+        fisheye = table.get("fisheye", False)
+        if fisheye not in (True, False, 0, 1):
+            raise InputError(f"[{key}] fisheye = {fisheye!r}; expected true or false", path)
+        dist = _distortions(table, key, bool(fisheye), path)
         cams.append(PinholeCamera(K, Rotation.from_rotvec(r).as_matrix(), t, dist,
-                                  str(table.get("name", key)), _size(table, key, path)))
+                                  str(table.get("name", key)), _size(table, key, path),
+                                  bool(fisheye)))
     return cams
 
 
@@ -200,23 +214,35 @@ def read_camera_offsets(path):
     return out
 
 
-def _distortions(table: dict, key: str, path) -> np.ndarray:
-    """k1, k2, p1, p2 (OpenCV order); a non-zero k3 or higher term is refused, not dropped."""
-    dist = np.zeros(4)
+def _distortions(table: dict, key: str, fisheye: bool, path) -> np.ndarray:
+    """k1, k2, p1, p2, k3 (OpenCV order), or k1..k4 for a fisheye camera; higher terms of
+    OpenCV's rational model (k4, k5, k6, ...) are refused when non-zero, not dropped."""
     if "distortions" not in table:
-        return dist
+        return np.zeros(4 if fisheye else 5)
     try:
         d = np.asarray(table["distortions"], dtype=np.float64).ravel()
     except (TypeError, ValueError):
         raise InputError(f"[{key}] distortions is not a list of numbers", path) from None
     if not np.all(np.isfinite(d)):
         raise InputError(f"[{key}] distortions holds non-finite values", path)
-    if d.size > 4 and np.any(d[4:] != 0):
-        raise InputError(f"[{key}] has {d.size} distortion coefficients with k3 = {d[4]:g}; only "
-                         "k1, k2, p1, p2 are modelled (recalibrate with k3 fixed at 0, e.g. "
-                         "OpenCV's CALIB_FIX_K3)", path)
-    dist[: min(4, d.size)] = d[:4]
-    return dist
+    if fisheye:
+        if d.size > 4:
+            raise InputError(f"[{key}] is a fisheye camera with {d.size} distortion coefficients; "
+                             "the fisheye model has 4 (k1, k2, k3, k4)", path)
+        return np.concatenate([d, np.zeros(4 - d.size)])
+    if d.size > 5 and np.any(d[5:] != 0):
+        raise InputError(f"[{key}] has {d.size} distortion coefficients with non-zero terms after "
+                         "k3 (OpenCV's rational or thin-prism model); only k1, k2, p1, p2, k3 are "
+                         "modelled (recalibrate without CALIB_RATIONAL_MODEL)", path)
+    out = np.zeros(5)
+    out[: min(5, d.size)] = d[:5]
+    return out
+
+
+# Cameras of a capture rig stand between about 5 cm (a small-animal rig, anipose) and 30 m (a
+# sports hall) from the rig's centre: read in metres that is 0.05 to 30 units, in millimetres 50
+# to 30,000. The two ranges do not overlap; a spread above 40 units is taken as millimetres.
+_MM_ABOVE = 40.0
 
 
 def calibration_units(path) -> str:
@@ -224,7 +250,8 @@ def calibration_units(path) -> str:
 
     A calibration made with a board measured in mm has translations in mm; the triangulated
     motion is in the same units. Without a ``units`` key the spread of the camera centres decides:
-    above 100 units from their centroid (median) is taken as mm, else m.
+    above 40 units from their centroid (median) is taken as mm, else m (cameras stand 5 cm to
+    30 m from a rig's centre).
 
     Returns
     -------
@@ -244,7 +271,7 @@ def calibration_units(path) -> str:
     cams = read_calibration(path)
     centres = np.array([-c.R.T @ c.t for c in cams])
     spread = float(np.median(np.linalg.norm(centres - centres.mean(axis=0), axis=1)))
-    units = "mm" if spread > 100 else "m"
+    units = "mm" if spread > _MM_ABOVE else "m"
     warn_input({}, f"no [metadata] units key; {units} inferred from the camera positions (median "
                    f"{spread:.3g} units from their centre); add units = \"{units}\" to say so", path)
     return units
@@ -317,9 +344,10 @@ def write_calibration(cameras: list[PinholeCamera], path, metadata: dict | None 
         table = {"name": cam.name}
         if cam.size is not None:
             table["size"] = [float(v) for v in cam.size]
-        table.update(matrix=cam.K.tolist(), distortions=cam.dist[:4].tolist(),
+        dist = cam.dist if cam.fisheye or cam.dist[4:].any() else cam.dist[:4]
+        table.update(matrix=cam.K.tolist(), distortions=dist.tolist(),
                      rotation=Rotation.from_matrix(cam.R).as_rotvec().tolist(),
-                     translation=cam.t.tolist(), fisheye=False)
+                     translation=cam.t.tolist(), fisheye=bool(cam.fisheye))
         doc[f"cam_{i + 1:02d}"] = _with_extra(table, per_camera[i] if per_camera else None)
     if metadata:
         doc["metadata"] = metadata
