@@ -12,20 +12,42 @@ from factorcap.errors import InputWarning
 from factorcap.io import read_motion, write_motion
 from factorcap.motion import unit_scale, up_rotation
 
-QUALISYS = ROOT / "tests" / "data" / "qualisys_gait_ezc3d_100frames.c3d"  # 69 analogs, 2 plates, 7 events
-SOURCES = [QUALISYS, data_path("walking/c3dorg_sample01_Eb015pi_gait.c3d"),
-           data_path("arm_raise/pyomeca_box_lift_upper_limb.c3d"),
-           data_path("walking/bts_walk_heavy_gaps.c3d")]
+C3DORG = data_path("walking/c3dorg_sample01_Eb015pi_gait.c3d")  # 16 analogs, 2 plates
+SOURCES = [C3DORG, data_path("arm_raise/pyomeca_box_lift_upper_limb.c3d"),
+           data_path("walking/bts_walk_heavy_gaps.c3d"),
+           ROOT / "tests" / "data" / "c3dorg_sample08_TESTBPI.c3d"]
+BTS = data_path("walking/bts_walk_heavy_gaps.c3d")  # 44 analogs, 6 plates
+EVENTS = (["Left Foot Strike", "Left Foot Off", "Right Foot Strike"], [1.10, 1.72, 2.35])
+
+
+@pytest.fixture
+def with_events(tmp_path):
+    """The real BTS gait trial (analogs, force plates) with 3 events in its EVENT group, added by
+    ezc3d (the real files with EVENT groups that were found are GPL-licensed; see tests/data)."""
+    import ezc3d
+
+    c = ezc3d.c3d(str(BTS))
+    labels, times = EVENTS
+    c.add_parameter("EVENT", "USED", len(labels))  # a scalar int: ezc3d stores it as an integer
+    c.add_parameter("EVENT", "LABELS", labels)
+    c.add_parameter("EVENT", "CONTEXTS", ["Left", "Left", "Right"])
+    c.add_parameter("EVENT", "TIMES", np.array([[0.0] * len(times), times]))
+    path = tmp_path / "bts_with_events.c3d"
+    c.write(str(path))
+    return path
 
 
 def _value(c, group, name):
     return c["parameters"][group][name]["value"]
 
 
-@pytest.mark.parametrize("src", SOURCES, ids=lambda p: p.name)
+@pytest.mark.parametrize("src", SOURCES + ["events"], ids=lambda p: getattr(p, "name", p))
 @pytest.mark.parametrize("options", [[], ["--units", "m", "--up", "+Y"]], ids=["as-is", "m-Y"])
-def test_convert_carries_analogs_plates_events(tmp_path, capsys, src, options):
+def test_convert_carries_analogs_plates_events(tmp_path, capsys, src, options, request):
     import ezc3d
+
+    if src == "events":
+        src = request.getfixturevalue("with_events")
 
     out = tmp_path / "out.c3d"
     assert main(["convert", str(src), str(out), *options]) == 0
@@ -60,21 +82,25 @@ def test_convert_carries_analogs_plates_events(tmp_path, capsys, src, options):
                                rtol=1e-6, atol=1e-6 * (1 if m_out.units == "m" else 1000))
 
 
-def test_qualisys_file_as_the_issue_describes(tmp_path, capsys):
-    """The issue's Qualisys file: 69 analog channels, 2 plates, 7 events in -- and now out."""
-    assert main(["convert", str(QUALISYS), str(tmp_path / "q.c3d")]) == 0
-    assert capsys.readouterr().out.splitlines()[-1] == (
-        "carried over from qualisys_gait_ezc3d_100frames.c3d: 69 analog channels, 2 force "
-        "plates, 7 events")
+def test_events_are_carried_and_counted(tmp_path, capsys, with_events):
+    """44 analog channels, 6 plates and 3 events in, and out, and said so."""
+    import ezc3d
+
+    assert main(["convert", str(with_events), str(tmp_path / "q.c3d")]) == 0
+    assert "carried over from bts_with_events.c3d: 44 analog channels, 6 force plates, " \
+           "3 events" in capsys.readouterr().out
+    out = ezc3d.c3d(str(tmp_path / "q.c3d"))
+    assert list(_value(out, "EVENT", "LABELS")) == EVENTS[0]
+    np.testing.assert_allclose(_value(out, "EVENT", "TIMES")[1], EVENTS[1], rtol=1e-7)
     back = read_motion(tmp_path / "q.c3d")
-    assert back.metadata["c3d_not_read"] == {"analog_channels": 69, "force_plates": 2, "events": 7}
+    assert back.metadata["c3d_not_read"] == {"analog_channels": 44, "force_plates": 6, "events": 3}
 
 
-def test_cropped_motion_says_nothing_was_carried(tmp_path):
-    m = read_motion(QUALISYS).frames(10, 60)
-    with pytest.warns(InputWarning, match=r"c\.c3d: 69 analog channels, 2 force plates, 7 events of "
-                                          r"qualisys_gait_ezc3d_100frames\.c3d not carried over: the "
-                                          r"motion has 50 frames at 200 Hz, its source 100 at 200 Hz"):
+def test_cropped_motion_says_nothing_was_carried(tmp_path, with_events):
+    m = read_motion(with_events).frames(10, 60)
+    with pytest.warns(InputWarning, match=r"c\.c3d: 44 analog channels, 6 force plates, 3 events of "
+                                          r"bts_with_events\.c3d not carried over: the motion "
+                                          r"has 50 frames at 100 Hz, its source 675 at 100 Hz"):
         write_motion(m, tmp_path / "c.c3d")
     assert "c3d_not_read" not in read_motion(tmp_path / "c.c3d").metadata
 

@@ -1,7 +1,7 @@
 """The files from other tools kept in tests/data (README.md there: sources, commits, licences),
 each read and cross-checked against an independent reader: ezc3d for C3D (in
-test_io_corpus.py, which covers tests/data too), the same data in another C3D format, sleap-io and
-h5py for SLEAP, the TOML text and Rodrigues' formula for calibrations, pandas for TRC (also
+test_io_corpus.py, which covers tests/data too), the same data in another C3D format, the TOML text and Rodrigues' formula
+for calibrations, pandas for TRC (also
 test_io_corpus.py)."""
 
 from __future__ import annotations
@@ -19,8 +19,6 @@ from factorcap.io.c3d import read_c3d
 from factorcap.io.calibration import calibration_units, match_cameras, read_calibration
 
 CORPUS = ROOT / "tests" / "data"
-SLEAP = CORPUS / "sleap_anipose_minimal"
-CAMERAS = ("back", "mid", "side", "top")
 
 
 def test_c3d_org_formats_hold_the_same_data():
@@ -54,7 +52,7 @@ def _rodrigues(r):
     return np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * K @ K
 
 
-CALIBRATIONS = [(SLEAP / "calibration.toml", "mm"), (CORPUS / "pose2sim_Calib_scene.toml", "m"),
+CALIBRATIONS = [(CORPUS / "pose2sim_Calib_scene.toml", "m"),
                 (CORPUS / "pose2sim_Calib_intcheckerboard_extscene.toml", "m")]
 
 
@@ -76,42 +74,18 @@ def test_calibrations_equal_their_text(path, units):
         assert calibration_units(path) == units
 
 
-def test_anipose_calibration_of_a_24_mm_board_is_in_mm():
-    """anipose writes translations in the board's units: this rig's board has 24 mm squares
-    (board.toml beside it) and cameras about 93 mm from the rig's centre: millimetres."""
-    assert tomllib.loads((SLEAP / "board.toml").read_text())["square_length"] == 24.0
-    with pytest.warns(InputWarning, match=r"mm inferred from the camera positions \(median 92\.6"):
-        assert calibration_units(SLEAP / "calibration.toml") == "mm"
-
-
-def test_sleap_files_equal_sleap_io_and_h5py():
-    sio = pytest.importorskip("sleap_io")
-    h5py = pytest.importorskip("h5py")
-    from factorcap.io.sleap import read_sleap
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", InputWarning)
-        slp = read_sleap([SLEAP / f"{c}.slp" for c in CAMERAS[:2]])
-        h5 = read_sleap([SLEAP / f"{c}.analysis.h5" for c in CAMERAS])
-    assert slp.camera_names == ["back", "mid"] and h5.camera_names == list(CAMERAS)
-    for i, cam in enumerate(CAMERAS[:2]):
-        labels = sio.load_slp(str(SLEAP / f"{cam}.slp"))
-        expect = labels.numpy()[:, 0]  # (frames, nodes, 2), one track
-        assert slp.point_labels == labels.skeletons[0].node_names
-        np.testing.assert_array_equal(slp.xy[i][: len(expect)], expect)
-    for i, cam in enumerate(CAMERAS):
-        with h5py.File(SLEAP / f"{cam}.analysis.h5") as f:
-            expect = f["tracks"][0].transpose(2, 1, 0)  # (2, nodes, frames) -> (frames, nodes, 2)
-            names = [n.decode() for n in f["node_names"][:]]
-        assert h5.point_labels == names
-        np.testing.assert_array_equal(h5.xy[i][: len(expect)], expect)
-    # the .slp and .analysis.h5 exports of one camera agree
-    np.testing.assert_array_equal(slp.xy[0], h5.xy[0][: slp.n_frames])
-
-
-def test_sleap_cameras_pair_with_the_anipose_calibration_by_name():
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", InputWarning)
-        cams = read_calibration(SLEAP / "calibration.toml")
-    got = match_cameras(cams, ["top", "back", "side", "mid"], SLEAP / "calibration.toml")
-    assert [c.name for c in got] == ["top", "back", "side", "mid"]
+def test_anipose_calibration_of_a_24_mm_board_is_in_mm(tmp_path):
+    """anipose writes translations in the board's units: a rig calibrated with a 24 mm board has
+    its cameras about 93 mm from the rig's centre (the sleap-anipose test rig's figures; its files
+    are GPL-licensed and stay out of the repository): millimetres."""
+    pose = tomllib.loads((CORPUS / "pose2sim_Calib_scene.toml").read_text())
+    text = []
+    for i, (name, cam) in enumerate((k, v) for k, v in pose.items() if k != "metadata"):
+        t = 92.6 * np.array([np.cos(i), 0.3, np.sin(i)])
+        text += [f"[cam_{i}]", f'name = "{cam["name"]}"', f"size = {list(cam['size'])}",
+                 f"matrix = {np.asarray(cam['matrix']).tolist()}", "distortions = [0.0, 0.0, 0.0, 0.0, 0.0]",
+                 f"rotation = {np.ravel(cam['rotation']).tolist()}", f"translation = {t.tolist()}", ""]
+    path = tmp_path / "calibration.toml"
+    path.write_text("\n".join(text))
+    with pytest.warns(InputWarning, match=r"no \[metadata\] units key; mm inferred from the camera positions"):
+        assert calibration_units(path) == "mm"

@@ -51,7 +51,6 @@ def seeds(tmp_path_factory):
     out["calibration"] = data_path(
         "multicam/pose2sim_S00_balancing/S00_Calibration/Calib_qualisys.toml").read_bytes()
     corpus = ROOT / "tests" / "data"  # files from other tools (tests/data/README.md)
-    out["calibration_anipose"] = (corpus / "sleap_anipose_minimal" / "calibration.toml").read_bytes()
     out["calibration_pose2sim"] = (corpus / "pose2sim_Calib_scene.toml").read_bytes()
     out["calibration_column"] = (corpus / "pose2sim_Calib_intcheckerboard_extscene.toml").read_bytes()
     pose = sorted(data_path("multicam/pose2sim_S00_balancing/S00_P00_SingleParticipant/"
@@ -143,7 +142,6 @@ test_fuzz_trc_comma = _fuzz("trc (commas)", "trc_comma", _read_trc)
 test_fuzz_motion_csv = _fuzz("motion csv", "csv", _read_csv)
 test_fuzz_tracks_csv = _fuzz("tracks csv", "tracks", _read_tracks)
 test_fuzz_calibration = _fuzz("calibration toml", "calibration", _read_calibration)
-test_fuzz_calibration_anipose = _fuzz("calibration toml (anipose)", "calibration_anipose", _read_calibration)
 test_fuzz_calibration_pose2sim = _fuzz("calibration toml (Pose2Sim int_cam)", "calibration_pose2sim",
                                        _read_calibration)
 test_fuzz_calibration_column = _fuzz("calibration toml (Pose2Sim columns)", "calibration_column",

@@ -17,9 +17,9 @@ from factorcap import Motion
 from factorcap.io import read_motion, write_motion
 
 CASES = int(os.environ.get("FACTORCAP_FUZZ_CASES", "120"))
-# Qualisys (69 analogs, events), AMASS/Vicon 370 in DEC integer and Intel float, a parameter
-# section at block 11 (Motion Lab Systems)
-CORPUS_SEEDS = ("qualisys_gait_ezc3d_100frames.c3d", "c3dorg_sample02_dec_int.c3d",
+# AMASS/Vicon 370 in DEC integer and Intel float, a parameter section at block 11 (Motion Lab
+# Systems)
+CORPUS_SEEDS = ("c3dorg_sample02_dec_int.c3d",
                 "c3dorg_sample02_pc_real.c3d", "c3dorg_sample08_TESTBPI.c3d")
 
 _CHILD = r"""
