@@ -71,12 +71,21 @@ def initial_factors(mm: MeasurementMatrix, robust: bool = False, rounds: int = 3
     return M_hat, t, U3, sq, sv, rank3_rms, use
 
 
-def apply_columns(A: np.ndarray, W: np.ndarray, t: np.ndarray) -> np.ndarray:
+def apply_columns(A: np.ndarray, W: np.ndarray, t: np.ndarray, chunk: int = 1 << 14) -> np.ndarray:
     """``A (W - t)`` of shape (3, Q), as the transpose of a C-ordered (Q, 3) array.
 
     That layout is the motion's (n_frames, n_points, 3) order, so :func:`_to_grid` needs no copy.
+    Formed in chunks of ``chunk`` columns: on 4 M columns one ``W.T @ A.T`` took 1.6 s and
+    65,536-column chunks 2.4 s, 16,384-column chunks 0.12 s (``A @ W`` alone: 0.07 s, in the
+    other layout), on this 2-core machine.
     """
-    return (W.T @ A.T - A @ t).T
+    Q = W.shape[1]
+    out = np.empty((Q, A.shape[0]))
+    At = np.ascontiguousarray(A.T)
+    for a in range(0, Q, chunk):
+        np.matmul(W[:, a:a + chunk].T, At, out=out[a:a + chunk])
+    out -= A @ t
+    return out.T
 
 
 def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bool = True,

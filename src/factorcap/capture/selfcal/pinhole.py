@@ -311,8 +311,11 @@ def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, headin
     report["warnings"] = [x for x in report["warnings"] if "handedness unresolved" not in x
                           or not handed.get("resolved")]
     if tracks.image_sizes is None or not np.isfinite(tracks.image_sizes).all():
-        report["warnings"].append("image size unknown: the principal point was put at the median "
-                                  "detection; give the image size (--image-size W H) for a better fit")
+        report["warnings"].append(
+            "image size unknown: the principal point was put at the median detection, which the "
+            "tracks cannot correct (benchmarks/pinhole_no_size.py: 1.0-2.1x the error of known "
+            "cameras with the subject centred, up to 4x off-centre); give the image size "
+            "(--image-size W H, --videos DIR, or image_size=WxH in the tracks CSV)")
     before = {c.get("name"): c.get("reprojection_rms_px") for c in old.get("cameras", [])}
     for f_idx, (entry, c) in enumerate(zip(report["cameras"], cams)):
         entry["focal_px"] = round(float(c.K[0, 0]), 3)
