@@ -86,9 +86,18 @@ class _Params:
         return out
 
 
-def _project(par, cam, X, jac=False):
-    """Pixels (n, 2) of points X (n, 3) seen by cameras ``cam`` (n,); with jac also the Jacobians."""
-    RX = np.einsum("nij,nj->ni", par.R[cam], X)
+def _project(par, cam, X, jac=False, by_cam=None):
+    """Pixels (n, 2) of points X (n, 3) seen by cameras ``cam`` (n,); with jac also the Jacobians.
+
+    ``by_cam``: the slice of the observations of each camera (``cam`` sorted), so that the
+    rotations are applied one camera at a time (a BLAS product each) instead of per observation.
+    """
+    if by_cam is None:
+        RX = np.einsum("nij,nj->ni", par.R[cam], X)
+    else:
+        RX = np.empty_like(X)
+        for i, s in enumerate(by_cam):
+            RX[s] = X[s] @ par.R[i].T
     c = RX + par.t[cam]
     z = c[:, 2]
     zs = np.where(np.abs(z) > 1e-12, z, 1e-12)
@@ -106,7 +115,12 @@ def _project(par, cam, X, jac=False):
     Du = f[:, None, None] * (d[:, None, None] * np.eye(2) + g[:, None, None] * xn[:, :, None] * xn[:, None, :])
     Dc = np.concatenate([np.broadcast_to(np.eye(2), (n, 2, 2)), -xn[:, :, None]], axis=2) / zs[:, None, None]
     Juc = Du @ Dc  # (n, 2, 3)
-    Jp = Juc @ par.R[cam]  # d u / d X
+    if by_cam is None:
+        Jp = Juc @ par.R[cam]  # d u / d X
+    else:
+        Jp = np.empty((n, 2, 3))
+        for i, s in enumerate(by_cam):
+            Jp[s] = Juc[s] @ par.R[i]
     skew = np.zeros((n, 3, 3))
     skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -RX[:, 2], RX[:, 1], -RX[:, 0]
     skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = RX[:, 2], -RX[:, 1], RX[:, 0]
@@ -178,7 +192,7 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
     N, n = X.shape[0], par.n
 
     def cost_of(par_, X_):
-        u, z = _project(par_, cam, X_[pt])
+        u, z = _project(par_, cam, X_[pt], by_cam=by_cam)
         e2 = np.sum((u - obs) ** 2, axis=1)
         rho, _ = _robust(np.where(np.isfinite(e2), e2, 1e30), loss, f_scale)
         return float(np.sum(wc * rho))
@@ -186,7 +200,7 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
     cost = cost_of(par, X)
     lam = 1e-3
     for _ in range(max_iterations):
-        u, z, Jc, Jp = _project(par, cam, X[pt], jac=True)
+        u, z, Jc, Jp = _project(par, cam, X[pt], jac=True, by_cam=by_cam)
         e = u - obs
         _, irls = _robust(np.sum(e * e, axis=1), loss, f_scale)
         w = wc * irls
