@@ -6,18 +6,24 @@ For every C3D and TRC file in ``../shared/data`` that a skeleton fits:
   the joint centres computed from the measured markers, over the samples where those markers were
   measured (not bridged);
 - the largest frame-to-frame change of any joint's rotation (deg) and the joint where it happens;
-- fit speed in frames/s (best of 3), and the number of markers.
+- the largest spread of any bone's length over the frames (mm; 0 by construction);
+- fit speed in frames/s (best of ``--repeat``), as CPU time of this process and as wall time,
+  beside a **floor** measured on the same data in the same run: one least-squares rotation
+  (batched Kabsch: one 3x3 SVD) per frame and solved joint, on the fitted skeleton's own vectors,
+  in a single numpy call. ``floor/ours`` is the fraction of the fit's time that this minimum takes.
 
 Then the batched least-squares rotations (:func:`factorcap.skeleton.ik.kabsch`) against scipy's
 ``Rotation.align_vectors`` called frame by frame on the same vectors: speed ratio and largest
-difference between the two solutions.
+difference between the two solutions. The load average is printed before and after.
 
-Run: ``python benchmarks/bench_skeleton.py [--files PATTERN ...]``
+Run: ``python benchmarks/bench_skeleton.py [--files PATTERN ...] [--repeat N]``
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -35,22 +41,43 @@ DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 _MM = {"m": 1000.0, "cm": 10.0, "mm": 1.0}
 
 
-
-
-def _figures(m):
-    dt, sk = best_of(lambda: fit_skeleton(m))
+def _accuracy(m, sk):
     y = m.to_up_axis("+Y")
     centres, _, _ = joint_centres(y.labels, y.points, y.units)  # measured samples only (NaN else)
     P = sk.positions()
-    err = [np.linalg.norm(P[:, j] - centres[n], axis=1) for j, n in enumerate(sk.names)]
-    err = np.concatenate(err)
+    err = np.concatenate([np.linalg.norm(P[:, j] - centres[n], axis=1)
+                          for j, n in enumerate(sk.names)])
     err = err[np.isfinite(err)]
     rms = _MM.get(m.units, np.nan) * np.sqrt(np.mean(err ** 2))
     R = sk.rotations
     rel = np.einsum("fjki,fjkl->fjil", R[:-1], R[1:])
     ang = np.degrees(np.arccos(np.clip((np.trace(rel, axis1=2, axis2=3) - 1) / 2, -1, 1)))
     where = sk.names[int(np.unravel_index(np.argmax(ang), ang.shape)[1])] if ang.size else "-"
-    return sk, rms, largest_step_deg(R), where, m.n_frames / dt
+    bones = np.linalg.norm(P[:, 1:] - P[:, sk.parents[1:]], axis=2)
+    spread = _MM.get(m.units, np.nan) * np.ptp(bones, axis=0).max()
+    return rms, largest_step_deg(R), where, spread
+
+
+def _floor_inputs(sk):
+    """Rest offsets and observed vectors of every solved joint's children, padded: one Kabsch each."""
+    P, W = sk.world()
+    joints = [j for j in range(sk.n_joints) if not sk.end_sites[j]]
+    kids = [[c for c in range(sk.n_joints) if sk.parents[c] == j] for j in joints]
+    k = max(2, max(len(c) for c in kids))
+    rest = np.zeros((len(joints), k, 3))
+    obs = np.full((sk.n_frames, len(joints), k, 3), np.nan)
+    for g, (j, c) in enumerate(zip(joints, kids)):
+        rest[g, :len(c)] = sk.offsets[c]
+        obs[:, g, :len(c)] = P[:, c] - P[:, j:j + 1]
+    return rest, obs
+
+
+def _speed(m, repeat):
+    t_cpu, sk = best_of(lambda: fit_skeleton(m), repeat, time.process_time)
+    t_wall, _ = best_of(lambda: fit_skeleton(m), repeat)
+    rest, obs = _floor_inputs(sk)
+    t_floor, _ = best_of(lambda: kabsch(rest, obs), repeat, time.process_time)
+    return sk, m.n_frames / t_cpu, m.n_frames / t_wall, m.n_frames / t_floor
 
 
 def _kabsch_vs_scipy(n=2000, k=4, seed=0):
@@ -72,22 +99,30 @@ def _kabsch_vs_scipy(n=2000, k=4, seed=0):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--files", nargs="*", default=["**/*.c3d", "**/*.trc"])
+    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     files = sorted({p for pat in args.files for p in DATA.glob(pat)})
-    print(f"{'file':58s} {'frames':>6s} {'mark':>4s} {'joints':>6s} {'RMS mm':>7s} "
-          f"{'max step':>8s} {'at':12s} {'frames/s':>9s}")
+    print("load average before: %.2f %.2f %.2f" % os.getloadavg())
+    print(f"{'file':44s} {'frames':>6s} {'mark':>4s} {'jnt':>3s} {'RMS mm':>6s} {'step':>5s} "
+          f"{'at':11s} {'bone':>4s} {'fps cpu':>8s} {'fps wall':>8s} {'floor':>8s} {'fl/ours':>7s}")
+    slowest = np.inf
     for f in files:
         m = read_motion(f)
         try:
-            sk, rms, step, where, fps = _figures(m)
+            sk, cpu, wall, floor = _speed(m, args.repeat)
         except FactorcapError as e:
-            print(f"{f.name:58s} refused: {str(e).split(': ', 1)[-1][:70]}")
+            print(f"{f.name[:44]:44s} refused: {str(e).split(': ', 1)[-1][:80]}")
             continue
-        print(f"{f.name[:58]:58s} {m.n_frames:6d} {m.n_points:4d} {sk.n_joints:6d} {rms:7.1f} "
-              f"{step:8.1f} {where:12s} {fps:9.0f}")
+        rms, step, where, spread = _accuracy(m, sk)
+        slowest = min(slowest, cpu)
+        print(f"{f.name[:44]:44s} {m.n_frames:6d} {m.n_points:4d} {sk.n_joints:3d} {rms:6.1f} "
+              f"{step:5.1f} {where[:11]:11s} {spread:4.0e} {cpu:8.0f} {wall:8.0f} {floor:8.0f} "
+              f"{cpu / floor:7.2f}")
+    print(f"slowest file: {slowest:,.0f} frames/s (CPU time)")
     ours, scipy_fps, diff = _kabsch_vs_scipy()
     print(f"\nleast-squares rotations, 4 vectors: batched {ours:,.0f} /s, scipy align_vectors per "
           f"frame {scipy_fps:,.0f} /s, ratio {ours / scipy_fps:.0f}x, largest difference {diff:.2e} deg")
+    print("load average after: %.2f %.2f %.2f" % os.getloadavg())
 
 
 if __name__ == "__main__":

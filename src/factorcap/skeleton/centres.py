@@ -80,7 +80,7 @@ _ACROMION = ("sho", "shoulder", "acromium", "acromion", "acro", "acrotip")
 _FINGER = ("fin", "finger", "hm1", "index", "handend", "hl5")
 _TOE = ("toe", "bigtoe", "toetip", "fm1", "ft1", "met", "toes", "footindex", "footend")
 # skin markers that ride on each joint's segment (role regexes), used to fix the segment's twist
-_SEGMENT_MARKERS = {
+_SEGMENT_MARKERS = {key: re.compile(rx) for key, rx in {
     "Hips": r"^(asi|asis|fwt|ias|psi|psis|bwt|ips|sacrum|vsacral|s2)$",
     "Neck": r"^(c7|cv7|clav|strn|sternum|t10|tv10|t1|ster|xiph|rbac|bak)$",
     "Head": r"^(fhd|bhd|temple|tophead|nose|ear|eye)$",
@@ -89,7 +89,7 @@ _SEGMENT_MARKERS = {
     "UpperLeg": r"^(thi|thigh\d?|thighupper|thighfront|thighrear|th\d|bar1|ftc)$",
     "LowerLeg": r"^(tib|shn|sh\d|shankupper|shankfront|shankrear|shankantsup|sk\d|bar2)$",
     "Foot": r"^(hee|heel|calc|fcc|mt5|5meta|fm5|fm2|midfootsup|midfootlat|toelat|toemed)$",
-}
+}.items()}
 
 
 class _Labels:
@@ -178,16 +178,25 @@ def joint_centres(labels, points, units: str) -> tuple[dict, dict, dict]:
     put("Head", *_head(lab, points))
     i = lab.find("", ("tophead", "headend"))
     put("Head_End", None if i is None else col(i), "top of the head")
+    return c, rules, _segment_markers(lab.infos)
+
+
+def _segment_markers(infos) -> dict:
+    """Columns of the skin markers on each joint's segment (:data:`_SEGMENT_MARKERS`)."""
+    segment = {}  # (segment key, side) -> columns, each label's role matched once
+    for i, info in enumerate(infos):
+        role = _role(info.role)
+        for key, rx in _SEGMENT_MARKERS.items():
+            if rx.match(role):
+                segment.setdefault((key, info.side), []).append(i)
+                segment.setdefault((key, None), []).append(i)
     markers = {}
     for name, *_ in JOINTS:
         key = name.rsplit("_", 1)[0] if name[-2:] in ("_L", "_R") else name
         side = name[-1] if name[-2:] in ("_L", "_R") else None
-        rx = _SEGMENT_MARKERS.get(key)
-        if rx is None:
-            continue
-        markers[name] = [i for i, info in enumerate(lab.infos)
-                         if re.match(rx, _role(info.role)) and (side is None or info.side == side)]
-    return c, rules, markers
+        if key in _SEGMENT_MARKERS:
+            markers[name] = segment.get((key, side), [])
+    return markers
 
 
 def _mm(points, units):

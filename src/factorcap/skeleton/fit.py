@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import InputError
 from ..motion import Motion
 from .centres import JOINTS, joint_centres
-from .ik import kabsch, solve_joint
+from .ik import kabsch, solve_joint, solve_joints
 from .model import Skeleton
 
 __all__ = ["fit_skeleton", "skeleton_from_hierarchy", "fill_gaps", "MIN_JOINTS"]
@@ -83,7 +83,8 @@ def fit_skeleton(motion: Motion, *, path=None) -> Skeleton:
             "for points, or rename the labels (Plug-in Gait, CMU, OpenSim, OpenPose, COCO)", path)
     names, parents, ends, left_out = _template(present)
     P = np.stack([present[n] for n in names], axis=1)
-    markers = {n: _twist_markers(P, names, parents, j, pts, seg_markers.get(n, []))
+    seen = np.isfinite(pts).all(axis=(0, 2))
+    markers = {n: _twist_markers(P, names, parents, j, pts, seg_markers.get(n, []), seen)
                for j, n in enumerate(names)}
     sk = _solve(P, names, parents, ends, pts, markers, m)
     sk.info = {"rules": {n: rules[n] for n in names}, "left_out": left_out,
@@ -94,26 +95,23 @@ def fit_skeleton(motion: Motion, *, path=None) -> Skeleton:
     return sk
 
 
-def _twist_markers(P, names, parents, j, pts, cols):
+def _twist_markers(P, names, parents, j, pts, cols, seen):
     """Skin markers of joint ``j``'s segment that fix its twist: seen, and off the bone's axis.
 
     A marker whose median distance from the line joint -> child is under 10 % of the bone's length
     would turn the segment by large angles for millimetres of skin motion, so it is left out.
     """
-    cols = [i for i in cols if np.isfinite(pts[:, i]).all()]
+    cols = [i for i in cols if seen[i]]
     kids = [c for c in range(len(names)) if parents[c] == j]
     if len(kids) != 1 or not cols:
         return cols
     axis = P[:, kids[0]] - P[:, j]
     length = np.linalg.norm(axis, axis=1)
     u = axis / np.where(length > 0, length, 1.0)[:, None]
-    keep = []
-    for i in cols:
-        v = pts[:, i] - P[:, j]
-        perp = np.linalg.norm(v - np.einsum("ij,ij->i", v, u)[:, None] * u, axis=1)
-        if np.median(perp) >= 0.1 * np.median(length):
-            keep.append(i)
-    return keep
+    v = pts[:, cols] - P[:, j:j + 1]
+    perp = np.linalg.norm(v - np.einsum("nij,nj->ni", v, u)[..., None] * u[:, None], axis=2)
+    far = np.median(perp, axis=0) >= 0.1 * np.median(length)
+    return [i for i, ok in zip(cols, far) if ok]
 
 
 def _template(present):
@@ -144,28 +142,39 @@ def _body_frame(P, names):
 
 
 def _solve(P, names, parents, ends, pts, markers, m) -> Skeleton:
+    """Rotations level by level of the tree: the joints of one depth are solved in one batch."""
     n, J = P.shape[:2]
     children = [[c for c in range(J) if parents[c] == j] for j in range(J)]
     lengths = np.zeros(J)
-    for c in range(1, J):
-        lengths[c] = np.median(np.linalg.norm(P[:, c] - P[:, parents[c]], axis=1))
+    lengths[1:] = np.median(np.linalg.norm(P[:, 1:] - P[:, parents[1:]], axis=2), axis=0)
+    depth = np.zeros(J, int)
+    for j in range(1, J):
+        depth[j] = depth[parents[j]] + 1
     offsets = np.zeros((J, 3))
     L = np.broadcast_to(np.eye(3), (n, J, 3, 3)).copy()
     W = np.zeros((n, J, 3, 3))
-    for j in range(J):
-        if ends[j]:
-            W[:, j] = W[:, parents[j]]
+    for d in range(depth.max() + 1):
+        js = [j for j in range(J) if depth[j] == d and not ends[j]]
+        if not js:
             continue
-        parent_w = _body_frame(P, names) if j == 0 else W[:, parents[j]]
-        cols = markers.get(names[j], [])
-        vec = np.concatenate([P[:, children[j]], pts[:, cols]], axis=1) - P[:, j:j + 1]
-        lens = np.concatenate([lengths[children[j]], np.full(len(cols), np.nan)])
-        local, rest = solve_joint(parent_w, vec, lengths=lens)
-        if j == 0:
-            local = parent_w @ local
-        L[:, j] = local
-        W[:, j] = local if j == 0 else parent_w @ local
-        offsets[children[j]] = rest[:len(children[j])]
+        pw = _body_frame(P, names)[:, None] if d == 0 else W[:, [parents[j] for j in js]]
+        targets = [children[j] + [J + i for i in markers.get(names[j], [])] for j in js]
+        k = max(len(t) for t in targets)
+        both = np.concatenate([P, pts], axis=1)
+        vec = np.full((n, len(js), k, 3), np.nan)
+        lens = np.full((len(js), k), np.nan)
+        for g, (j, t) in enumerate(zip(js, targets)):
+            vec[:, g, :len(t)] = both[:, t] - P[:, j:j + 1]
+            lens[g, :len(children[j])] = lengths[children[j]]
+        local, rest = solve_joints(pw, vec, lengths=lens)
+        world = pw @ local
+        if d == 0:
+            local = world
+        L[:, js], W[:, js] = local, world
+        for g, j in enumerate(js):
+            offsets[children[j]] = rest[g, :len(children[j])]
+    for j in np.flatnonzero(ends):
+        W[:, j] = W[:, parents[j]]
     trans = np.zeros((n, J, 3))
     trans[:, 0] = P[:, 0]
     return Skeleton(names=names, parents=list(parents), offsets=offsets, rotations=L,

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["kabsch", "swing", "mean_rotation", "solve_joint"]
+__all__ = ["kabsch", "swing", "mean_rotation", "solve_joint", "solve_joints"]
 
 _EPS = 1e-12
 
@@ -29,42 +29,46 @@ def kabsch(rest, observed, weights=None, *, singular: bool = False):
 
     Parameters
     ----------
-    rest : ndarray, shape (k, 3) or (n, k, 3)
-        Vectors in the rotated frame.
-    observed : ndarray, shape (n, k, 3)
-        The same vectors measured in the outer frame; NaN rows count with weight 0.
-    weights : ndarray, shape (n, k) or (k,), optional
+    rest : ndarray, shape (k, 3) or (..., k, 3)
+        Vectors in the rotated frame (broadcast against ``observed``).
+    observed : ndarray, shape (..., k, 3)
+        The same vectors measured in the outer frame, any batch of leading axes (frames, joints);
+        NaN rows count with weight 0.
+    weights : ndarray, shape (..., k) or (k,), optional
     singular : bool
-        Also return the singular values of the correlation matrix, shape (n, 3).
+        Also return the singular values of the correlation matrix, shape (..., 3).
 
     Returns
     -------
-    R : ndarray, shape (n, 3, 3)
+    R : ndarray, shape (..., 3, 3)
         Proper rotations (det +1) minimising ``sum_k w_k |R rest_k - observed_k|^2``; the identity
-        in a frame where every weight is 0.
+        where every weight is 0.
     """
     obs = np.asarray(observed, float)
-    n, k = obs.shape[:2]
-    w = np.ones((n, k)) if weights is None else np.broadcast_to(weights, (n, k)).astype(float)
-    bad = ~np.isfinite(obs).all(axis=2)
+    bad = ~np.isfinite(obs).all(axis=-1)
+    w = np.ones(obs.shape[:-1]) if weights is None else np.broadcast_to(weights, obs.shape[:-1])
     w = np.where(bad, 0.0, w)
     obs = np.where(bad[..., None], 0.0, obs) * w[..., None]
-    rest = np.asarray(rest, float)
-    H = np.swapaxes(obs, 1, 2) @ (rest if rest.ndim == 3 else rest[None])  # sum w obs rest^T
+    R, sv = _rotation_of(np.swapaxes(obs, -1, -2) @ np.asarray(rest, float))  # sum w obs rest^T
+    R[w.sum(axis=-1) <= 0] = np.eye(3)
+    return (R, sv) if singular else R
+
+
+def _rotation_of(H):
+    """Proper rotations nearest to ``H`` (..., 3, 3), and the singular values of ``H``."""
     U, sv, Vt = np.linalg.svd(H)
     R = U @ Vt
     neg = _det3(R) < 0  # a reflection: flip the axis of the smallest singular value
     if neg.any():
         U[neg, :, 2] *= -1.0
         R[neg] = U[neg] @ Vt[neg]
-    R[w.sum(axis=1) <= 0] = np.eye(3)
-    return (R, sv) if singular else R
+    return R, sv
 
 
 def _det3(M):
-    return (M[:, 0, 0] * (M[:, 1, 1] * M[:, 2, 2] - M[:, 1, 2] * M[:, 2, 1])
-            - M[:, 0, 1] * (M[:, 1, 0] * M[:, 2, 2] - M[:, 1, 2] * M[:, 2, 0])
-            + M[:, 0, 2] * (M[:, 1, 0] * M[:, 2, 1] - M[:, 1, 1] * M[:, 2, 0]))
+    return (M[..., 0, 0] * (M[..., 1, 1] * M[..., 2, 2] - M[..., 1, 2] * M[..., 2, 1])
+            - M[..., 0, 1] * (M[..., 1, 0] * M[..., 2, 2] - M[..., 1, 2] * M[..., 2, 0])
+            + M[..., 0, 2] * (M[..., 1, 0] * M[..., 2, 1] - M[..., 1, 1] * M[..., 2, 0]))
 
 
 def swing(rest, observed) -> np.ndarray:
@@ -107,9 +111,11 @@ def swing(rest, observed) -> np.ndarray:
 
 
 def mean_rotation(R) -> np.ndarray:
-    """Chordal mean of rotations ``R`` (n, 3, 3): the rotation nearest their arithmetic mean."""
-    M = np.asarray(R, float).mean(axis=0)
-    return kabsch(np.eye(3), M.T[None])[0]
+    """Chordal mean over the first axis of rotations ``R`` (n, ..., 3, 3): shape (..., 3, 3).
+
+    The rotation nearest the arithmetic mean of the matrices.
+    """
+    return _rotation_of(np.asarray(R, float).mean(axis=0))[0]
 
 
 def solve_joint(parent_world, vectors, lengths=None, rest=None, n_iter: int = 2):
@@ -137,32 +143,70 @@ def solve_joint(parent_world, vectors, lengths=None, rest=None, n_iter: int = 2)
     rest : ndarray, shape (k, 3)
         Rest offsets of the targets in the joint's frame.
     """
-    n, k = vectors.shape[:2]
+    local, rest = solve_joints(np.asarray(parent_world)[:, None], np.asarray(vectors)[:, None],
+                               None if lengths is None else np.asarray(lengths, float)[None],
+                               None if rest is None else np.asarray(rest, float)[None], n_iter)
+    return local[:, 0], rest[0]
+
+
+def solve_joints(parent_world, vectors, lengths=None, rest=None, n_iter: int = 2):
+    """:func:`solve_joint` for ``G`` independent joints at once (e.g. one level of a hierarchy).
+
+    Parameters
+    ----------
+    parent_world : ndarray, shape (n, G, 3, 3)
+    vectors : ndarray, shape (n, G, k, 3)
+        Per joint, its targets; a joint with fewer than ``k`` targets is padded with NaN.
+    lengths : ndarray, shape (G, k), optional
+    rest : ndarray, shape (G, k, 3), optional
+    n_iter : int
+
+    Returns
+    -------
+    local : ndarray, shape (n, G, 3, 3)
+    rest : ndarray, shape (G, k, 3)
+        Each joint's result is the one :func:`solve_joint` gives it alone (padding changes nothing).
+    """
+    n, G = vectors.shape[:2]
     Y = vectors @ parent_world  # in the parent's frame: W^T v for each target
-    valid = np.isfinite(Y).all(axis=2)
+    valid = np.isfinite(Y).all(axis=-1)
     estimate = rest is None
     if estimate:
         rest = _fix_lengths(_mean_vectors(Y, valid), lengths)
-    rest = np.asarray(rest, float)
-    usable = np.linalg.norm(rest, axis=1) > _EPS * (1 + np.abs(rest).max(initial=0))
-    if usable.sum() == 0:
-        return np.broadcast_to(np.eye(3), (n, 3, 3)).copy(), rest
-    if _rank(rest[usable]) < 2:  # one direction: swing from the parent
-        i = int(np.flatnonzero(usable)[0])
+    rest = np.array(rest, float)
+    scale = 1 + np.abs(rest).max(axis=(1, 2), initial=0)
+    usable = np.linalg.norm(rest, axis=-1) > _EPS * scale[:, None]
+    rank = _rank(rest * usable[..., None])
+    local = np.broadcast_to(np.eye(3), (n, G, 3, 3)).copy()
+    one = np.flatnonzero((rank < 2) & usable.any(axis=1))  # one direction: swing from the parent
+    if len(one):
+        i = np.argmax(usable[one], axis=1)  # the first usable target
         if estimate:
-            rest[i] = np.linalg.norm(rest[i]) * _cap_centre(Y[valid[:, i], i])
-        return swing(rest[i], Y[:, i]), rest
+            rest[one, i] = (np.linalg.norm(rest[one, i], axis=-1)[:, None]
+                            * _cap_centres(Y[:, one, i], valid[:, one, i]))
+        local[:, one] = swing(np.broadcast_to(rest[one, i], (n, len(one), 3)).reshape(-1, 3),
+                              Y[:, one, i].reshape(-1, 3)).reshape(n, len(one), 3, 3)
+    full = np.flatnonzero(rank >= 2)
+    if len(full):
+        local[:, full], rest[full] = _solve_full(
+            Y[:, full], valid[:, full], usable[full], rest[full],
+            None if lengths is None else np.asarray(lengths, float)[full], estimate, n_iter)
+    return local, rest
+
+
+def _solve_full(Y, valid, usable, rest, lengths, estimate, n_iter):
+    """Kabsch rotations of joints with targets in two or more directions (see solve_joints)."""
     w = (valid & usable).astype(float)
     if lengths is not None:  # bones count more than skin markers
-        w = w * np.where(np.isfinite(np.asarray(lengths, float)), 4.0, 1.0)
+        w = w * np.where(np.isfinite(lengths), 4.0, 1.0)
     if estimate:
         rest = _procrustes(Y, w, valid, rest, lengths, n_iter)
     L, sv = kabsch(rest, Y, w, singular=True)
     # a frame where fewer than two targets are seen keeps the swing of the one it has
-    few = (w > 0).sum(axis=1) < 2
-    if few.any():
-        L[few] = _swing_one(rest, Y[few], valid[few] & usable)
-    if estimate and n > 2:
+    few = (w > 0).sum(axis=-1) < 2
+    for g in np.flatnonzero(few.any(axis=0)):
+        L[few[:, g], g] = _swing_one(rest[g], Y[few[:, g], g], valid[few[:, g], g] & usable[g])
+    if estimate and len(Y) > 2:
         L = _smooth(L, _conditioning(sv))
     return L, rest
 
@@ -170,18 +214,23 @@ def solve_joint(parent_world, vectors, lengths=None, rest=None, n_iter: int = 2)
 def _procrustes(Y, w, valid, rest, lengths, n_iter, max_frames: int = 200):
     """Rest offsets that the frames agree on best (generalized Procrustes on a frame subsample).
 
-    Starts from the best-seen frame (a mean over a joint that turns a lot would collapse), then
-    aligns, averages and re-normalises the bone lengths ``n_iter`` times; the result is turned so
-    that the mean local rotation is the identity (the rest pose is the motion's average pose).
+    Per joint (axis 1 of ``Y``), starts from the best-seen frame (a mean over a joint that turns a
+    lot would collapse), then aligns, averages and re-normalises the bone lengths ``n_iter`` times;
+    the result is turned so that the mean local rotation is the identity (the rest pose is the
+    motion's average pose).
     """
     step = max(1, len(Y) // max_frames)
     Ys, ws, vs = Y[::step], w[::step], valid[::step]
-    f = int(np.argmax(ws.sum(axis=1)))
-    rest = _fix_lengths(np.where(vs[f][:, None], Ys[f], rest), lengths)
+    f = np.argmax(ws.sum(axis=-1), axis=0)
+    g = np.arange(Y.shape[1])
+    rest = _fix_lengths(np.where(vs[f, g][..., None], Ys[f, g], rest), lengths)
+    obs_t = np.swapaxes(np.where(vs[..., None], Ys, 0.0) * ws[..., None], -1, -2)
+    unseen = ws.sum(axis=-1) <= 0
     for _ in range(max(1, n_iter)):
-        L = kabsch(rest, Ys, ws)
-        back = np.einsum("nji,nkj->nki", L, Ys)
-        rest = _fix_lengths(_mean_vectors(back, vs), lengths) @ mean_rotation(L).T
+        L = _rotation_of(obs_t @ rest)[0]  # kabsch(rest, Ys, ws), its weighting done once
+        L[unseen] = np.eye(3)
+        back = np.einsum("ngji,ngkj->ngki", L, Ys)
+        rest = _fix_lengths(_mean_vectors(back, vs), lengths) @ np.swapaxes(mean_rotation(L), -1, -2)
     return rest
 
 
@@ -192,12 +241,12 @@ def _conditioning(sv) -> np.ndarray:
     that line is set by noise; the ratio of the two largest singular values of the correlation
     matrix measures it (1 for a well spread set, 0 for collinear).
     """
-    ratio = sv[:, 1] / np.maximum(sv[:, 0], _EPS)
+    ratio = sv[..., 1] / np.maximum(sv[..., 0], _EPS)
     return np.clip(ratio / 0.15, 0.0, 1.0) ** 2
 
 
 def _smooth(L, weight, sigma: float = 1.5) -> np.ndarray:
-    """Rotations smoothed over time, each frame weighted by how well its data fix it.
+    """Rotations (n, ..., 3, 3) smoothed over time (axis 0), each frame weighted by its data.
 
     Quaternions are made sign-continuous, averaged with a Gaussian window (``sigma`` frames) in
     which a badly conditioned frame counts little, and normalised; a frame whose neighbours are all
@@ -206,15 +255,41 @@ def _smooth(L, weight, sigma: float = 1.5) -> np.ndarray:
     from scipy.ndimage import gaussian_filter1d
     from scipy.spatial.transform import Rotation
 
-    q = Rotation.from_matrix(L).as_quat()
-    flip = np.einsum("ij,ij->i", q[1:], q[:-1]) < 0
-    q[1:] *= np.where(np.cumsum(flip) % 2 == 1, -1.0, 1.0)[:, None]
+    shape = L.shape
+    q = Rotation.from_matrix(L.reshape(-1, 3, 3)).as_quat().reshape(shape[:-2] + (4,))
+    flip = np.einsum("n...i,n...i->n...", q[1:], q[:-1]) < 0
+    q[1:] *= np.where(np.cumsum(flip, axis=0) % 2 == 1, -1.0, 1.0)[..., None]
     w = np.maximum(weight, 1e-3)
-    num = gaussian_filter1d(q * w[:, None], sigma, axis=0, mode="nearest")
-    den = gaussian_filter1d(w, sigma, mode="nearest")
-    qs = num / den[:, None]
-    qs /= np.linalg.norm(qs, axis=1, keepdims=True)
-    return Rotation.from_quat(qs).as_matrix()
+    num = gaussian_filter1d(q * w[..., None], sigma, axis=0, mode="nearest")
+    den = gaussian_filter1d(w, sigma, axis=0, mode="nearest")
+    qs = num / den[..., None]
+    qs /= np.linalg.norm(qs, axis=-1, keepdims=True)
+    return Rotation.from_quat(qs.reshape(-1, 4)).as_matrix().reshape(shape)
+
+
+def _cap_centres(d, valid) -> np.ndarray:
+    """Per joint, the unit direction nearest to all its directions in the worst case.
+
+    Parameters
+    ----------
+    d : ndarray, shape (n, G, 3)
+        Directions over time of ``G`` bones.
+    valid : ndarray of bool, shape (n, G)
+
+    Returns
+    -------
+    ndarray, shape (G, 3)
+        See :func:`_cap_centre`; bones seen (and of non-zero length) in every frame in one batch.
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    whole = (valid & np.isfinite(u).all(axis=-1)).all(axis=0)
+    out = np.empty((d.shape[1], 3))
+    for g in np.flatnonzero(~whole):
+        out[g] = _cap_centre(u[valid[:, g], g])
+    if whole.any():
+        out[whole] = _cap_centre_batch(u[:, whole])
+    return out
 
 
 def _cap_centre(d) -> np.ndarray:
@@ -229,12 +304,21 @@ def _cap_centre(d) -> np.ndarray:
     u = u[np.isfinite(u).all(axis=1)]
     if len(u) == 0:
         return np.array([0.0, 1.0, 0.0])
+    return _cap_centre_batch(u[:, None])[0]
+
+
+def _cap_centre_batch(u) -> np.ndarray:
+    """:func:`_cap_centre` of unit directions ``u`` (n, G, 3), all finite: shape (G, 3)."""
     mean = u.mean(axis=0)
-    cand = np.vstack([_FIBONACCI, mean / (np.linalg.norm(mean) or 1.0)])
-    worst = (u[:: max(1, len(u) // 2000)] @ cand.T).min(axis=0)
-    best = cand[int(np.argmax(worst))]
-    if worst[-1] >= worst.max() - 0.02:  # the mean direction is (nearly) as good: keep the mean pose
-        best = cand[-1]
+    norm = np.linalg.norm(mean, axis=1, keepdims=True)
+    mean = mean / np.where(norm > 0, norm, 1.0)
+    cand = np.concatenate([np.broadcast_to(_FIBONACCI, (len(mean),) + _FIBONACCI.shape),
+                           mean[:, None]], axis=1)  # (G, 401, 3)
+    us = np.swapaxes(u[:: max(1, len(u) // 2000)], 0, 1)
+    worst = (us @ np.swapaxes(cand, 1, 2)).min(axis=1)
+    best = cand[np.arange(len(mean)), np.argmax(worst, axis=1)]
+    keep_mean = worst[:, -1] >= worst.max(axis=1) - 0.02  # the mean is (nearly) as good: mean pose
+    best[keep_mean] = mean[keep_mean]
     return best
 
 
@@ -259,23 +343,23 @@ def _swing_one(rest, Y, valid):
     return out
 
 
-def _rank(v) -> int:
+def _rank(v) -> np.ndarray:
+    """Numerical rank of each stack of row vectors ``v`` (..., k, 3)."""
     s = np.linalg.svd(v, compute_uv=False)
-    return int((s > 1e-6 * max(s[0], _EPS)).sum())
+    return (s > 1e-6 * np.maximum(s[..., :1], _EPS)).sum(axis=-1)
 
 
 def _mean_vectors(Y, valid):
+    """Mean over frames (axis 0) of the valid vectors: (n, ..., k, 3) -> (..., k, 3)."""
     cnt = valid.sum(axis=0)
     s = np.where(valid[..., None], Y, 0.0).sum(axis=0)
-    return s / np.maximum(cnt, 1)[:, None]
+    return s / np.maximum(cnt, 1)[..., None]
 
 
 def _fix_lengths(rest, lengths):
     if lengths is None:
         return rest
     lengths = np.asarray(lengths, float)
-    norm = np.linalg.norm(rest, axis=1)
+    norm = np.linalg.norm(rest, axis=-1)
     fixed = np.isfinite(lengths) & (norm > 0)
-    out = rest.copy()
-    out[fixed] *= (lengths[fixed] / norm[fixed])[:, None]
-    return out
+    return np.where(fixed[..., None], rest * (lengths / np.where(fixed, norm, 1.0))[..., None], rest)
