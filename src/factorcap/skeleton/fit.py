@@ -153,6 +153,7 @@ def _solve(P, names, parents, ends, pts, markers, m) -> Skeleton:
     offsets = np.zeros((J, 3))
     L = np.broadcast_to(np.eye(3), (n, J, 3, 3)).copy()
     W = np.zeros((n, J, 3, 3))
+    both = np.concatenate([P, pts], axis=1)  # joint centres, then markers
     for d in range(depth.max() + 1):
         js = [j for j in range(J) if depth[j] == d and not ends[j]]
         if not js:
@@ -160,7 +161,6 @@ def _solve(P, names, parents, ends, pts, markers, m) -> Skeleton:
         pw = _body_frame(P, names)[:, None] if d == 0 else W[:, [parents[j] for j in js]]
         targets = [children[j] + [J + i for i in markers.get(names[j], [])] for j in js]
         k = max(len(t) for t in targets)
-        both = np.concatenate([P, pts], axis=1)
         vec = np.full((n, len(js), k, 3), np.nan)
         lens = np.full((len(js), k), np.nan)
         for g, (j, t) in enumerate(zip(js, targets)):
