@@ -2,7 +2,8 @@
 
 Imports a BVH (Blender's own importer, scale 1, BVH +Y up to Blender +Z up) and a glTF binary
 (Blender's glTF importer), and reports, for the 0-based motion frames given (comma-separated), the
-world position of every BVH bone's head and of every glTF node, in the files' own axes (+Y up):
+world position of every BVH bone's head and of every glTF node, and the pose of every glTF
+camera, in the files' own axes (+Y up):
 Blender's (x, y, z) is mapped back by (x, z, -y). Optionally renders the scene to a PNG.
 """
 
@@ -57,6 +58,14 @@ for f in frames:
     scene.frame_set(f)
     result["glb"][str(f)] = {o.name: back(o.matrix_world.translation) for o in nodes}
 result["frame_start"] = scene.frame_start
+# the glTF cameras: position, viewing direction (-Z) and image up (+Y) in the file's axes
+result["cameras"] = {
+    o.name: {"type": o.data.type, "position": back(o.matrix_world.translation),
+             "look": back(o.matrix_world.to_3x3() @ Vector((0.0, 0.0, -1.0))),
+             "up": back(o.matrix_world.to_3x3() @ Vector((0.0, 1.0, 0.0))),
+             "angle_y": o.data.angle_y if o.data.type == "PERSP" else None}
+    for o in nodes if o.type == "CAMERA"}
+nodes = [o for o in nodes if o.type != "CAMERA"]
 
 if png:
     scene.frame_set(frames[-1] + 1)

@@ -19,6 +19,7 @@ import pytest
 from conftest import data_path
 from factorcap.io import read_motion, write_motion
 
+pygltflib = pytest.importorskip("pygltflib", reason="pip install 'factorcap[gltf]'")
 PROBE = Path(__file__).with_name("blender_probe.py")
 FRAMES = (0, 30, 59)
 
@@ -28,10 +29,10 @@ def blender_run(tmp_path_factory):
     exe = shutil.which("blender")
     if exe is None:
         pytest.skip("Blender is not installed (apt-get install blender; .ci/run installs it)")
-    pytest.importorskip("pygltflib", reason="pip install 'factorcap[gltf]'")
     tmp = tmp_path_factory.mktemp("blender")
     m = read_motion(data_path("cmu_hdm05/cmu_85_02_jumptwist.c3d")).frames(300, 360)
-    bvh, glb = write_motion(m, tmp / "jump.bvh"), write_motion(m, tmp / "jump.glb")
+    bvh = write_motion(m, tmp / "jump.bvh")
+    glb = write_motion(m, tmp / "jump.glb", cameras=_cameras_around(m))
     png = tmp / "blender_import.png"
     r = subprocess.run([exe, "-b", "--factory-startup", "--python", str(PROBE), "--", str(bvh),
                         str(glb), str(tmp / "out.json"), ",".join(map(str, FRAMES)), str(png)],
@@ -42,11 +43,51 @@ def blender_run(tmp_path_factory):
     if keep and png.exists():
         Path(keep).mkdir(parents=True, exist_ok=True)
         shutil.copy(png, Path(keep) / png.name)
-    return json.loads((tmp / "out.json").read_text()), read_motion(bvh), png
+    return json.loads((tmp / "out.json").read_text()), read_motion(bvh), png, glb
+
+
+def _cameras_around(m):
+    """Two pinhole cameras 4 m from the body looking at it, and one affine camera (motion's frame)."""
+    from factorcap.cameras import AffineCamera, PinholeCamera
+
+    at = np.nanmedian(m.points.reshape(-1, 3), axis=0)  # mm, Z up
+    K = np.array([[1500.0, 0, 960], [0, 1500, 540], [0, 0, 1]])
+    cams = []
+    for name, direction in (("front", [0.0, 1.0, 0.0]), ("side", [-0.8, 0.6, -0.2])):
+        z = np.array(direction) / np.linalg.norm(direction)  # viewing axis
+        x = np.cross(z, [0.0, 0.0, 1.0])
+        x /= np.linalg.norm(x)
+        R = np.vstack([x, np.cross(z, x), z])  # rows: image right, image down, axis
+        cams.append(PinholeCamera(K, R, -R @ (at - 4000.0 * z), name=name, size=(1920.0, 1080.0)))
+    A = 0.25 * cams[0].R[:2]
+    cams.append(AffineCamera(A, np.array([960.0, 540.0]) - A @ at, "affine", (1920.0, 1080.0)))
+    return cams
+
+
+def test_blender_imports_the_glb_cameras_where_the_file_puts_them(blender_run):
+    """The client's camera objects: at the node's position, looking along its -Z (1 mm, 0.1 deg)."""
+    from scipy.spatial.transform import Rotation
+
+    result, _, _, glb = blender_run
+    doc = pygltflib.GLTF2().load(str(glb))
+    nodes = {n.name: n for n in doc.nodes if n.camera is not None}
+    assert sorted(result["cameras"]) == sorted(nodes) == ["affine", "front", "side"]
+    for name, cam in result["cameras"].items():
+        node = nodes[name]
+        Rn = Rotation.from_quat(node.rotation).as_matrix()
+        assert 1000 * np.linalg.norm(np.array(cam["position"]) - node.translation) < 1.0
+        for key, axis in (("look", -Rn[:, 2]), ("up", Rn[:, 1])):
+            cosine = np.clip(np.dot(cam[key], axis) / np.linalg.norm(cam[key]), -1, 1)
+            assert np.degrees(np.arccos(cosine)) < 0.1, (name, key)
+        kind = doc.cameras[node.camera].type
+        assert cam["type"] == {"perspective": "PERSP", "orthographic": "ORTHO"}[kind]
+        if kind == "perspective":
+            assert cam["angle_y"] == pytest.approx(doc.cameras[node.camera].perspective.yfov,
+                                                   abs=np.radians(0.01))
 
 
 def test_blender_bvh_joints_equal_ours(blender_run):
-    result, ours, _ = blender_run  # ours: our own reader's forward kinematics of the written file
+    result, ours, _, _ = blender_run  # ours: our own reader's forward kinematics of the written file
     assert result["fps"] == pytest.approx(ours.rate, rel=1e-3)
     n = 0
     for f in FRAMES:
@@ -59,7 +100,7 @@ def test_blender_bvh_joints_equal_ours(blender_run):
 
 
 def test_blender_glb_nodes_equal_our_joints(blender_run):
-    result, ours, _ = blender_run
+    result, ours, _, _ = blender_run
     for f in FRAMES:
         nodes = result["glb"][str(f)]
         joints = [lab for lab in ours.labels if lab in nodes]
@@ -70,7 +111,7 @@ def test_blender_glb_nodes_equal_our_joints(blender_run):
 
 
 def test_blender_render_shows_the_body(blender_run):
-    _, _, png = blender_run
+    _, _, png, _ = blender_run
     import imageio.v3 as iio
 
     img = iio.imread(png)

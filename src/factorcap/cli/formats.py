@@ -28,14 +28,18 @@ __all__ = ["register"]
               help="Up axis of SRC when the file does not say (BVH; default: guessed from where "
                    "the head and feet are).")
 @all_points_option
+@click.option("--cameras", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Cameras TOML (affine or pinhole) written into a .glb as glTF cameras; "
+                   "default: SRC.cameras.toml when present (recover writes it).")
 def convert(src: Path, dst: Path, units: str | None, up_axis: str | None,
-            input_units: str | None, input_up: str | None, all_points: bool):
+            input_units: str | None, input_up: str | None, all_points: bool,
+            cameras: Path | None):
     """Convert motion SRC (.c3d .trc .bvh .csv) to DST (.c3d .trc .csv .bvh .glb).
 
     C3D -> C3D carries the analog channels, force plates and events over; what is not carried
     over is listed. BVH out: a skeleton (the input BVH's own, or one fitted to the markers), Y-up, cm unless
     --units says, rotations Z X Y in degrees. GLB out: glTF 2.0, the body as boxes on the joints,
-    Y-up, metres.
+    Y-up, metres, with the cameras of --cameras (or SRC.cameras.toml) as glTF cameras.
     """
     if src.resolve() == dst.resolve():
         raise InputError("output would overwrite the input; choose another name", dst)
@@ -46,7 +50,12 @@ def convert(src: Path, dst: Path, units: str | None, up_axis: str | None,
     motion = read_motion(src, all_points=all_points, **options)
     for warning in motion.metadata.get("warnings", []):
         click.echo(f"factorcap: warning: {src}: {warning}", err=True)
-    out = write_motion(motion, dst, units=units, up_axis=up_axis)
+    cams = _glb_cameras(src, dst, cameras)
+    extra = ({} if cams is None else
+             {"cameras": cams.cameras, "cameras_units": cams.units, "cameras_up": cams.up_axis})
+    out = write_motion(motion, dst, units=units, up_axis=up_axis, **extra)
+    if cams is not None:
+        click.echo(f"{len(cams.cameras)} cameras from {cams.source} written as glTF cameras")
     kind = dst.suffix.lower()
     n_missing = int(motion.missing.sum())
     if kind in (".bvh", ".glb"):
@@ -73,6 +82,22 @@ def convert(src: Path, dst: Path, units: str | None, up_axis: str | None,
 
 def _counts(counts: dict) -> str:
     return ", ".join(f"{n} {what.replace('_', ' ')}" for what, n in counts.items())
+
+
+def _glb_cameras(src: Path, dst: Path, cameras: Path | None):
+    """The cameras to put into a .glb: --cameras, else SRC.cameras.toml when it exists."""
+    from ..io.results import cameras_path
+
+    if cameras is not None and dst.suffix.lower() != ".glb":
+        raise InputError("--cameras applies to .glb output only", dst)
+    if cameras is None:
+        side = cameras_path(src)
+        cameras = side if dst.suffix.lower() == ".glb" and side.is_file() else None
+    if cameras is None:
+        return None
+    from ..view.cameras import read_cameras
+
+    return read_cameras(cameras)
 
 
 def register(group: click.Group) -> None:

@@ -69,7 +69,7 @@ def read_motion(path, *, all_points: bool = False, **options) -> Motion:
 
 
 def write_motion(motion: Motion, path, *, units: str | None = None,
-                 up_axis: str | None = None) -> Path:
+                 up_axis: str | None = None, **options) -> Path:
     """Write ``motion`` atomically, choosing the writer by extension.
 
     Parameters
@@ -83,6 +83,9 @@ def write_motion(motion: Motion, path, *, units: str | None = None,
     up_axis : str, optional
         Rotate to this up axis first (:meth:`Motion.to_up_axis`, a proper rotation). BVH and
         glTF are always +Y up.
+    **options
+        Passed to the writer (``.glb``: ``cameras``, ``cameras_units``, ``cameras_up`` of
+        :func:`factorcap.io.gltf.write_glb`); refused for a writer that takes none.
 
     Returns
     -------
@@ -91,13 +94,15 @@ def write_motion(motion: Motion, path, *, units: str | None = None,
     """
     path = Path(path)
     writer = _function(MOTION_WRITERS, path, "motion output")
+    if options and path.suffix.lower() != ".glb":
+        raise InputError(f"{', '.join(options)}: only for .glb output", path)
     if path.suffix.lower() in _FIXED_AXES:
         if up_axis not in (None, "+Y"):
             raise InputError(f"{path.suffix} files are +Y up; drop the up-axis option", path)
         if path.suffix.lower() == ".glb" and units not in (None, "m"):
             raise InputError("glTF files are in metres; drop the units option", path)
         return writer(motion, path, **({"units": units} if units and path.suffix.lower() == ".bvh"
-                                        else {}))
+                                        else {}), **options)
     if units is not None and units != motion.units:
         motion = motion.to_units(units)
     if up_axis is not None and up_axis != motion.up_axis:

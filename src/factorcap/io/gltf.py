@@ -9,7 +9,9 @@
   animated translation and a small cube;
 - axes and units as glTF requires: right-handed, +Y up, metres; times in seconds;
 - missing samples: bridged over time (:func:`factorcap.skeleton.fill_gaps`); a point missing in
-  every frame is left out.
+  every frame is left out;
+- cameras, when given: glTF perspective (pinhole) or orthographic (affine) camera nodes in the
+  same frame (:mod:`factorcap.io.gltf_cameras`).
 
 Written with ``pygltflib`` (the optional extra ``factorcap[gltf]``).
 """
@@ -156,7 +158,8 @@ def _point_nodes(gltf, lib, buf, motion, times) -> list[int]:
     return roots
 
 
-def write_glb(motion: Motion, path) -> Path:
+def write_glb(motion: Motion, path, *, cameras=None, cameras_units: str | None = None,
+              cameras_up: str | None = None) -> Path:
     """Write ``motion`` as a glTF 2.0 binary file (atomic), animated at the motion's rate.
 
     Parameters
@@ -164,11 +167,18 @@ def write_glb(motion: Motion, path) -> Path:
     motion : Motion
         A person (fitted skeleton, or a BVH's own), or any points.
     path : path-like
+    cameras : list of AffineCamera or PinholeCamera, optional
+        Recovered or calibrated cameras, written as glTF camera nodes in the animation's frame
+        (:mod:`factorcap.io.gltf_cameras`).
+    cameras_units, cameras_up : str, optional
+        Units and up axis of the cameras' world frame; default: the motion's.
 
     Returns
     -------
     Path
     """
+    from .gltf_cameras import add_camera_nodes, gltf_camera_poses
+
     lib = _pygltflib()
     path = Path(path)
     if motion.n_frames < 1:
@@ -184,6 +194,11 @@ def write_glb(motion: Motion, path) -> Path:
     sk = glb_skeleton(m, path)
     roots = (_skeleton_nodes(gltf, lib, buf, sk, times) if sk is not None
              else _point_nodes(gltf, lib, buf, m, times))
+    if cameras:
+        k = unit_scale(m.units, "m") if m.units != "unknown" else 1.0
+        poses = gltf_camera_poses(cameras, cameras_units or motion.units,
+                                  cameras_up or motion.up_axis, m.points * k)
+        roots = roots + add_camera_nodes(gltf, lib, poses)
     gltf.scenes.append(lib.Scene(name="factorcap", nodes=roots))
     gltf.scene = 0
     gltf.buffers.append(lib.Buffer(byteLength=len(buf.blob)))
