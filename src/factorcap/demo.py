@@ -65,8 +65,11 @@ def run_capture_demo(output_dir, *, n_cameras: int = 3, seed: int = 7, progress=
     # the same tracks through the pinhole self-calibration (issue 5): cameras 4-6 m away are not
     # affine, a bundle adjustment started from the factorization fits them
     pin = capture(scene.tracks, model="pinhole", known_length=known, units="m")
-    files["pinhole"] = write_motion(pin.motion, out / "recovered_pinhole.c3d", units="mm", up_axis="+Z")
-    files["pinhole_cameras"] = write_cameras(pin.cameras, cameras_path(files["pinhole"]), {})
+    # the pinhole TOML states no frame: its cameras are put in the frame of the C3D beside it
+    pin_z = pin.to_up_axis("+Z")
+    files["pinhole"] = write_motion(pin_z.motion, out / "recovered_pinhole.c3d", units="mm")
+    files["pinhole_cameras"] = write_cameras([c.in_world(scale=1000.0) for c in pin_z.cameras],
+                                             cameras_path(files["pinhole"]), {})
     calibrated = capture(scene.tracks, calibration=scene.rig, robust=False).motion
     # height error without alignment: the recovered motion is metric and on the floor by itself
     top_true = np.nanmax(scene.truth.points[..., 1])

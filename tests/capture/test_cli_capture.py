@@ -66,8 +66,24 @@ def test_demo_runs_and_reports_small_error(tmp_path, capsys):
     assert len(found) >= 2 and found[0] < 25.0 and found[1] < 8.0, found
     for name in ("recovered.c3d", "compound.c3d", "compound.csv", "compound.provenance.json",
                  "compound.html", "primitive_stand_up.c3d", "primitive_raise_right_hand.c3d",
-                 "recovered_pinhole.c3d", "recovered_pinhole.cameras.toml"):
+                 "recovered_pinhole.c3d", "recovered_pinhole.cameras.toml", "compound.bvh"):
         assert (tmp_path / "demo" / name).exists(), name
+    import importlib.util
+
+    if importlib.util.find_spec("pygltflib") is not None:
+        assert (tmp_path / "demo" / "compound.glb").exists()
+    # each cameras file is in the frame of the motion beside it: its points land in the images
+    from factorcap.view.cameras import read_cameras
+
+    for motion, cams in (("recovered.trc", "recovered.cameras.toml"),
+                         ("recovered_pinhole.c3d", "recovered_pinhole.cameras.toml")):
+        m, cs = read_motion(tmp_path / "demo" / motion), read_cameras(tmp_path / "demo" / cams)
+        k = {"m": 1.0, "mm": 1000.0}[cs.units or m.units] / {"m": 1.0, "mm": 1000.0}[m.units]
+        X = m.to_up_axis(cs.up_axis or m.up_axis).points * k
+        for c in cs.cameras:
+            xy = c.project(X)
+            inside = (xy >= 0).all(axis=-1) & (xy <= np.array(c.size)).all(axis=-1)
+            assert inside[np.isfinite(X).all(axis=-1)].mean() > 0.95, (motion, c.name)
 
 
 def test_demo_pinhole_recovery_matches_the_true_cameras(tmp_path):
