@@ -7,7 +7,7 @@ For every C3D and TRC file in ``../shared/data`` that a skeleton fits:
   measured (not bridged);
 - the largest frame-to-frame change of any joint's rotation (deg) and the joint where it happens;
 - the largest spread of any bone's length over the frames (mm; 0 by construction);
-- fit speed in frames/s (best of ``--repeat``), as CPU time of this process and as wall time,
+- fit speed in frames/s (best of ``--repeat``, more for short files), as CPU time of this process and as wall time,
   beside a **floor** measured on the same data in the same run: one least-squares rotation
   (batched Kabsch: one 3x3 SVD) per frame and solved joint, on the fitted skeleton's own vectors,
   in a single numpy call. ``floor/ours`` is the fraction of the fit's time that this minimum takes.
@@ -73,6 +73,11 @@ def _floor_inputs(sk):
 
 
 def _speed(m, repeat):
+    t0 = time.process_time()
+    fit_skeleton(m)
+    # a short file is timed more often (about 0.5 s in all, at most 100 times): best-of over a
+    # loaded machine needs more samples when each one is a few milliseconds
+    repeat = int(np.clip(0.5 / max(time.process_time() - t0, 1e-4), repeat, 100))
     t_cpu, sk = best_of(lambda: fit_skeleton(m), repeat, time.process_time)
     t_wall, _ = best_of(lambda: fit_skeleton(m), repeat)
     rest, obs = _floor_inputs(sk)
