@@ -3,8 +3,9 @@
 Imports a BVH (Blender's own importer, scale 1, BVH +Y up to Blender +Z up) and a glTF binary
 (Blender's glTF importer), and reports, for the 0-based motion frames given (comma-separated), the
 world position of every BVH bone's head and of every glTF node, and the pose of every glTF
-camera, in the files' own axes (+Y up):
-Blender's (x, y, z) is mapped back by (x, z, -y). Optionally renders the scene to a PNG.
+camera, in the files' own axes (+Y up); optionally renders the scene to a PNG, from a camera of its
+own and through each glTF camera (PNG_<camera>.png):
+Blender's (x, y, z) is mapped back by (x, z, -y).
 """
 
 import json
@@ -87,6 +88,15 @@ if png:
     scene.render.filepath = png
     bpy.ops.render.render(write_still=True)
     result["png"] = png
+    # and through each glTF camera of the file (image size of a 1920 x 1080 camera, scaled down)
+    result["camera_png"] = {}
+    for o in [o for o in scene.objects if o.type == "CAMERA" and o is not cam]:
+        scene.camera = o
+        scene.render.resolution_x, scene.render.resolution_y = 480, 270
+        path = png.replace(".png", f"_{o.name}.png")
+        scene.render.filepath = path
+        bpy.ops.render.render(write_still=True)
+        result["camera_png"][o.name] = path
 
 with open(out_path, "w") as fh:
     json.dump(result, fh)

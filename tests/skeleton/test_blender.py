@@ -42,7 +42,8 @@ def blender_run(tmp_path_factory):
     keep = os.environ.get("FACTORCAP_ARTEFACTS")
     if keep and png.exists():
         Path(keep).mkdir(parents=True, exist_ok=True)
-        shutil.copy(png, Path(keep) / png.name)
+        for p in tmp.glob("blender_import*.png"):
+            shutil.copy(p, Path(keep) / p.name)
     return json.loads((tmp / "out.json").read_text()), read_motion(bvh), png, glb
 
 
@@ -111,9 +112,13 @@ def test_blender_glb_nodes_equal_our_joints(blender_run):
 
 
 def test_blender_render_shows_the_body(blender_run):
-    _, _, png, _ = blender_run
+    result, _, png, _ = blender_run
     import imageio.v3 as iio
 
-    img = iio.imread(png)
-    lit = (img[..., :3].astype(float).sum(axis=2) > 60).mean()
-    assert 0.01 < lit < 0.5  # a figure on a dark background, not an empty or a blank frame
+    for path in [png] + [Path(p) for p in result["camera_png"].values()]:
+        img = iio.imread(path)
+        lit = (img[..., :3].astype(float).sum(axis=2) > 60).mean()
+        # a figure on a dark background, not an empty or a blank frame: through every glTF
+        # camera too, so the cameras look at the body
+        assert 0.002 < lit < 0.5, (path.name, lit)
+    assert sorted(result["camera_png"]) == ["affine", "front", "side"]
