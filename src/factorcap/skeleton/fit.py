@@ -155,11 +155,15 @@ def _solve(P, names, parents, ends, pts, markers, m) -> Skeleton:
     W = np.zeros((n, J, 3, 3))
     both = np.concatenate([P, pts], axis=1)  # joint centres, then markers
     for d in range(depth.max() + 1):
-        js = [j for j in range(J) if depth[j] == d and not ends[j]]
+        level = [j for j in range(J) if depth[j] == d and not ends[j]]
+        targets = [children[j] + [J + i for i in markers.get(names[j], [])] for j in level]
+        for j in [j for j, t in zip(level, targets) if not t and d]:  # nothing to turn
+            W[:, j] = W[:, parents[j]]
+        js = [j for j, t in zip(level, targets) if t or not d]
         if not js:
             continue
+        targets = [t for t in targets if t or not d]
         pw = _body_frame(P, names)[:, None] if d == 0 else W[:, [parents[j] for j in js]]
-        targets = [children[j] + [J + i for i in markers.get(names[j], [])] for j in js]
         k = max(len(t) for t in targets)
         vec = np.full((n, len(js), k, 3), np.nan)
         lens = np.full((len(js), k), np.nan)
@@ -173,8 +177,6 @@ def _solve(P, names, parents, ends, pts, markers, m) -> Skeleton:
         L[:, js], W[:, js] = local, world
         for g, j in enumerate(js):
             offsets[children[j]] = rest[g, :len(children[j])]
-    for j in np.flatnonzero(ends):
-        W[:, j] = W[:, parents[j]]
     trans = np.zeros((n, J, 3))
     trans[:, 0] = P[:, 0]
     return Skeleton(names=names, parents=list(parents), offsets=offsets, rotations=L,

@@ -176,7 +176,7 @@ def solve_joints(parent_world, vectors, lengths=None, rest=None, n_iter: int = 2
     rest = np.array(rest, float)
     scale = 1 + np.abs(rest).max(axis=(1, 2), initial=0)
     usable = np.linalg.norm(rest, axis=-1) > _EPS * scale[:, None]
-    rank = _rank(rest * usable[..., None])
+    rank = usable.sum(axis=1) if rest.shape[1] < 2 else _rank(rest * usable[..., None])
     local = np.broadcast_to(np.eye(3), (n, G, 3, 3)).copy()
     one = np.flatnonzero((rank < 2) & usable.any(axis=1))  # one direction: swing from the parent
     if len(one):
