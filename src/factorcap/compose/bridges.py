@@ -40,7 +40,8 @@ def end_derivatives(points, at_end: bool, window: int = 4, order: int = 2):
     Parameters
     ----------
     points : ndarray, shape (n_frames, ...)
-        Any trailing shape (points, coordinates, rotation vectors); NaN-free over the window.
+        Any trailing shape (points, coordinates, rotation vectors). A column missing (NaN) in some
+        frames of the window is fitted on its other frames (velocity 0 with fewer than two).
     at_end : bool
         Fit the last ``window`` frames (True) or the first (False).
     window : int
@@ -59,10 +60,36 @@ def end_derivatives(points, at_end: bool, window: int = 4, order: int = 2):
     if order < 1:
         z = np.zeros(P.shape[1:])
         return z, z.copy()
-    seg = P[-k:] if at_end else P[:k]
+    seg = (P[-k:] if at_end else P[:k]).reshape(k, -1)
     D = _derivative_filter(k, order, bool(at_end))
-    vel, acc = D @ np.nan_to_num(seg.reshape(k, -1))
+    ok = np.isfinite(seg)
+    full = ok.all(0)
+    out = np.zeros((2, seg.shape[1]))
+    out[:, full] = D @ seg[:, full]
+    # a column missing some samples (a marker gap at the seam): the fit over its seen samples only
+    # (was: the missing samples read as 0, a velocity of metres per frame); too few seen: 0
+    if not full.all():
+        cols = np.flatnonzero(~full)
+        pats, inv = np.unique(ok[:, cols].T, axis=0, return_inverse=True)
+        for q, pat in enumerate(pats):
+            sel = cols[inv.ravel() == q]
+            if pat.sum() >= 2:
+                Dq = _masked_filter(k, min(order, int(pat.sum()) - 1), bool(at_end), tuple(pat))
+                out[:, sel] = Dq @ seg[pat][:, sel]
+    vel, acc = out
     return vel.reshape(P.shape[1:]), acc.reshape(P.shape[1:])
+
+
+@lru_cache(maxsize=256)
+def _masked_filter(k: int, order: int, at_end: bool, seen: tuple) -> np.ndarray:
+    """As :func:`_derivative_filter` on the ``seen`` samples of the window only (rows (2, n_seen))."""
+    t = (np.arange(k, dtype=float) - ((k - 1) if at_end else 0))[np.asarray(seen, bool)]
+    pinv = np.linalg.pinv(np.vander(t, order + 1, increasing=True))
+    out = np.zeros((2, t.size))
+    out[0] = pinv[1]
+    if order >= 2:
+        out[1] = 2 * pinv[2]
+    return out
 
 
 @lru_cache(maxsize=64)
