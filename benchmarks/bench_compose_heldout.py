@@ -12,8 +12,13 @@ Also: the rotation of B recovered (angle of T_recovered o T_true), flips (> 90 d
 (median point distance over B's frames), foot slide during the bridge against the recording's own over
 the same frames, and gap fill of 5 markers removed for 0.5 / 1 / 2 s (``fill_gaps``, checked fills).
 
-Constants of the placement (:mod:`factorcap.compose.placement`) and of the fill check were chosen on
-the ``tune`` set (the team's four CMU/HDM05 files); the ``held`` set was only measured.
+Per window (``--windows``) or per file: where B lands against the truth ("B mm"), the automatic bridge
+put between A and B at its true place (library call, no placement error: "true-place"), the bridge the
+automatic transition chose (blend / linear / graph) and the placement method.
+
+Constants of the placement (:mod:`factorcap.compose.placement`, :mod:`factorcap.compose.minjerk`), the
+bridges (:mod:`factorcap.compose.transitions`, :mod:`factorcap.compose.graph`) and the fill check were
+chosen on the ``tune`` set; the ``held`` set was only measured.
 """
 
 from __future__ import annotations
@@ -37,14 +42,20 @@ from factorcap.compose import fill_gaps, map_labels, resample  # noqa: E402
 from factorcap.compose.bodypoints import foot_points, off_body_points  # noqa: E402
 from factorcap.compose.output import provenance_path  # noqa: E402
 from factorcap.compose.paper import params_from_paper  # noqa: E402
+from factorcap.compose.transitions import auto_bridge  # noqa: E402
 from factorcap.io import read_motion, write_motion  # noqa: E402
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
+# tuning files: the team's four CMU/HDM05 files and the two files whose bad windows were investigated
+# in the second compose session (box lift, Bandai wave); every constant of placement, bridges and the
+# fill check was chosen on these
 TUNE = ["cmu_hdm05/cmu_85_02_jumptwist.c3d", "cmu_hdm05/cmu_135_02_karate_empi.c3d",
-        "cmu_hdm05/hdm05_bd_05-01_01.c3d", "cmu_hdm05/hdm05_mm_01-02_03_hop_crawl_getup.c3d"]
-HELD = ["walking/bandai2_walk_normal_001.bvh", "arm_raise/bandai2_wave-right-hand_normal_001.bvh",
-        "arm_raise/ktk_tennis_serve.c3d", "sit_to_stand/opencap_STS1_sit_to_stand_x5.trc",
-        "walking/c3dorg_sample01_Eb015pi_gait.c3d", "arm_raise/pyomeca_box_lift_upper_limb.c3d"]
+        "cmu_hdm05/hdm05_bd_05-01_01.c3d", "cmu_hdm05/hdm05_mm_01-02_03_hop_crawl_getup.c3d",
+        "arm_raise/pyomeca_box_lift_upper_limb.c3d", "arm_raise/bandai2_wave-right-hand_normal_001.bvh"]
+# held out: only measured (the first four in aggregate in the first session too; the last two never)
+HELD = ["walking/bandai2_walk_normal_001.bvh", "arm_raise/ktk_tennis_serve.c3d",
+        "sit_to_stand/opencap_STS1_sit_to_stand_x5.trc", "walking/c3dorg_sample01_Eb015pi_gait.c3d",
+        "walking/bts_walk_heavy_gaps.c3d", "occlusion/numediart_03_rolling.c3d"]
 GAPS = (15, 30, 60)
 N_CLIP = 300
 
@@ -130,6 +141,10 @@ def run_window(m, k, g, T, tmp):
             rec["b_mm"] = float(np.nanmedian(np.linalg.norm(O[N_CLIP + g:] - B.points, axis=-1)))
             hc = seg.get("placement", {}).get("heading_check", {})
             rec["disagree"] = not hc.get("agree", True)
+            rec["place"] = seg.get("placement", {}).get("method", "-")
+            rec["bridge"] = prov["segments"][1].get("chosen", "-")
+            tb, _, _ = auto_bridge(A.points, B.points, g, up=m.up_vector)
+            rec["true_place"] = float(np.sqrt(np.nanmean(np.linalg.norm(tb - truth.points, axis=-1) ** 2)))
             up = m.up_vector
             feet = foot_points(m.labels)
             span = slice(N_CLIP - 1, N_CLIP + g + 1)
@@ -139,7 +154,7 @@ def run_window(m, k, g, T, tmp):
     return res
 
 
-def bench_connect(files, n_win):
+def bench_connect(files, n_win, show_windows=False):
     print(f"\n== connect through the CLI: {n_win} windows per file and gap; RMSE over the bridge (mm) ==")
     print(f"{'file':36s} {'g':>3s} {'auto':>7s} {'linear':>7s} {'better':>6s} {'rot deg':>7s} {'max':>6s} "
           f"{'B mm':>7s} {'slide':>6s} {'own':>6s}")
@@ -154,6 +169,11 @@ def bench_connect(files, n_win):
                 got = [run_window(m, k, g, random_move(rng, m.up_vector), tmp)
                        for k in windows(m, g, n_win, 10 * fi + g)]
                 rows = [r for r in got if r is not None]
+                if show_windows:
+                    for r in rows:
+                        print(f"    window g={g}: auto {r['auto']['rmse']:7.1f} linear {r['linear']['rmse']:7.1f} "
+                              f"true-place {r['auto']['true_place']:7.1f} B {r['auto']['b_mm']:7.1f} mm "
+                              f"rot {r['auto']['rot_deg']:6.1f} deg  {r['auto']['place']} / {r['auto']['bridge']}")
                 refused[g] += len(got) - len(rows)
                 if not rows:
                     continue
@@ -178,8 +198,16 @@ def bench_connect(files, n_win):
         sl = sum((r["auto"]["slide"] for r in rows), [])
         so = sum((r["auto"]["slide_own"] for r in rows), [])
         dis = sum(r["auto"]["disagree"] for r in rows)
-        print(f"  g={g:2d}: rebuild median {np.median(a):.1f} mm (target {target}), linear {np.median(li):.1f}; "
-              f"auto better in {int((a < li).sum())}/{len(a)}; rotation median {np.median(rot):.2f} deg, "
+        picks = {k: sum(r["auto"]["bridge"] == k for r in rows) for k in ("blend", "linear", "graph")}
+        places = {}
+        for r in rows:
+            places[r["auto"]["place"]] = places.get(r["auto"]["place"], 0) + 1
+        tp = np.array([r["auto"]["true_place"] for r in rows])
+        print(f"  g={g:2d}: rebuild median {np.median(a):.1f} mm (target {target}), linear {np.median(li):.1f}, "
+              f"auto at the true place {np.median(tp):.1f}; B lands median "
+              f"{np.median([r['auto']['b_mm'] for r in rows]):.1f} mm; bridges {picks}; placements {places}")
+        print(f"        auto better in {int((a < li).sum())}/{len(a)}, not worse (<= linear + 0.05 mm) in "
+              f"{int((a <= li + 0.05).sum())}/{len(a)}; rotation median {np.median(rot):.2f} deg, "
               f"p90 {np.percentile(rot, 90):.2f}, max {rot.max():.1f}, flips (> 90 deg) {int((rot > 90).sum())}; "
               f"heading check disagreed {dis}; refused {refused[g]}; foot slide per contact median {np.median(sl) if sl else np.nan:.1f} "
               f"mm ({len(sl)} contacts) vs own {np.median(so) if so else np.nan:.1f} mm ({len(so)})")
@@ -219,6 +247,8 @@ def main(argv=None):
     ap.add_argument("--set", choices=("tune", "held", "all"), default="all")
     ap.add_argument("--quick", action="store_true", help="3 windows instead of 6")
     ap.add_argument("--no-fill", action="store_true")
+    ap.add_argument("--no-connect", action="store_true")
+    ap.add_argument("--windows", action="store_true", help="print every window's diagnostics")
     ap.add_argument("--old-placement", action="store_true",
                     help="the boundary similarity everywhere (the placement before issue 15), for comparison")
     a = ap.parse_args(argv)
@@ -228,7 +258,8 @@ def main(argv=None):
     sets = {"tune": [TUNE], "held": [HELD], "all": [TUNE, HELD]}[a.set]
     for files in sets:
         print(f"\n######## {'tuning' if files is TUNE else 'held-out'} files ########")
-        bench_connect(files, n)
+        if not a.no_connect:
+            bench_connect(files, n, a.windows)
         if not a.no_fill:
             bench_fill(files, n)
     return 0

@@ -199,3 +199,19 @@ def test_rows_of_weights_equal_one_bridge_per_row():
         np.testing.assert_allclose(rows[r], one, atol=1e-12)
     own = rigid_segment_bridge(A, B, bases[2], 2, 1, False, clusters=[np.arange(8)])
     np.testing.assert_allclose(rows[1], own, atol=1e-9)
+
+
+def test_end_derivatives_skip_a_marker_missing_in_the_window():
+    """A marker missing in some of the end frames (a gap at the seam) gets the velocity of its seen
+    frames; it used to read the missing samples as 0 (metres per frame on the pyomeca box lift)."""
+    from factorcap.compose.bridges import end_derivatives
+
+    t = np.arange(20.0)
+    P = np.stack([np.stack([1000 + 3 * t, 2 * t, 0.5 * t * t], 1)] * 2, axis=1)  # (20, 2, 3), mm
+    P[-3:-1, 1] = np.nan  # the second marker misses two of the last 8 frames, not the last one
+    v, a = end_derivatives(P, True, window=8, order=3)
+    assert np.allclose(v[0], v[1]) and np.allclose(a[0], a[1])
+    assert np.allclose(v[1], [3.0, 2.0, 19.0]) and np.allclose(a[1], [0.0, 0.0, 1.0])
+    P[-8:-1, 1] = np.nan  # one seen frame: no velocity to fit
+    v, _ = end_derivatives(P, True, window=8, order=3)
+    assert np.allclose(v[1], 0.0)

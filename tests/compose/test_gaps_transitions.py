@@ -148,7 +148,8 @@ def test_auto_bridge_reports_its_choice(hdm):
     assert br.shape == (30, P.shape[1], 3) and chosen == "blend"
     w = scores.pop("weights")
     assert scores.pop("shrink") in (0.01, 0.1, 1.0, 10.0, None)
-    assert set(w) | {"blend"} == set(scores) and np.isclose(sum(w.values()), 1.0)
+    assert set(w) | {"blend", "linear"} == set(scores) and np.isclose(sum(w.values()), 1.0)
+    assert scores["blend"] <= scores["linear"]  # chosen by the clips' held-out frames
     # the blend, scored on the test window its weights were not fitted on, beats the paper's line
     A, B = P[:200], P[230:400]
     lin = np.mean([np.mean(np.linalg.norm(linear_bridge(L, R, 30) - T, axis=-1))

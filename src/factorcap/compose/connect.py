@@ -356,13 +356,21 @@ def _align_seam(frame: _Frame, i, cur, seam: _Seam, stats, prev_info, *, align, 
                         rigid_scale=s_rigid, mirrored=mirror)
     T, place = al.transform, {"method": "similarity"}
     if not al.mirrored and (up_only or _both_upright(shared, prev_m.points[:, both], moving.points[:, both], up, T)):
+        def refit(L, R):  # the same boundary fit on two parts of one clip (placement's held-out test)
+            try:
+                return align_boundary(Motion(L, shared, rate, frame.units, frame.up_axis),
+                                      Motion(R, shared, rate, frame.units, frame.up_axis), offset=offset,
+                                      up_only=up_only, labels=shared, rigid_scale=1.0, mirrored=False).transform
+            except FactorcapError:
+                return None
+
         T, place = choose_upright(al.transform, prev_m.points[:, both], moving.points[:, both], offset, up,
-                                  shared, rate)
+                                  shared, rate, refit=refit)
     info = {"transform_paper": paper_from_params(T.params).tolist(),
             "mirrored": al.mirrored, "scale": T.scale,
             "scale_source": al.scale_source, "seam_rms": al.rms, "placement": place}
     Bt = T(B)
-    if floor:
+    if floor and not place.get("sets_height"):
         Bt = _to_floor(A, Bt, b0, up, info)
     if "heading_check" not in place:
         k = max(3, int(round(0.25 * rate)))
@@ -444,7 +452,7 @@ def _assemble(Y, lo, hi, seams, frame: _Frame, names, infos, fill_rec, starts, l
             continue
         prim(i - 1, a_from, hi[i - 1])
         if seam.method != "none" and seam.n > 0:
-            br, n, extra = _seam_bridge(seam, A, Bt, frame.rate)
+            br, n, extra = _seam_bridge(seam, A, Bt, frame.rate, frame.up)
             if lock_feet:
                 br, extra["feet_locked"] = lock_contacts(A, br, Bt, foot_points(frame.own), frame.up, frame.rate)
             out.add(br, "transition", f"transition:{seam.method}", filled=derived, method=seam.method,
@@ -461,23 +469,23 @@ def _assemble(Y, lo, hi, seams, frame: _Frame, names, infos, fill_rec, starts, l
                           out.segments, np.concatenate(out.fmask) & np.isfinite(pts[..., 0]))
 
 
-def _seam_bridge(seam: _Seam, A, Bt, rate):
+def _seam_bridge(seam: _Seam, A, Bt, rate, up=None):
     """The bridge of one seam, lengthened (up to 1 s) when its length is automatic until it is no
     faster than the motions themselves. Returns ``(bridge, n, record)``."""
     n = seam.n
-    br, extra = _bridge(seam.method, A, Bt, n)
+    br, extra = _bridge(seam.method, A, Bt, n, up)
     if seam.auto_len:
         own_speed = max(_peak_speed(A), _peak_speed(Bt))
         while _peak_speed(np.concatenate([A[-2:], br, Bt[:2]])) > own_speed and n < rate:
             n = int(min(rate, round(n * 1.5)))
-            br, extra = _bridge(seam.method, A, Bt, n)
+            br, extra = _bridge(seam.method, A, Bt, n, up)
     return br, n, extra
 
 
-def _bridge(method, A, B, n):
+def _bridge(method, A, B, n, up=None):
     """One bridge and what to record about it."""
     if method == "auto":
-        br, chosen, scores = auto_bridge(A, B, n)
+        br, chosen, scores = auto_bridge(A, B, n, up=up)
         return br, {"chosen": chosen, "holdout_error": scores}
     fn = {"linear": linear_bridge, "hermite": hermite_bridge, "quintic": quintic_bridge}[method]
     return fn(A, B, n), {}

@@ -31,9 +31,12 @@ import numpy as np
 from ..markersets import body_axes
 from ..transforms import SimilarityTransform
 
-__all__ = ["is_upright", "choose_upright", "upright_of", "upright_placement", "yaw_about", "heading_angles", "HEADING_TOLERANCE_DEG", "tilt_deg", "heading_check"]
+__all__ = ["is_upright", "choose_upright", "upright_of", "upright_placement", "yaw_about", "heading_angles", "HEADING_TOLERANCE_DEG", "tilt_deg", "heading_check",
+           "trunk_weights"]
 
 HEADING_TOLERANCE_DEG = 60.0
+# where each clip is cut for the held-out test of the placements (fractions of its length)
+HELD_OUT_CUTS = (1 / 3, 1 / 2)
 
 
 def quiet_nan(fn):
@@ -66,7 +69,7 @@ def tilt_deg(R, up) -> float:
     return float(np.degrees(np.arccos(c)))
 
 
-def _trunk_weights(P, up, n_frames=120):
+def trunk_weights(P, up, n_frames=120):
     """Per point, 1 / (1 + CV of its horizontal distance to the body centre) ** 2 over the clip's
     frames (trunk points keep their distance; hands and feet do not); 0 for unseen points."""
     S = P[-n_frames:] if len(P) > n_frames else P
@@ -205,7 +208,7 @@ def upright_placement(A, B, gap: int, up, scale: float, labels, rate: float, flo
         ``agree``.
     """
     up = np.asarray(up, float) / np.linalg.norm(up)
-    wa, wb = _trunk_weights(A, up), _trunk_weights(B, up)
+    wa, wb = trunk_weights(A, up), trunk_weights(B, up)
     w = np.sqrt(wa * wb)
     kv, kq = max(3, int(round(0.1 * rate))), max(3, int(round(0.25 * rate)))
     q0 = _yaw_between(B[0], A[-1], w, up)
@@ -304,32 +307,82 @@ def _travel_yaw(labels, A, B, up, k):
     return None if ta is None or tb is None else ta - tb
 
 
-@quiet_nan
-def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate: float):
-    """The yaw-only placement of upright ``B`` after ``A``.
+def _candidates(T_fit, A, B, gap, up, labels, rate):
+    """The yaw-only placements of ``B`` after ``A`` by name (see :func:`choose_upright`)."""
+    from .minjerk import least_jerk_placement
 
-    Candidates: the boundary fit ``T_fit`` without its tilt; the trunk-heading placement
-    (:func:`upright_placement`); and, when both clips travel, the turn that lines up their directions
-    of travel. The boundary candidate is kept unless its heading check fails (B facing or travelling
-    against A by more than :data:`HEADING_TOLERANCE_DEG`); then the candidate whose check agrees best
-    (travel direction first, then facing) is used.
-
-    Returns ``(transform, record)``; the record holds ``method`` ("boundary-yaw", "trunk-heading" or
-    "travel"), ``heading_check`` of the chosen one and ``candidates`` (each candidate's check).
-    """
-    up = np.asarray(up, float) / np.linalg.norm(up)
     k = max(3, int(round(0.25 * rate)))
-    cands = {"boundary-yaw": upright_of(T_fit, B[:k], up)}
+    w = trunk_weights(A, up) * trunk_weights(B, up)
+    cands, lj = {}, {}
+    T_lj, lj = least_jerk_placement(A, B, gap, up, T_fit.scale, w)
+    if T_lj is not None:
+        cands["least-jerk"] = T_lj
+    cands["boundary-yaw"] = upright_of(T_fit, B[:k], up)
     cands["trunk-heading"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False)[0]
     q = _travel_yaw(labels, A, B, up, k)
     if q is not None:
         cands["travel"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False, yaw=q)[0]
+    return cands, lj
+
+
+def _held_out_errors(A, B, gap, up, labels, rate, refit, min_frames=30):
+    """Per candidate, the median point error of placing a clip's own later part after its earlier
+    part across ``gap`` frames (the truth is where it was), averaged over the cuts
+    :data:`HELD_OUT_CUTS` (fractions of each clip's length)."""
+    errs = {}
+    for P, m in [(P, int(len(P) * f)) for P in (A, B) for f in HELD_OUT_CUTS]:
+        L, R = P[:m], P[m - 1 + gap:]
+        if len(L) < min_frames or len(R) < min_frames:
+            continue
+        fit = refit(L, R)
+        if fit is None:
+            continue
+        cands, _ = _candidates(fit, L, R, gap, up, labels, rate)
+        for name, T in cands.items():
+            e = np.nanmedian(np.linalg.norm(T(R) - R, axis=-1))
+            errs.setdefault(name, []).append(float(e) if np.isfinite(e) else np.inf)
+    return {name: float(np.mean(v)) for name, v in errs.items()}
+
+
+@quiet_nan
+def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate: float, refit=None):
+    """The yaw-only placement of upright ``B`` after ``A``.
+
+    Candidates: the least-jerk placement (:func:`factorcap.compose.minjerk.least_jerk_placement`,
+    trunk points weighted by ``trunk_weights ** 2``: the turn and shift whose quintic bridge continues
+    both motions with the least jerk, its height included); the boundary fit ``T_fit`` without its
+    tilt; the trunk-heading placement (:func:`upright_placement`); and, when both clips travel, the
+    turn that lines up their directions of travel.
+
+    With ``refit`` (a function ``(L, R) -> SimilarityTransform`` giving the boundary fit of two
+    point arrays), the candidate that best places each clip's own second half after its first half
+    across the same gap (the truth known: where it was) is used: a choice from the clips only.
+    Without it, or without clips long enough for that test, the least-jerk candidate (the boundary one
+    when it cannot be made) is kept unless its heading check fails (B facing or travelling against A
+    by more than :data:`HEADING_TOLERANCE_DEG`, or the clips' own change over the gap plus 30 deg);
+    then the candidate whose check agrees best (travel direction first, then facing) is used.
+
+    Returns ``(transform, record)``; the record holds ``method`` ("least-jerk", "boundary-yaw",
+    "trunk-heading" or "travel"), ``heading_check`` of the chosen one, ``candidates`` (each
+    candidate's check), ``held_out_error`` (per candidate, motion units) and ``least_jerk`` (its
+    yaw, energy and margin). ``sets_height`` is True when the chosen placement set the height
+    itself (least jerk: no floor rule afterwards).
+    """
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    k = max(3, int(round(0.25 * rate)))
+    cands, lj = _candidates(T_fit, A, B, gap, up, labels, rate)
     checks = {name: heading_check(labels, A, T(B), up, k, gap) for name, T in cands.items()}
-    chosen = "boundary-yaw"
-    if checks[chosen]["checked"] and not checks[chosen]["agree"]:
-        def score(name):
-            c = checks[name]
-            return (not c["agree"], c["travel_diff_deg"] if c["travel_diff_deg"] is not None else 0.0,
-                    c["facing_diff_deg"] if c["facing_diff_deg"] is not None else 0.0)
-        chosen = min(checks, key=score)
-    return cands[chosen], {"method": chosen, "heading_check": checks[chosen], "candidates": checks}
+    held = _held_out_errors(A, B, gap, up, labels, rate, refit) if refit is not None else {}
+    held = {name: e for name, e in held.items() if name in cands}
+    if held:
+        chosen = min(held, key=held.get)
+    else:
+        chosen = next(iter(cands))
+        if checks[chosen]["checked"] and not checks[chosen]["agree"]:
+            def score(name):
+                c = checks[name]
+                return (not c["agree"], c["travel_diff_deg"] if c["travel_diff_deg"] is not None else 0.0,
+                        c["facing_diff_deg"] if c["facing_diff_deg"] is not None else 0.0)
+            chosen = min(checks, key=score)
+    return cands[chosen], {"method": chosen, "heading_check": checks[chosen], "candidates": checks,
+                           "held_out_error": held, "least_jerk": lj, "sets_height": chosen == "least-jerk"}

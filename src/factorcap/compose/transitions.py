@@ -24,6 +24,7 @@ import numpy as np
 from ..errors import FactorcapError
 from .rigid import batch_rigid
 from .bridges import keep_pair_lengths, point_bridge, rigid_clusters, rigid_segment_bridge
+from .graph import graph_bridge
 
 __all__ = ["linear_bridge", "hermite_bridge", "quintic_bridge", "auto_bridge", "blend_weights", "crossfade",
            "best_transition",
@@ -157,7 +158,8 @@ def blend_weights(candidates, target, shrink=0.01) -> np.ndarray:
     return out if np.ndim(shrink) else out[0]
 
 
-def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120) -> tuple[np.ndarray, str, dict]:
+def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120,
+                up=None) -> tuple[np.ndarray, str, dict]:
     """The blend of bridge kinds that best predicts the data around the seam (cross-validated).
 
     Four candidates (quintic on 4-frame derivatives, quintic on 8-frame cubic fits, cubic Hermite,
@@ -174,6 +176,11 @@ def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120) -> t
     seam jerk reached 1.8x the motion's own for 60 frames). Without enough frames for the test
     the quintic is used.
 
+    The same held-out frames then decide between this blend, the paper's linear bridge and (given
+    ``up``) a bridge borrowed from the clips' own best-matching stretch
+    (:func:`factorcap.compose.graph.graph_bridge`, searching only frames outside the held-out ones):
+    whichever rebuilds them best is returned. The choice uses the two clips only.
+
     Parameters
     ----------
     first, second : ndarray, shape (n_a, n_points, 3) and (n_b, n_points, 3)
@@ -184,30 +191,34 @@ def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120) -> t
         Offsets (frames from the end of ``first`` / the start of ``second``) of the held-out windows.
     context : int
         Frames of each motion whose peak jerk bounds the blend's.
+    up : array-like, shape (3,), optional
+        Up vector; without it no borrowed bridge is tried.
 
     Returns
     -------
     bridge : ndarray, shape (n, n_points, 3)
     method : str
-        ``"blend"``, or ``"quintic"`` when the test could not be made.
+        ``"blend"``, ``"linear"``, ``"graph"``, or ``"quintic"`` when the test could not be made.
     scores : dict
         Mean held-out error per candidate and of the blend (motion units; the blend's is
         cross-fitted: each test window scored with weights fitted on the others),
-        ``"weights"``: the blend's weight per candidate, and ``"shrink"``: the ridge strength used
-        (None when the weights fell back to equal ones).
+        ``"weights"``: the blend's weight per candidate, ``"shrink"``: the ridge strength used
+        (None when the weights fell back to equal ones), ``"linear"`` and ``"graph"``: the held-out
+        errors of the linear and borrowed bridges, ``"graph_source"``: the stretch borrowed.
         Empty when not tested.
     """
     a, b = _check(first, second, "auto_bridge")
     if n < 0:
         raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
     clusters = rigid_clusters(np.concatenate([a[-120:], b[:120]])) if n > 0 else []
-    tests = []
+    tests, sources = [], []  # sources: the clips a borrowed bridge may search (never the held-out frames)
     for c in np.atleast_1d(holdout).astype(int):
-        if a.shape[0] >= n + c + 8:
+        if a.shape[0] >= n + c + 8 and np.isfinite(a[-(n + c):-c]).any():
             tests.append((a[:-(n + c)], a[-(n + c):-c], a[-c:]))
-        if b.shape[0] >= n + c + 8:
+            sources.append([a[:-(n + c)], b])
+        if b.shape[0] >= n + c + 8 and np.isfinite(b[c:c + n]).any():
             tests.append((b[:c], b[c:c + n], b[c + n:]))
-    tests = [t for t in tests if np.isfinite(t[1]).any()]
+            sources.append([a, b[c + n:]])
     if n == 0 or not tests:
         _, w, o, q = _AUTO[0]
         return _bridge(a, b, n, w, o, q, True, "auto_bridge", clusters), "quintic", {}
@@ -239,7 +250,26 @@ def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120) -> t
     scores["weights"] = {name: float(x) for (name, *_), x in zip(_AUTO, W[pick])}
     scores["shrink"] = float(shrinks[pick]) if np.isfinite(shrinks[pick]) else None  # None: equal weights
     out = keep_pair_lengths(a, b, options[pick], clusters=clusters)
-    return out, "blend", scores
+    return _safe_choice(a, b, n, tests, sources, scores, out, up, err)
+
+
+def _safe_choice(a, b, n, tests, sources, scores, blend, up, err):
+    """The blend, the paper's linear bridge or the borrowed bridge, whichever rebuilds the held-out
+    frames of the two clips best (the blend by its cross-fitted score): a criterion from the clips
+    only, so that the automatic bridge is not worse than the linear one where the clips can tell."""
+    truth = [T for _, T, _ in tests]
+    scores["linear"] = float(np.mean([err(linear_bridge(L, R, n), T) for (L, _, R), T in zip(tests, truth)]))
+    if up is not None:
+        scores["graph"] = float(np.mean([err(graph_bridge(L, R, n, up, src)[0], T)
+                                         for (L, _, R), T, src in zip(tests, truth, sources)]))
+    best = min(("blend", "linear", "graph"), key=lambda k: scores.get(k, np.inf))
+    if best == "linear":
+        return linear_bridge(a, b, n), "linear", scores
+    if best == "graph":
+        br, rec = graph_bridge(a, b, n, up)
+        scores["graph_source"] = rec
+        return br, "graph", scores
+    return blend, "blend", scores
 
 
 def _rows(a, b, n, settings, clusters, W):
