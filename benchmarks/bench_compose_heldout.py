@@ -188,7 +188,8 @@ def bench_connect(files, n_win, show_windows=False):
                       f"{np.median([r['auto']['b_mm'] for r in rows]):7.1f} "
                       f"{np.median(sl) if sl else np.nan:6.1f} {np.median(so) if so else np.nan:6.1f}")
     print("  all files:")
-    for g, target in zip(GAPS, (2, 10, 40)):
+    for g in GAPS:
+        target = {15: 2, 30: 10, 60: 40}.get(g, "-")
         rows = allr[g]
         if not rows:
             continue
@@ -233,7 +234,8 @@ def bench_fill(files, n_win):
                 P[s:s + L, pts] = np.nan
                 filled, _ = fill_gaps(m.with_points(P), check=True, exclude_neighbours=sorted(off))
                 err = np.linalg.norm(filled.points[s:s + L, pts] - m.points[s:s + L, pts], axis=-1)
-                e.append(np.nanmean(err))
+                if np.isfinite(err).any():  # removed samples the recording itself lacks tell nothing
+                    e.append(np.nanmean(err))
             out[L] += e
             row.append(np.median(e) if e else np.nan)
         print(f"{Path(rel).stem[:36]:36s} " + " ".join(f"{x:7.1f}" for x in row))
@@ -249,10 +251,14 @@ def main(argv=None):
     ap.add_argument("--no-fill", action="store_true")
     ap.add_argument("--no-connect", action="store_true")
     ap.add_argument("--windows", action="store_true", help="print every window's diagnostics")
+    ap.add_argument("--gaps", default=None, help="comma-separated gaps (frames) instead of 15,30,60")
     ap.add_argument("--old-placement", action="store_true",
                     help="the boundary similarity everywhere (the placement before issue 15), for comparison")
     a = ap.parse_args(argv)
     n = 3 if a.quick else 6
+    if a.gaps:
+        global GAPS
+        GAPS = tuple(int(x) for x in a.gaps.split(","))
     if a.old_placement:
         sys.modules["factorcap.compose.connect"].UPRIGHT_TILT_DEG = -1.0
     sets = {"tune": [TUNE], "held": [HELD], "all": [TUNE, HELD]}[a.set]

@@ -108,3 +108,21 @@ def test_auto_takes_the_linear_bridge_when_the_clips_say_it_rebuilds_best():
     assert method == "linear"
     assert scores["linear"] <= scores["blend"]
     assert np.array_equal(br, linear_bridge(A, B, 30))
+
+
+def test_graph_placement_is_exact_for_a_periodic_walker():
+    """A body travelling at constant speed while its limbs swing with a period of 40 frames: a cycle
+    earlier in A says exactly where the body is after the gap, whatever B's turn and shift."""
+    from factorcap.compose.graph import graph_placement
+
+    rng = np.random.default_rng(2)
+    shape = rng.normal(0, 0.3, (9, 3))
+    f = np.arange(360)
+    swing = np.sin(2 * np.pi * f / 40)[:, None, None] * rng.normal(0, 0.1, (1, 9, 3))
+    P = shape[None] + swing + np.outer(f * 0.01, [1.0, 0.0, 0.3])[:, None]
+    up, g = np.array([0.0, 1.0, 0.0]), 50
+    A, B = P[:200], P[200 + g:]
+    T = SimilarityTransform.from_parts(1.2, _yaw(up, 140.0), [3.0, 0.2, -1.0])
+    Tg, rec = graph_placement(A, T(B), g + 1, up, 1 / 1.2)
+    assert np.abs((Tg @ T)(B) - B).max() < 1e-6
+    assert rec["warp"] == 1.0

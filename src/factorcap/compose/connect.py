@@ -138,9 +138,11 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
 
     Placement: when both primitives are upright (their labels' up cue within 45 deg of the up axis;
     without such cues, the boundary fit tilting by at most :data:`UPRIGHT_TILT_DEG`) or ``up_only``,
-    the placement is yaw-only and checked against
-    the previous primitive's heading and direction of travel
-    (:func:`factorcap.compose.placement.choose_upright`; recorded in ``segments[k]["placement"]``).
+    the placement is yaw-only: least-jerk, boundary fit without tilt, trunk heading, travel direction
+    or a stretch of the clips themselves, whichever places each clip's own later part best after its
+    earlier part across the same gap, among those agreeing with the previous primitive's heading and
+    direction of travel (:func:`factorcap.compose.placement.choose_upright`; recorded in
+    ``segments[k]["placement"]``).
     Points marked in a primitive's metadata as non-markers are left out; primitives that are
     different skeletons are joined on the labels they share, or refused (``dropped_labels``).
 
@@ -152,7 +154,8 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
         Per seam (one value for all, or ``len(motions) - 1`` values). "linear" is the paper's linear
         interpolation; "hermite" / "quintic" match velocities / accelerations and move rigid body
         segments rigidly; "auto" blends, per seam, the bridges with the weights that best rebuild
-        frames held out of the two motions (:func:`factorcap.compose.transitions.auto_bridge`); "crossfade" blends over
+        frames held out of the two motions, or takes the linear bridge or one borrowed from the clips
+        when those rebuild them better (:func:`factorcap.compose.transitions.auto_bridge`); "crossfade" blends over
         an overlap of ``length`` frames.
     length : int or list of int, optional
         Transition frames per seam. Default: automatic, from 0.1 s lengthened (up to 1 s) until no

@@ -18,7 +18,7 @@ import numpy as np
 
 from .bridges import end_derivatives, hermite_curve, point_bridge
 
-__all__ = ["graph_bridge", "WARPS", "VELOCITY_WEIGHT"]
+__all__ = ["graph_bridge", "graph_placement", "WARPS", "VELOCITY_WEIGHT", "MIN_SEEN"]
 
 # time warps tried: source frames per bridge frame
 WARPS = (0.8, 0.9, 1.0, 1.12, 1.25)
@@ -129,15 +129,9 @@ def graph_bridge(first, second, n: int, up, sources=None, warps=WARPS) -> tuple[
             if got is None:
                 continue
             starts, (p0, v0, p1, v1) = got
-            src = np.concatenate([p0, p1], 1)
+            src, vsrc = np.concatenate([p0, p1], 1), np.concatenate([v0, v1], 1)
             R, t, seen = _yaw_fit(src, dst, up)
-            seen &= np.isfinite(np.concatenate([v0, v1], 1)).all(-1)
-            pose = np.einsum("mij,mqj->mqi", R, np.nan_to_num(src)) + t[:, None]
-            vel = np.einsum("mij,mqj->mqi", R, np.nan_to_num(np.concatenate([v0, v1], 1)))
-            cnt = np.maximum(seen.sum(1), 1)
-            cost = (np.sqrt(np.sum(seen * np.sum((pose - dst) ** 2, -1), 1) / cnt)
-                    + VELOCITY_WEIGHT * (n + 1) * np.sqrt(np.sum(seen * np.sum((vel - vdst) ** 2, -1), 1) / cnt))
-            cost[seen.sum(1) < MIN_SEEN * seen.shape[1]] = np.inf
+            cost = _fit_cost(R, t, src, vsrc, dst, vdst, seen, n + 1)
             k = int(np.argmin(cost))
             if cost[k] < best[0]:
                 best = (float(cost[k]), (si, float(starts[k]), w, R[k], t[k]))
@@ -153,3 +147,78 @@ def graph_bridge(first, second, n: int, up, sources=None, warps=WARPS) -> tuple[
     out = St[1:-1] + corr
     out = np.where(np.isfinite(out), out, fallback)
     return out, {"source": si, "start": s0, "warp": w, "cost": best[0]}
+
+
+def graph_placement(A, B, gap: int, up, scale: float, warps=WARPS):
+    """Where ``B`` goes after ``A`` by the motion the clips themselves make across such a gap.
+
+    The stretch of ``A`` or ``B`` (time-warped) whose first frame best matches ``A``'s last (pose and
+    velocity after a yaw-only rigid fit) and whose last frame best matches ``B``'s first (pose and
+    velocity up to its own yaw-only rigid fit) is carried onto ``A``'s end; ``B`` is put where the
+    stretch ends. Suited to repeated motion (gait, waving), where a cycle earlier says where the body
+    is after the gap.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n_a, n_points, 3)
+        The first primitive near its end, composition frame.
+    B : ndarray, shape (n_b, n_points, 3)
+        The second primitive near its start, own frame and units.
+    gap : int
+        Frame intervals from ``A[-1]`` to ``B[0]``.
+    up : array-like, shape (3,)
+    scale : float
+        Scale of B relative to A.
+
+    Returns
+    -------
+    transform : SimilarityTransform or None
+        ``x -> s R x + t`` (yaw-only); None when no stretch fits.
+    record : dict
+        ``source`` (0: A, 1: B), ``start``, ``warp``, ``cost``.
+    """
+    from ..transforms import SimilarityTransform
+
+    if gap < 2:
+        return None, {}
+    A, Bs = np.asarray(A, float), scale * np.asarray(B, float)
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    va, _ = end_derivatives(A, True, 4, 1)
+    vb, _ = end_derivatives(Bs, False, 4, 1)
+    cols = np.flatnonzero(np.isfinite(A[-1]).all(1) & np.isfinite(Bs[0]).all(1)
+                          & np.isfinite(va).all(1) & np.isfinite(vb).all(1))
+    if cols.size < 3:
+        return None, {}
+    best = (np.inf, None)
+    for si, S in enumerate((A, Bs)):
+        for w in warps:
+            got = _candidates(S, gap - 1, cols, w)
+            if got is None:
+                continue
+            starts, (p0, v0, p1, v1) = got
+            Rs, ts, seen0 = _yaw_fit(p0, A[-1, cols], up)
+            Re, te, seen1 = _yaw_fit(p1, Bs[0, cols], up)
+            c0 = _fit_cost(Rs, ts, p0, v0, A[-1, cols], va[cols], seen0, gap)
+            c1 = _fit_cost(Re, te, p1, v1, Bs[0, cols], vb[cols], seen1, gap)
+            cost = c0 + c1
+            k = int(np.argmin(cost))
+            if cost[k] < best[0]:
+                best = (float(cost[k]), (si, float(starts[k]), w, Rs[k], ts[k], Re[k], te[k]))
+    if best[1] is None:
+        return None, {}
+    si, s0, w, Rs, ts, Re, te = best[1]
+    R = Rs @ Re.T
+    t = ts - R @ te
+    return SimilarityTransform.from_parts(scale, R, t), {"source": si, "start": s0, "warp": w, "cost": best[0]}
+
+
+def _fit_cost(R, t, p, v, dst, vdst, seen, gap):
+    """Pose RMS plus weighted velocity RMS of candidates ``p, v`` (m, q, 3) carried by ``R, t``."""
+    seen = seen & np.isfinite(v).all(-1)
+    pose = np.einsum("mij,mqj->mqi", R, np.nan_to_num(p)) + t[:, None]
+    vel = np.einsum("mij,mqj->mqi", R, np.nan_to_num(v))
+    cnt = np.maximum(seen.sum(1), 1)
+    cost = (np.sqrt(np.sum(seen * np.sum((pose - dst) ** 2, -1), 1) / cnt)
+            + VELOCITY_WEIGHT * gap * np.sqrt(np.sum(seen * np.sum((vel - vdst) ** 2, -1), 1) / cnt))
+    cost[seen.sum(1) < MIN_SEEN * seen.shape[1]] = np.inf
+    return cost

@@ -37,6 +37,10 @@ __all__ = ["is_upright", "choose_upright", "upright_of", "upright_placement", "y
 HEADING_TOLERANCE_DEG = 60.0
 # where each clip is cut for the held-out test of the placements (fractions of its length)
 HELD_OUT_CUTS = (1 / 3, 1 / 2)
+# the placement borrowed from the clips (compose/graph.py) is a candidate for gaps of at least this
+# many seconds only: on the tuning files it won 3 of 4 large changes at 0.5 s and lost all 3 at 0.125
+# and 0.25 s (a jump or kick with no matching stretch, B put 0.5 m off)
+GRAPH_MIN_GAP_S = 0.4
 
 
 def quiet_nan(fn):
@@ -309,6 +313,7 @@ def _travel_yaw(labels, A, B, up, k):
 
 def _candidates(T_fit, A, B, gap, up, labels, rate):
     """The yaw-only placements of ``B`` after ``A`` by name (see :func:`choose_upright`)."""
+    from .graph import graph_placement
     from .minjerk import least_jerk_placement
 
     k = max(3, int(round(0.25 * rate)))
@@ -317,6 +322,9 @@ def _candidates(T_fit, A, B, gap, up, labels, rate):
     T_lj, lj = least_jerk_placement(A, B, gap, up, T_fit.scale, w)
     if T_lj is not None:
         cands["least-jerk"] = T_lj
+    T_g = graph_placement(A[-300:], B[:300], gap, up, T_fit.scale)[0] if gap >= GRAPH_MIN_GAP_S * rate else None
+    if T_g is not None:
+        cands["graph"] = T_g
     cands["boundary-yaw"] = upright_of(T_fit, B[:k], up)
     cands["trunk-heading"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False)[0]
     q = _travel_yaw(labels, A, B, up, k)
@@ -374,6 +382,9 @@ def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate:
     checks = {name: heading_check(labels, A, T(B), up, k, gap) for name, T in cands.items()}
     held = _held_out_errors(A, B, gap, up, labels, rate, refit) if refit is not None else {}
     held = {name: e for name, e in held.items() if name in cands}
+    agree = {name for name, c in checks.items() if c["agree"] or not c["checked"]}
+    if agree and held.keys() & agree:  # a candidate facing or travelling against A only if all do
+        held = {name: e for name, e in held.items() if name in agree}
     if held:
         chosen = min(held, key=held.get)
     else:
