@@ -12,6 +12,8 @@ Arrays are ``(n_frames, n_points, 3)`` in the motions' units.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..errors import DegenerateError, FactorcapError
@@ -41,7 +43,8 @@ def rigid_pairs(points, n_best: int | None = None, max_frames: int = 200):
         P = P[np.linspace(0, P.shape[0] - 1, max_frames).astype(int)]
     i, j = np.triu_indices(P.shape[1], 1)
     d = np.linalg.norm(P[:, i] - P[:, j], axis=2)
-    with np.errstate(invalid="ignore"):
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a pair never seen together: NaN, left out below
         if np.isfinite(d).all():
             med, sd = np.median(d, axis=0), d.std(axis=0)
         else:
