@@ -17,11 +17,13 @@ import numpy as np
 
 from ...errors import FactorcapError
 from ...tracks import Tracks
+from .bundle import bundle_offsets
 from .coarse import coarse_lag
 from .refine import refine_offsets
 from .resample import resample_tracks
 
-__all__ = ["SyncEstimate", "SYNC_MODES", "estimate_offsets", "refine_with_cameras", "synchronise",
+__all__ = ["SyncEstimate", "SYNC_MODES", "estimate_offsets", "refine_with_cameras",
+           "adjust_with_cameras", "synchronise",
            "check_sync_input", "format_sync", "sync_report"]
 
 SYNC_MODES = ("off", "auto", "drift")
@@ -225,6 +227,30 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
                         est.determined, est.mode, list(est.warnings), r["rms_px"])
 
 
+def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstimate:
+    """The offsets (and rates) of ``est`` as parameters of a bundle adjustment with the cameras
+    (:func:`~.bundle.bundle_offsets`): cameras, points and times adjusted together, so that a camera
+    pose that absorbed part of a timing error gives it back. Undetermined cameras stay at 0; when the
+    adjustment does not converge near its start, ``est`` is returned unchanged (noted in its
+    warnings)."""
+    from dataclasses import replace
+
+    told = est.determined.copy()
+    told[0] = True
+    if not told[1:].any():
+        return est
+    sigma = est.rms_px if np.isfinite(est.rms_px) else 1.0
+    r = bundle_offsets(tracks.xy, est.offsets_frames, est.rate_ratios, cameras,
+                       drift=est.mode == "drift", weights=tracks.confidence,
+                       sigma_px=max(sigma, 0.5))
+    if not r["ok"]:
+        return replace(est, warnings=list(est.warnings) + [
+            f"the bundle adjustment of the time offsets did not settle (moved {r['moved']:.2f} "
+            "frames); the offsets of the reprojection search are kept"])
+    return replace(est, offsets_frames=np.where(told, r["offsets"], 0.0),
+                   rate_ratios=np.where(told, r["ratios"], 1.0), rms_px=r["rms_px"])
+
+
 def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, calibrate=None,
                 confidence_threshold: float = 0.0):
     """Estimate the offsets (``sync`` "auto", or "drift" with rate ratios) and apply them.
@@ -255,8 +281,9 @@ def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, cal
     seen = tracks.with_confidence_threshold(confidence_threshold)
     est = estimate_offsets(seen, drift=sync == "drift", max_offset=max_offset)
     if calibrate is not None and est.determined[1:].any():
-        est = refine_with_cameras(seen, est, calibrate(
-            resample_tracks(tracks, est.offsets_frames, est.rate_ratios)))
+        cameras = calibrate(resample_tracks(tracks, est.offsets_frames, est.rate_ratios))
+        est = refine_with_cameras(seen, est, cameras)
+        est = adjust_with_cameras(seen, est, cameras)
     est = _snap(est)
     if not np.any(est.offsets_frames) and np.all(est.rate_ratios == 1):
         return tracks, est  # synchronised as far as the tracks tell: nothing resampled

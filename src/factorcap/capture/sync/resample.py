@@ -18,7 +18,7 @@ from ...tracks import Tracks
 __all__ = ["sample_at", "frame_times", "common_interval", "resample_tracks"]
 
 
-def sample_at(values: np.ndarray, times: np.ndarray) -> np.ndarray:
+def sample_at(values: np.ndarray, times: np.ndarray, points=None) -> np.ndarray:
     """``values`` (sampled at frames 0..T-1) at fractional frame ``times``.
 
     Cubic (Catmull-Rom) interpolation where the four neighbouring samples exist, linear where only
@@ -30,29 +30,44 @@ def sample_at(values: np.ndarray, times: np.ndarray) -> np.ndarray:
     values : ndarray, shape (T, ...)
     times : ndarray, shape (n,)
         Fractional frame indices.
+    points : ndarray of int, shape (n,), optional
+        Sample ``values[:, points[j]]`` at ``times[j]`` only (one point per time, e.g. the columns
+        of a bundle adjustment) instead of every point at every time.
 
     Returns
     -------
-    ndarray, shape (n, ...)
+    ndarray, shape (n,) + values.shape[1:], or (n,) + values.shape[2:] with ``points``
     """
     values = np.asarray(values, dtype=np.float64)
     times = np.asarray(times, dtype=np.float64)
     T = values.shape[0]
-    out = np.full((times.size,) + values.shape[1:], np.nan)
+    if points is not None:
+        pts = np.asarray(points, dtype=int)
+        inner = values.shape[2:]
+
+        def at(i, sel=slice(None)):
+            return values[i, pts[inside][sel]]
+    else:
+        inner = values.shape[1:]
+
+        def at(i, sel=None):
+            return values[i]
+    out = np.full((times.size,) + inner, np.nan)
     inside = (times >= -1e-9) & (times <= T - 1 + 1e-9)
     if T < 2 or not inside.any():
         if T == 1:
-            out[np.abs(times) <= 1e-9] = values[0]
+            hit = np.abs(times) <= 1e-9
+            out[hit] = values[0] if points is None else values[0, np.asarray(points)[hit]]
         return out
     u = np.clip(times[inside], 0.0, T - 1)
     i = np.minimum(np.floor(u).astype(int), T - 2)
-    s = (u - i).reshape((-1,) + (1,) * (values.ndim - 1))
-    p1, p2 = values[i], values[i + 1]
+    s = (u - i).reshape((-1,) + (1,) * len(inner))
+    p1, p2 = at(i), at(i + 1)
     res = p1 + s * (p2 - p1)
     has4 = (i >= 1) & (i + 2 <= T - 1)
     if has4.any():
         j = np.flatnonzero(has4)
-        p0, p3 = values[i[j] - 1], values[i[j] + 2]
+        p0, p3 = at(i[j] - 1, j), at(i[j] + 2, j)
         a, b, c, ss = p1[j], p2[j], p0, s[j]
         cubic = a + 0.5 * ss * (b - c + ss * (2 * c - 5 * a + 4 * b - p3 + ss * (3 * (a - b) + p3 - c)))
         ok = np.isfinite(cubic)

@@ -1,0 +1,181 @@
+"""Time offsets (and rate ratios) as parameters of the pinhole bundle adjustment.
+
+:func:`~.estimate.refine_with_cameras` searches each offset with the cameras held, and those
+cameras were self-calibrated from tracks synchronised by the earlier (affine) offsets, so a camera
+pose can absorb part of a timing error and keep it. Here the cameras, the 3-D points and the
+offsets are adjusted together: the observation of camera ``f`` at the reference instant ``t`` is its
+(smoothed, :func:`~.refine.smooth_tracks`) track sampled at its own fractional frame
+``k_f(t) = (t - offset_f) * rate_ratio_f`` (:func:`~.resample.sample_at`), so the residual is exact in
+the offsets, not linearised, and the robust reprojection error is minimised over
+
+- per camera a rotation (left update ``exp([d]_x) R``), a position and a focal length (the first
+  camera's pose is held: it fixes the gauge with the scale left to the damping),
+- per non-reference camera its shift at the middle of the take and (``drift``) its rate ratio,
+- the 3-D points of a subset of columns (a point at a reference instant), solved for each value of
+  the others (variable projection: linear DLT and two Gauss-Newton steps per column), so the
+  unknowns left are the few camera and time terms.
+
+scipy's ``least_squares`` (trust region, soft-L1 loss) solves it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+from ...cameras import PinholeCamera
+from ..calibrated.dlt import projection_matrices, solve_columns, undistort_pixels
+from .refine import smooth_tracks
+from .resample import sample_at
+
+__all__ = ["bundle_offsets"]
+
+MAX_COLUMNS = 1000  # columns (a point at a reference instant) of the joint adjustment
+MAX_SHIFT = 1.0  # frames: the joint step is refused beyond this from its start (a runaway fit)
+
+
+def _instants(xy, offsets, ratios, margin):
+    """Reference instants inside every camera's frames, ``margin`` frames from the ends."""
+    T = xy.shape[1]
+    lo = max(float(np.max(offsets)), 0.0) + margin
+    hi = float(np.min(offsets + (T - 1) / ratios)) - margin
+    return np.arange(np.ceil(lo), np.floor(hi) + 1)
+
+
+def _steady(xy, k0):
+    """(n_t, P): points every camera saw at all the frames its interpolation can reach while its
+    time moves up to ``MAX_SHIFT`` frames (a missing neighbour would make the residual jump)."""
+    F, T = xy.shape[:2]
+    ok = np.isfinite(xy).all(axis=3)  # (F, T, P)
+    reach = int(np.ceil(MAX_SHIFT)) + 1
+    out = np.ones((k0.shape[1], xy.shape[2]), dtype=bool)
+    for f in range(F):
+        base = np.floor(k0[f]).astype(int)
+        for d in range(-reach, reach + 2):
+            i = base + d
+            inside = (i >= 0) & (i < T)
+            out &= inside[:, None] & ok[f, np.clip(i, 0, T - 1)]
+    return out
+
+
+class _Layout:
+    """Where each unknown sits in the parameter vector: cameras 2..F (rotation, position, focal
+    length), the reference camera's focal length, then each non-reference camera's time terms."""
+
+    def __init__(self, F, n_time, free_cameras):
+        self.F, self.n_time, self.free = F, n_time, free_cameras
+        self.t0 = 7 * (F - 1) + 1 if free_cameras else 0
+        self.n = self.t0 + (F - 1) * n_time
+
+    def time(self, x, f):
+        return x[self.t0 + (f - 1) * self.n_time:self.t0 + f * self.n_time]
+
+
+def _cameras(base, x, lay):
+    if not lay.free:
+        return base
+    out = []
+    for f, c in enumerate(base):
+        K = c.K.copy()
+        if f == 0:
+            K[0, 0] += x[lay.t0 - 1]
+            K[1, 1] += x[lay.t0 - 1]
+            out.append(PinholeCamera(K, c.R, c.t, c.dist, c.name, c.size))
+            continue
+        d = x[7 * (f - 1):7 * f]
+        K[0, 0] += d[6]
+        K[1, 1] += d[6]
+        out.append(PinholeCamera(K, Rotation.from_rotvec(d[:3]).as_matrix() @ c.R, c.t + d[3:6],
+                                 c.dist, c.name, c.size))
+    return out
+
+
+def bundle_offsets(xy, offsets, ratios, cameras, *, drift=False, weights=None, free_cameras=True,
+                   sigma_px=1.0, seed=0):
+    """Cameras, points and time offsets adjusted together on the robust reprojection error.
+
+    Parameters
+    ----------
+    xy : ndarray, shape (F, T, P, 2)
+        Tracks of every camera at its own frames (px), the reference camera first.
+    offsets, ratios : ndarray, shape (F,)
+        Starting reference-clock instant of each camera's frame 0 (frames) and rate ratio.
+    cameras : list of PinholeCamera, length F
+        Starting cameras (e.g. the self-calibration of the tracks synchronised by ``offsets``).
+    drift : bool
+        Adjust the rate ratios as well.
+    weights : ndarray, shape (F, T, P), optional
+        Observation weights (confidence); NaN or 0 = unused.
+    free_cameras : bool
+        Adjust the cameras (False for a known calibration: offsets and points only).
+    sigma_px : float
+        Scale of the soft-L1 loss (px).
+
+    Returns
+    -------
+    dict
+        ``offsets``, ``ratios`` (F,), ``cameras``, ``rms_px`` (reprojection RMS of the inliers),
+        ``moved`` (largest offset change, frames) and ``ok`` (False: the adjustment ran away more
+        than ``MAX_SHIFT`` frames or had too few columns; the starting values are returned).
+    """
+    offsets = np.asarray(offsets, float)
+    ratios = np.asarray(ratios, float)
+    F, T, P = xy.shape[:3]
+    xs = smooth_tracks(xy)
+    n_time = 2 if drift else 1
+    t = _instants(xy, offsets, ratios, margin=MAX_SHIFT + 1.5 + (0.005 * T if drift else 0.0))
+    start = {"offsets": offsets, "ratios": ratios, "cameras": cameras, "rms_px": np.nan,
+             "moved": 0.0, "ok": False}
+    if t.size < 8:
+        return start
+    mid = float(np.median(t))
+    k0 = (t[None, :] - offsets[:, None]) * ratios[:, None]  # (F, n_t) each camera's frames
+    obs0 = np.stack([sample_at(xs[f], k0[f]) for f in range(F)])  # (F, n_t, P, 2)
+    w = np.ones(obs0.shape[:3]) if weights is None else np.stack(
+        [np.clip(np.nan_to_num(sample_at(np.nan_to_num(weights[f]), k0[f])), 0, None)
+         for f in range(F)])
+    seen = _steady(xy, k0) & (w > 0).all(axis=0)  # (n_t, P)
+    ti, pi = np.nonzero(seen)
+    if ti.size < 20:
+        return start
+    if ti.size > MAX_COLUMNS:
+        keep = np.sort(np.random.default_rng(seed).choice(ti.size, MAX_COLUMNS, replace=False))
+        ti, pi = ti[keep], pi[keep]
+    sw = np.sqrt(w[:, ti, pi])  # (F, n_obs)
+    lay = _Layout(F, n_time, free_cameras)
+
+    def camera_frames(x, f):
+        d = lay.time(x, f)
+        k = k0[f, ti] - d[0] * ratios[f]
+        return k + (t[ti] - mid) * d[1] if drift else k
+
+    def residual(x):
+        """Reprojection residuals (F, n_obs, 2) with every point triangulated (variable projection:
+        the points are solved for the cameras and times of ``x``, not carried as unknowns)."""
+        cams = _cameras(cameras, x, lay)
+        o = np.stack([obs0[0, ti, pi]] + [sample_at(xs[f], camera_frames(x, f), pi)
+                                         for f in range(1, F)])
+        und = np.stack([undistort_pixels(o[f], cams[f]) for f in range(F)])
+        Pm = projection_matrices(cams)
+        X = solve_columns(Pm, und, sw ** 2, 2)
+        e = np.stack([cams[f].project(X) - o[f] for f in range(F)]) * sw[..., None]
+        return np.nan_to_num(e, nan=50.0 * sigma_px).ravel()
+
+    sol = least_squares(residual, np.zeros(lay.n), loss="soft_l1", f_scale=2.0 * sigma_px,
+                        x_scale="jac", method="trf", max_nfev=30, xtol=1e-8, ftol=1e-8)
+    n_obs = ti.size
+    new_off, new_rat = offsets.copy(), ratios.copy()
+    for f in range(1, F):
+        d = lay.time(sol.x, f)
+        r = ratios[f] + (d[1] if drift else 0.0)
+        k_at_0 = -offsets[f] * ratios[f] - d[0] * ratios[f] + ((0.0 - mid) * d[1] if drift else 0.0)
+        new_off[f], new_rat[f] = -k_at_0 / r, r
+    moved = float(np.max(np.abs(new_off - offsets)))
+    e = sol.fun.reshape(F, n_obs, 2)
+    e2 = (e ** 2).sum(axis=2)
+    rms = float(np.sqrt(np.mean(e2[e2 < 9 * np.median(e2)])))
+    if not np.isfinite(sol.x).all() or moved > MAX_SHIFT:
+        return dict(start, moved=moved)
+    return {"offsets": new_off, "ratios": new_rat, "cameras": _cameras(cameras, sol.x, lay),
+            "rms_px": rms, "moved": moved, "ok": True}
