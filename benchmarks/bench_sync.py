@@ -19,17 +19,22 @@ Run: ``python benchmarks/bench_sync.py [--motions SUBSTR ..] [--no-3d] [--max-fr
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
-import numpy as np
+# one BLAS thread: on 2 shared cores OpenBLAS's own threads spin against each other (an SVD of
+# 8000 x 28 took 1.3 s instead of 0.05 s under load); set OPENBLAS_NUM_THREADS yourself to override
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from factorcap.capture import recover, self_calibrate
-from factorcap.capture.sync import estimate_offsets, resample_tracks, sample_at, synchronise
-from factorcap.errors import FactorcapError
-from factorcap.evaluate import aligned_error
-from factorcap.synth import make_scene
-from factorcap.testing import MOTION_FILES, load
+import numpy as np  # noqa: E402
+
+from factorcap.capture import recover, self_calibrate  # noqa: E402
+from factorcap.capture.sync import estimate_offsets, resample_tracks, sample_at, synchronise  # noqa: E402
+from factorcap.errors import FactorcapError  # noqa: E402
+from factorcap.evaluate import aligned_error  # noqa: E402
+from factorcap.synth import make_scene  # noqa: E402
+from factorcap.testing import MOTION_FILES, load  # noqa: E402
 
 TUNE = MOTION_FILES[:7]  # sit-to-stand, arm raises, tennis, box lift: constants chosen on these
 HELD_OUT = MOTION_FILES[7:]  # walking, CMU / HDM05, occlusion: never looked at while tuning
@@ -173,27 +178,34 @@ def main():
 
 
 def synced_input(files, args):
-    """Synchronised tracks through ``auto``: offsets found and the change of the 3-D result."""
-    print("\n== synchronised input through sync='auto' ==")
-    worst_off, changes = 0.0, []
+    """Synchronised tracks through ``auto`` as ``capture`` runs it (affine stage, then the pinhole
+    search and bundle adjustment on the self-calibrated cameras): offsets found, and the change of
+    the 3-D result against the same tracks taken as synchronised."""
+    print("\n== synchronised input through sync='auto' (with the pinhole stage) ==")
+    worst_off, worst_measured, changes, n_resampled = 0.0, 0.0, [], 0
     for k, rel in enumerate(files):
         m = motion_at_60(rel, args.max_frames)
         for n_cameras in (3, 4):
             sc = make_scene(m, n_cameras, "perspective", seed=args.seed + k + n_cameras)
-            est = estimate_offsets(sc.tracks)
+            out, est = synchronise(sc.tracks, "auto", 1.5, calibrate)
             worst_off = max(worst_off, float(np.abs(est.offsets_frames).max()))
+            worst_measured = max(worst_measured, float(np.abs(est.measured_frames).max()))
+            n_resampled += out is not sc.tracks
             line = (f"{Path(rel).stem[:34]:34s} {n_cameras}c offsets "
-                    + " ".join(f"{o:+6.3f}" for o in est.offsets_frames[1:]))
+                    + " ".join(f"{o:+6.3f}" for o in est.offsets_frames[1:]) + " (measured "
+                    + " ".join(f"{o:+6.3f}" for o in est.measured_frames[1:]) + ")"
+                    + (" W" if est.warnings else ""))
             if not args.no_3d:
-                out = resample_tracks(sc.tracks, est.offsets_frames, est.rate_ratios)
-                start = out.metadata["sync_start_frame"]
+                start = out.metadata.get("sync_start_frame", 0.0)
                 truth = sample_at(sc.truth.points, start + np.arange(out.n_frames))
                 e_off = pinhole_error(sc.tracks, sc.truth.points)
-                e_auto = pinhole_error(out, truth)
+                e_auto = e_off if out is sc.tracks else pinhole_error(out, truth)
                 changes.append(e_auto / e_off - 1)
-                line += f" | 3-D off {1000 * e_off:6.1f} mm, auto {1000 * e_auto:6.1f} mm ({100 * changes[-1]:+.2f} %)"
+                line += (f" | 3-D off {1000 * e_off:6.1f} mm, auto {1000 * e_auto:6.1f} mm "
+                         f"({100 * changes[-1]:+.2f} %)")
             print(line, flush=True)
-    print(f"synchronised input: largest |offset| {worst_off:.3f} frame (target <= 0.05)"
+    print(f"synchronised input: largest |offset| {worst_off:.3f} frame (target <= 0.05), largest "
+          f"measured before the snap to 0 {worst_measured:.3f} frame; {n_resampled} case(s) resampled"
           + (f"; 3-D change median {100 * np.median(changes):+.2f} %, worst "
              f"{100 * max(changes, key=abs):+.2f} % (target within 1 %)" if changes else ""))
 

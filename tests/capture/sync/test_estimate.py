@@ -117,3 +117,21 @@ def test_nonsense_arguments_refused():
         estimate_offsets(sc.tracks, max_offset=-1)
     with pytest.raises(FactorcapError, match="sync must be one of"):
         synchronise(sc.tracks, "sometimes")
+
+
+@real
+@pytest.mark.slow  # the fast proof of the joint adjustment: tests/capture/sync/test_bundle.py
+def test_pipeline_offsets_and_rates_through_the_self_calibrated_bundle():
+    """The case the reprojection search alone left 0.82 frame off (a 6-s take, 0.1 % drift: the
+    affine stage's rate was 0.6 % off and the search holds the rate): the offsets and rates as
+    parameters of the bundle adjustment bring it within 0.1 frame."""
+    from factorcap.capture import capture
+
+    m = load("arm_raise/bandai2_wave-right-hand_normal_001.bvh", None)  # 30 Hz, 187 frames
+    off, rates = np.array([0.0, 0.1755, 0.6521]), np.array([1.0, 1.001, 0.999])
+    sc = make_scene(m, 3, "perspective", seed=59, offsets=off, rates=rates)
+    rec = capture(sc.tracks, model="pinhole", sync="drift", max_offset=1.5)
+    cams = rec.report["sync"]["cameras"]
+    err = np.array([c["offset_frames"] for c in cams]) - off * m.rate
+    assert np.abs(err).max() <= 0.1, err
+    assert np.abs(np.array([c["rate_ratio"] for c in cams]) - rates).max() <= 5e-4

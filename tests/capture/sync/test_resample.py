@@ -52,3 +52,14 @@ def test_offsets_larger_than_the_overlap_are_refused_naming_the_camera():
         resample_tracks(tr, [0.0, 1.0])
     with pytest.raises(FactorcapError, match="positive"):
         resample_tracks(tr, [0.0, 1.0, 2.0], [1.0, 0.0, 1.0])
+
+
+def test_sample_at_one_point_per_time_matches_the_full_sampling():
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(40, 6, 2))
+    v[10, 3] = np.nan
+    t = rng.uniform(-1, 40, 500)
+    p = rng.integers(0, 6, 500)
+    full = sample_at(v, t)[np.arange(500), p]
+    np.testing.assert_array_equal(sample_at(v, t, p), full)
+    assert np.isnan(full).any() and np.isfinite(full).any()

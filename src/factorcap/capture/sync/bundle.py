@@ -163,7 +163,7 @@ def bundle_offsets(xy, offsets, ratios, cameras, *, drift=False, weights=None, f
         return np.nan_to_num(e, nan=50.0 * sigma_px).ravel()
 
     sol = least_squares(residual, np.zeros(lay.n), loss="soft_l1", f_scale=2.0 * sigma_px,
-                        x_scale="jac", method="trf", max_nfev=30, xtol=1e-8, ftol=1e-8)
+                        x_scale="jac", method="trf", max_nfev=30, xtol=1e-6, ftol=1e-6)
     n_obs = ti.size
     new_off, new_rat = offsets.copy(), ratios.copy()
     for f in range(1, F):

@@ -116,7 +116,8 @@ def coarse_lag(x0: np.ndarray, xf: np.ndarray, max_lag: int, min_overlap: int,
     -------
     dict
         ``lag`` (int), ``score`` (residual at it), ``second`` (best residual more than 3 frames
-        away, NaN if none), ``ratio3`` (see :func:`pair_residual`), ``speed_lag`` (the speed
+        away, NaN if none), ``distinct`` (the residual at ``lag`` over that of the other basins,
+        the largest, each pair on the frames both lags pair; NaN if none), ``ratio3`` (see :func:`pair_residual`), ``speed_lag`` (the speed
         correlation's own best), ``lags`` / ``scores`` (the coarse curve), ``edge`` (the best lag is
         at the end of the searched range).
     """
@@ -143,13 +144,32 @@ def coarse_lag(x0: np.ndarray, xf: np.ndarray, max_lag: int, min_overlap: int,
     if not scores:
         return None
     best = min(scores, key=lambda k: scores[k][0])
+    basins = far_lags(grid, coarse, best)
     far = _other_basins(grid, coarse, best)
-    far += [v[0] for k, v in scores.items()
-            if abs(k - best) > 3 and any(abs(k - g) <= max(2, step) for g in far_lags(grid, coarse, best))]
+    near_basin = [k for k in scores
+                  if abs(k - best) > 3 and any(abs(k - g) <= max(2, step) for g in basins)]
+    far += [scores[k][0] for k in near_basin]
     speed_lag = int(lags[np.nanargmax(corr)]) if np.isfinite(corr).any() else None
     return {"lag": int(best), "score": scores[best][0], "ratio3": scores[best][1],
             "second": min(far) if far else np.nan, "speed_lag": speed_lag, "lags": grid,
-            "scores": coarse, "edge": abs(best) >= max_lag - 1 and max_lag > 3}
+            "scores": coarse, "edge": abs(best) >= max_lag - 1 and max_lag > 3,
+            "distinct": _distinct(x0, xf, best, list(basins) + near_basin, min_overlap)}
+
+
+def _distinct(x0, xf, best, others, min_overlap):
+    """The best lag's residual over another basin's, the largest over the basins, each pair scored
+    on the reference frames BOTH lags pair (a lag that pairs fewer frames, e.g. one gait cycle
+    away at the end of the overlap, has a lower residual for that alone); NaN without other basins.
+    """
+    T0, Tf = x0.shape[0], xf.shape[0]
+    worst = np.nan
+    for lag in others:
+        frames = np.arange(max(0, best, lag), min(T0, Tf + best, Tf + lag))
+        a = pair_residual(x0, xf, best, min(min_overlap, frames.size), frames)[0]
+        b = pair_residual(x0, xf, int(lag), min(min_overlap, frames.size), frames)[0]
+        if np.isfinite(a) and np.isfinite(b) and b > 0:
+            worst = a / b if not np.isfinite(worst) else max(worst, a / b)
+    return worst
 
 
 def far_lags(grid, curve, best):

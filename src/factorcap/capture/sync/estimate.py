@@ -152,7 +152,7 @@ def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
                 f"({c['lag']:+d} frames, --max-offset {max_offset:g} s): its offset is larger than "
                 "the search range or the overlap of the recordings; raise --max-offset or trim the "
                 "recordings so that they overlap")
-        if np.isfinite(c["second"]) and c["score"] > DISTINCT * c["second"]:
+        if np.isfinite(c["distinct"]) and c["distinct"] > DISTINCT:
             told[f] = False
             warnings.append(
                 f"camera {names[f]!r}: too little motion to tell its time offset (the rank-3 residual "
