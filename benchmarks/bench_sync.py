@@ -85,7 +85,7 @@ def run_case(m, n_cameras, drift, seed, with_3d, pinhole=True):
                rate_err=est.rate_ratios[1:] - rates[1:] / rates[0])
     if with_3d:
         synced = make_scene(m, n_cameras, "perspective", seed=seed)  # same rig and noise
-        start = out.metadata["sync_start_frame"]
+        start = out.metadata.get("sync_start_frame", 0.0)  # absent: nothing was resampled
         truth = sample_at(sc.truth.points, start + np.arange(out.n_frames))
         a, b = int(np.ceil(start)), int(np.ceil(start)) + out.n_frames
         row["e_sync"] = pinhole_error(out, truth)
@@ -229,7 +229,7 @@ def multicam():
         out, est = synchronise(shifted, "auto", 0.5, calibrate)
         err = est.offsets_frames - shifts
         errs.extend(np.abs(err[1:]))
-        start = out.metadata["sync_start_frame"]
+        start = out.metadata.get("sync_start_frame", 0.0)
         cal = self_calibrate(out, recover(out))
         ref_t = ref.with_points(sample_at(ref.points, start + np.arange(out.n_frames)))
         e = error_against_reference(cal.motion, ref_t)

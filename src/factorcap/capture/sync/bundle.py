@@ -33,6 +33,9 @@ __all__ = ["bundle_offsets"]
 
 MAX_COLUMNS = 1000  # columns (a point at a reference instant) of the joint adjustment
 MAX_SHIFT = 1.0  # frames: the joint step is refused beyond this from its start (a runaway fit)
+# residuals of tracks smoothed with a Gaussian of 1 frame (refine.SMOOTH_FRAMES) are correlated over
+# about 2 sqrt(pi) sigma = 3.5 frames: the formal covariance is scaled by that many frames
+CORRELATED_FRAMES = 2 * np.sqrt(np.pi) * 1.0
 
 
 def _instants(xy, offsets, ratios, margin):
@@ -116,66 +119,110 @@ def bundle_offsets(xy, offsets, ratios, cameras, *, drift=False, weights=None, f
     -------
     dict
         ``offsets``, ``ratios`` (F,), ``cameras``, ``rms_px`` (reprojection RMS of the inliers),
+        ``sigma_offsets``, ``sigma_ratios`` (F,) their standard deviations (see :func:`_time_sd`),
         ``moved`` (largest offset change, frames) and ``ok`` (False: the adjustment ran away more
-        than ``MAX_SHIFT`` frames or had too few columns; the starting values are returned).
+        than ``MAX_SHIFT`` frames or there were too few columns; the starting values are returned).
     """
     offsets = np.asarray(offsets, float)
     ratios = np.asarray(ratios, float)
-    F, T, P = xy.shape[:3]
+    F = xy.shape[0]
+    fail = {"offsets": offsets, "ratios": ratios, "cameras": cameras, "rms_px": np.nan,
+            "moved": 0.0, "ok": False}
+    prob = _problem(xy, offsets, ratios, cameras, weights, drift, free_cameras, sigma_px, seed)
+    if prob is None:
+        return fail
+    sol = least_squares(prob.residual, np.zeros(prob.lay.n), loss="soft_l1", f_scale=2.0 * sigma_px,
+                        x_scale="jac", method="trf", max_nfev=30, xtol=1e-6, ftol=1e-6)
+    new_off, new_rat = prob.times(sol.x, offsets, ratios)
+    moved = float(np.max(np.abs(new_off - offsets)))
+    if not np.isfinite(sol.x).all() or moved > MAX_SHIFT:
+        return dict(fail, moved=moved)
+    e2 = (sol.fun.reshape(F, -1, 2) ** 2).sum(axis=2)
+    rms = float(np.sqrt(np.mean(e2[e2 < 9 * np.median(e2)])))
+    sd_off, sd_rat = _time_sd(sol, prob.lay, F, prob.mid, new_rat, drift)
+    return {"offsets": new_off, "ratios": new_rat, "cameras": _cameras(cameras, sol.x, prob.lay),
+            "rms_px": rms, "moved": moved, "ok": True, "sigma_offsets": sd_off,
+            "sigma_ratios": sd_rat}
+
+
+class _Problem:
+    """The residual of :func:`bundle_offsets` on a fixed set of columns, in terms of the time
+    terms relative to the starting offsets."""
+
+    def __init__(self, xs, k0, t, mid, ti, pi, obs_ref, sw, cameras, ratios, lay, drift, sigma_px):
+        self.xs, self.k0, self.t, self.mid, self.ti, self.pi = xs, k0, t, mid, ti, pi
+        self.obs_ref, self.sw, self.cameras, self.ratios = obs_ref, sw, cameras, ratios
+        self.lay, self.drift, self.sigma_px = lay, drift, sigma_px
+
+    def camera_frames(self, x, f):
+        d = self.lay.time(x, f)
+        k = self.k0[f, self.ti] - d[0] * self.ratios[f]
+        return k + (self.t[self.ti] - self.mid) * d[1] if self.drift else k
+
+    def residual(self, x):
+        """Reprojection residuals (F, n_obs, 2) with every point triangulated (variable projection:
+        the points are solved for the cameras and times of ``x``, not carried as unknowns)."""
+        F = len(self.cameras)
+        cams = _cameras(self.cameras, x, self.lay)
+        o = np.stack([self.obs_ref] + [sample_at(self.xs[f], self.camera_frames(x, f), self.pi)
+                                       for f in range(1, F)])
+        und = np.stack([undistort_pixels(o[f], cams[f]) for f in range(F)])
+        X = solve_columns(projection_matrices(cams), und, self.sw ** 2, 2)
+        e = np.stack([cams[f].project(X) - o[f] for f in range(F)]) * self.sw[..., None]
+        return np.nan_to_num(e, nan=50.0 * self.sigma_px).ravel()
+
+    def times(self, x, offsets, ratios):
+        """Offsets (frame 0) and rate ratios of the time terms ``x``."""
+        new_off, new_rat = offsets.copy(), ratios.copy()
+        for f in range(1, len(offsets)):
+            d = self.lay.time(x, f)
+            r = ratios[f] + (d[1] if self.drift else 0.0)
+            k_at_0 = -offsets[f] * ratios[f] - d[0] * ratios[f] - (self.mid * d[1] if self.drift else 0.0)
+            new_off[f], new_rat[f] = -k_at_0 / r, r
+        return new_off, new_rat
+
+
+def _problem(xy, offsets, ratios, cameras, weights, drift, free_cameras, sigma_px, seed):
+    """The columns the adjustment can use (seen, steady) and the residual on them; None if too few."""
+    F, T = xy.shape[:2]
     xs = smooth_tracks(xy)
-    n_time = 2 if drift else 1
-    t = _instants(xy, offsets, ratios, margin=MAX_SHIFT + 1.5 + (0.005 * T if drift else 0.0))
-    start = {"offsets": offsets, "ratios": ratios, "cameras": cameras, "rms_px": np.nan,
-             "moved": 0.0, "ok": False}
+    t = _instants(xy, offsets, ratios, MAX_SHIFT + 1.5 + (0.005 * T if drift else 0.0))
     if t.size < 8:
-        return start
+        return None
     mid = float(np.median(t))
     k0 = (t[None, :] - offsets[:, None]) * ratios[:, None]  # (F, n_t) each camera's frames
-    obs0 = np.stack([sample_at(xs[f], k0[f]) for f in range(F)])  # (F, n_t, P, 2)
-    w = np.ones(obs0.shape[:3]) if weights is None else np.stack(
+    w = np.ones((F, t.size, xy.shape[2])) if weights is None else np.stack(
         [np.clip(np.nan_to_num(sample_at(np.nan_to_num(weights[f]), k0[f])), 0, None)
          for f in range(F)])
-    seen = _steady(xy, k0) & (w > 0).all(axis=0)  # (n_t, P)
+    seen = (w > 0).all(axis=0) & _steady(xy, k0)  # (n_t, P)
     ti, pi = np.nonzero(seen)
-    if ti.size < 20:
-        return start
     if ti.size > MAX_COLUMNS:
         keep = np.sort(np.random.default_rng(seed).choice(ti.size, MAX_COLUMNS, replace=False))
         ti, pi = ti[keep], pi[keep]
-    sw = np.sqrt(w[:, ti, pi])  # (F, n_obs)
-    lay = _Layout(F, n_time, free_cameras)
+    if ti.size < 20:
+        return None
+    obs_ref = sample_at(xs[0], k0[0, ti], pi)
+    return _Problem(xs, k0, t, mid, ti, pi, obs_ref, np.sqrt(w[:, ti, pi]), cameras, ratios,
+                    _Layout(F, 2 if drift else 1, free_cameras), drift, sigma_px)
 
-    def camera_frames(x, f):
-        d = lay.time(x, f)
-        k = k0[f, ti] - d[0] * ratios[f]
-        return k + (t[ti] - mid) * d[1] if drift else k
 
-    def residual(x):
-        """Reprojection residuals (F, n_obs, 2) with every point triangulated (variable projection:
-        the points are solved for the cameras and times of ``x``, not carried as unknowns)."""
-        cams = _cameras(cameras, x, lay)
-        o = np.stack([obs0[0, ti, pi]] + [sample_at(xs[f], camera_frames(x, f), pi)
-                                         for f in range(1, F)])
-        und = np.stack([undistort_pixels(o[f], cams[f]) for f in range(F)])
-        Pm = projection_matrices(cams)
-        X = solve_columns(Pm, und, sw ** 2, 2)
-        e = np.stack([cams[f].project(X) - o[f] for f in range(F)]) * sw[..., None]
-        return np.nan_to_num(e, nan=50.0 * sigma_px).ravel()
-
-    sol = least_squares(residual, np.zeros(lay.n), loss="soft_l1", f_scale=2.0 * sigma_px,
-                        x_scale="jac", method="trf", max_nfev=30, xtol=1e-6, ftol=1e-6)
-    n_obs = ti.size
-    new_off, new_rat = offsets.copy(), ratios.copy()
+def _time_sd(sol, lay, F, mid, ratios, drift):
+    """Standard deviations of the offsets (at frame 0, frames) and rate ratios from the Gauss-Newton
+    covariance at the solution, ``s^2 (J^T J)^+`` with ``s^2`` the robust cost per degree of freedom:
+    it holds the trade between a camera's pose and its time (a take with little motion lets a pose
+    change stand in for a shift: a large deviation), but not the correlation of the smoothed
+    residuals in time, so it is multiplied by ``sqrt(CORRELATED_FRAMES)``."""
+    J = sol.jac
+    dof = max(J.shape[0] - J.shape[1], 1)
+    cov = np.linalg.pinv(J.T @ J) * (2.0 * sol.cost / dof) * CORRELATED_FRAMES
+    sd_off, sd_rat = np.zeros(F), np.zeros(F)
     for f in range(1, F):
-        d = lay.time(sol.x, f)
-        r = ratios[f] + (d[1] if drift else 0.0)
-        k_at_0 = -offsets[f] * ratios[f] - d[0] * ratios[f] + ((0.0 - mid) * d[1] if drift else 0.0)
-        new_off[f], new_rat[f] = -k_at_0 / r, r
-    moved = float(np.max(np.abs(new_off - offsets)))
-    e = sol.fun.reshape(F, n_obs, 2)
-    e2 = (e ** 2).sum(axis=2)
-    rms = float(np.sqrt(np.mean(e2[e2 < 9 * np.median(e2)])))
-    if not np.isfinite(sol.x).all() or moved > MAX_SHIFT:
-        return dict(start, moved=moved)
-    return {"offsets": new_off, "ratios": new_rat, "cameras": _cameras(cameras, sol.x, lay),
-            "rms_px": rms, "moved": moved, "ok": True}
+        i = lay.t0 + (f - 1) * lay.n_time
+        if drift:  # offset at frame 0 = shift at mid - mid (dr / r) to first order
+            g = np.array([1.0, mid / ratios[f]])
+            C = cov[i:i + 2, i:i + 2]
+            sd_off[f] = float(np.sqrt(max(g @ C @ g, 0.0)))
+            sd_rat[f] = float(np.sqrt(max(C[1, 1], 0.0)))
+        else:
+            sd_off[f] = float(np.sqrt(max(cov[i, i], 0.0)))
+    return sd_off, sd_rat

@@ -129,6 +129,7 @@ def check_sync_input(tracks: Tracks) -> np.ndarray:
 
 
 def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
+    """Integer lags of cameras 2..F against the first, and which could be told (F,)."""
     xy, names = tracks.xy, tracks.camera_names
     F, T = xy.shape[:2]
     min_overlap = max(8, T // 2)
@@ -136,30 +137,37 @@ def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
     max_lag = max(1, min(max_lag, T - min_overlap))
     lags, told = np.zeros(F - 1), np.ones(F, dtype=bool)
     for f in range(1, F):
-        c = coarse_lag(xy[0], xy[f], max_lag, min_overlap)
-        if c is None:
-            raise FactorcapError(
-                f"camera {names[f]!r}: no lag within +-{max_offset:g} s leaves {min_overlap} frames "
-                f"seen by both it and {names[0]!r}; check that the cameras filmed the same take")
-        if c["ratio3"] < SAME_VIEW:
-            raise FactorcapError(
-                f"cameras {names[0]!r} and {names[f]!r} saw the same image ({c['lag']:+d} frames "
-                "apart: identical or affinely related tracks, the same video given twice?); give "
-                "each camera's own tracks")
-        if c["edge"]:
-            raise FactorcapError(
-                f"camera {names[f]!r}: the best offset found is at the end of the searched range "
-                f"({c['lag']:+d} frames, --max-offset {max_offset:g} s): its offset is larger than "
-                "the search range or the overlap of the recordings; raise --max-offset or trim the "
-                "recordings so that they overlap")
+        c = _checked_lag(xy, names, f, max_lag, min_overlap, max_offset)
         if np.isfinite(c["distinct"]) and c["distinct"] > DISTINCT:
             told[f] = False
             warnings.append(
-                f"camera {names[f]!r}: too little motion to tell its time offset (the rank-3 residual "
-                "is nearly as low at another lag); left at 0 -- record a clear movement or give the "
-                "offset")
+                f"camera {names[f]!r}: too little motion to tell its time offset (the rank-3 "
+                "residual is nearly as low at another lag, e.g. a static pose or a repeated "
+                "movement such as a gait cycle); left at 0 -- record a clear movement, lower "
+                "--max-offset or give the offset")
         lags[f - 1] = c["lag"] if told[f] else 0.0
     return lags, told
+
+
+def _checked_lag(xy, names, f, max_lag, min_overlap, max_offset):
+    """:func:`~.coarse.coarse_lag` of camera f against the first, refusing what cannot be told."""
+    c = coarse_lag(xy[0], xy[f], max_lag, min_overlap)
+    if c is None:
+        raise FactorcapError(
+            f"camera {names[f]!r}: no lag within +-{max_offset:g} s leaves {min_overlap} frames "
+            f"seen by both it and {names[0]!r}; check that the cameras filmed the same take")
+    if c["ratio3"] < SAME_VIEW:
+        raise FactorcapError(
+            f"cameras {names[0]!r} and {names[f]!r} saw the same image ({c['lag']:+d} frames "
+            "apart: identical or affinely related tracks, the same video given twice?); give "
+            "each camera's own tracks")
+    if c["edge"]:
+        raise FactorcapError(
+            f"camera {names[f]!r}: the best offset found is at the end of the searched range "
+            f"({c['lag']:+d} frames, --max-offset {max_offset:g} s): its offset is larger than "
+            "the search range or the overlap of the recordings; raise --max-offset or trim the "
+            "recordings so that they overlap")
+    return c
 
 
 def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float = 3.0) -> SyncEstimate:
@@ -247,8 +255,16 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
         return replace(est, warnings=list(est.warnings) + [
             f"the bundle adjustment of the time offsets did not settle (moved {r['moved']:.2f} "
             "frames); the offsets of the reprojection search are kept"])
+    # the larger of the windows' scatter (the search) and the adjustment's own deviation
+    sd = np.where(told, np.fmax(est.uncertainty_frames, r["sigma_offsets"]), np.nan)
+    warn = [f"camera {est.camera_names[f]!r}: little motion to tell its time offset: "
+            f"{r['offsets'][f]:+.2f} +- {sd[f]:.2f} frames (a camera pose can stand in for part "
+            "of the shift)" for f in range(1, len(sd)) if told[f] and sd[f] > MAX_SIGMA_FRAMES]
     return replace(est, offsets_frames=np.where(told, r["offsets"], 0.0),
-                   rate_ratios=np.where(told, r["ratios"], 1.0), rms_px=r["rms_px"])
+                   rate_ratios=np.where(told, r["ratios"], 1.0), rms_px=r["rms_px"],
+                   uncertainty_frames=sd, warnings=list(est.warnings) + warn,
+                   rate_uncertainty=np.where(told, np.fmax(est.rate_uncertainty, r["sigma_ratios"]),
+                                             np.nan))
 
 
 def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, calibrate=None,
