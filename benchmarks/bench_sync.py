@@ -182,12 +182,18 @@ def synced_input(files, args):
     search and bundle adjustment on the self-calibrated cameras): offsets found, and the change of
     the 3-D result against the same tracks taken as synchronised."""
     print("\n== synchronised input through sync='auto' (with the pinhole stage) ==")
-    worst_off, worst_measured, changes, n_resampled = 0.0, 0.0, [], 0
-    for k, rel in enumerate(files):
+    worst_off, worst_measured, changes, n_resampled, refused = 0.0, 0.0, [], 0, 0
+    for rel in files:
         m = motion_at_60(rel, args.max_frames)
         for n_cameras in (3, 4):
+            k = MOTION_FILES.index(rel)  # the same rig whichever motions are picked
             sc = make_scene(m, n_cameras, "perspective", seed=args.seed + k + n_cameras)
-            out, est = synchronise(sc.tracks, "auto", 1.5, calibrate)
+            try:
+                out, est = synchronise(sc.tracks, "auto", 1.5, calibrate)
+            except FactorcapError as e:  # refused: reported, counted apart
+                print(f"{Path(rel).stem[:34]:34s} {n_cameras}c refused: {e}", flush=True)
+                refused += 1
+                continue
             worst_off = max(worst_off, float(np.abs(est.offsets_frames).max()))
             worst_measured = max(worst_measured, float(np.abs(est.measured_frames).max()))
             n_resampled += out is not sc.tracks
@@ -205,7 +211,8 @@ def synced_input(files, args):
                          f"({100 * changes[-1]:+.2f} %)")
             print(line, flush=True)
     print(f"synchronised input: largest |offset| {worst_off:.3f} frame (target <= 0.05), largest "
-          f"measured before the snap to 0 {worst_measured:.3f} frame; {n_resampled} case(s) resampled"
+          f"measured before the snap to 0 {worst_measured:.3f} frame; {n_resampled} case(s) resampled, "
+          f"{refused} refused"
           + (f"; 3-D change median {100 * np.median(changes):+.2f} %, worst "
              f"{100 * max(changes, key=abs):+.2f} % (target within 1 %)" if changes else ""))
 
