@@ -17,11 +17,13 @@ import numpy as np
 
 from ...errors import FactorcapError
 from ...tracks import Tracks
+from .bundle import bundle_offsets
 from .coarse import coarse_lag
 from .refine import refine_offsets
 from .resample import resample_tracks
 
-__all__ = ["SyncEstimate", "SYNC_MODES", "estimate_offsets", "refine_with_cameras", "synchronise",
+__all__ = ["SyncEstimate", "SYNC_MODES", "estimate_offsets", "refine_with_cameras",
+           "adjust_with_cameras", "synchronise",
            "check_sync_input", "format_sync", "sync_report"]
 
 SYNC_MODES = ("off", "auto", "drift")
@@ -127,6 +129,7 @@ def check_sync_input(tracks: Tracks) -> np.ndarray:
 
 
 def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
+    """Integer lags of cameras 2..F against the first, and which could be told (F,)."""
     xy, names = tracks.xy, tracks.camera_names
     F, T = xy.shape[:2]
     min_overlap = max(8, T // 2)
@@ -134,30 +137,37 @@ def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
     max_lag = max(1, min(max_lag, T - min_overlap))
     lags, told = np.zeros(F - 1), np.ones(F, dtype=bool)
     for f in range(1, F):
-        c = coarse_lag(xy[0], xy[f], max_lag, min_overlap)
-        if c is None:
-            raise FactorcapError(
-                f"camera {names[f]!r}: no lag within +-{max_offset:g} s leaves {min_overlap} frames "
-                f"seen by both it and {names[0]!r}; check that the cameras filmed the same take")
-        if c["ratio3"] < SAME_VIEW:
-            raise FactorcapError(
-                f"cameras {names[0]!r} and {names[f]!r} saw the same image ({c['lag']:+d} frames "
-                "apart: identical or affinely related tracks, the same video given twice?); give "
-                "each camera's own tracks")
-        if c["edge"]:
-            raise FactorcapError(
-                f"camera {names[f]!r}: the best offset found is at the end of the searched range "
-                f"({c['lag']:+d} frames, --max-offset {max_offset:g} s): its offset is larger than "
-                "the search range or the overlap of the recordings; raise --max-offset or trim the "
-                "recordings so that they overlap")
-        if np.isfinite(c["second"]) and c["score"] > DISTINCT * c["second"]:
+        c = _checked_lag(xy, names, f, max_lag, min_overlap, max_offset)
+        if np.isfinite(c["distinct"]) and c["distinct"] > DISTINCT:
             told[f] = False
             warnings.append(
-                f"camera {names[f]!r}: too little motion to tell its time offset (the rank-3 residual "
-                "is nearly as low at another lag); left at 0 -- record a clear movement or give the "
-                "offset")
+                f"camera {names[f]!r}: too little motion to tell its time offset (the rank-3 "
+                "residual is nearly as low at another lag, e.g. a static pose or a repeated "
+                "movement such as a gait cycle); left at 0 -- record a clear movement, lower "
+                "--max-offset or give the offset")
         lags[f - 1] = c["lag"] if told[f] else 0.0
     return lags, told
+
+
+def _checked_lag(xy, names, f, max_lag, min_overlap, max_offset):
+    """:func:`~.coarse.coarse_lag` of camera f against the first, refusing what cannot be told."""
+    c = coarse_lag(xy[0], xy[f], max_lag, min_overlap)
+    if c is None:
+        raise FactorcapError(
+            f"camera {names[f]!r}: no lag within +-{max_offset:g} s leaves {min_overlap} frames "
+            f"seen by both it and {names[0]!r}; check that the cameras filmed the same take")
+    if c["ratio3"] < SAME_VIEW:
+        raise FactorcapError(
+            f"cameras {names[0]!r} and {names[f]!r} saw the same image ({c['lag']:+d} frames "
+            "apart: identical or affinely related tracks, the same video given twice?); give "
+            "each camera's own tracks")
+    if c["edge"]:
+        raise FactorcapError(
+            f"camera {names[f]!r}: the best offset found is at the end of the searched range "
+            f"({c['lag']:+d} frames, --max-offset {max_offset:g} s): its offset is larger than "
+            "the search range or the overlap of the recordings; raise --max-offset or trim the "
+            "recordings so that they overlap")
+    return c
 
 
 def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float = 3.0) -> SyncEstimate:
@@ -225,6 +235,38 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
                         est.determined, est.mode, list(est.warnings), r["rms_px"])
 
 
+def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstimate:
+    """The offsets (and rates) of ``est`` as parameters of a bundle adjustment with the cameras
+    (:func:`~.bundle.bundle_offsets`): cameras, points and times adjusted together, so that a camera
+    pose that absorbed part of a timing error gives it back. Undetermined cameras stay at 0; when the
+    adjustment does not converge near its start, ``est`` is returned unchanged (noted in its
+    warnings)."""
+    from dataclasses import replace
+
+    told = est.determined.copy()
+    told[0] = True
+    if not told[1:].any():
+        return est
+    sigma = est.rms_px if np.isfinite(est.rms_px) else 1.0
+    r = bundle_offsets(tracks.xy, est.offsets_frames, est.rate_ratios, cameras,
+                       drift=est.mode == "drift", weights=tracks.confidence,
+                       sigma_px=max(sigma, 0.5))
+    if not r["ok"]:
+        return replace(est, warnings=list(est.warnings) + [
+            f"the bundle adjustment of the time offsets did not settle (moved {r['moved']:.2f} "
+            "frames); the offsets of the reprojection search are kept"])
+    # the larger of the windows' scatter (the search) and the adjustment's own deviation
+    sd = np.where(told, np.fmax(est.uncertainty_frames, r["sigma_offsets"]), np.nan)
+    warn = [f"camera {est.camera_names[f]!r}: little motion to tell its time offset: "
+            f"{r['offsets'][f]:+.2f} +- {sd[f]:.2f} frames (a camera pose can stand in for part "
+            "of the shift)" for f in range(1, len(sd)) if told[f] and sd[f] > MAX_SIGMA_FRAMES]
+    return replace(est, offsets_frames=np.where(told, r["offsets"], 0.0),
+                   rate_ratios=np.where(told, r["ratios"], 1.0), rms_px=r["rms_px"],
+                   uncertainty_frames=sd, warnings=list(est.warnings) + warn,
+                   rate_uncertainty=np.where(told, np.fmax(est.rate_uncertainty, r["sigma_ratios"]),
+                                             np.nan))
+
+
 def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, calibrate=None,
                 confidence_threshold: float = 0.0):
     """Estimate the offsets (``sync`` "auto", or "drift" with rate ratios) and apply them.
@@ -255,8 +297,9 @@ def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, cal
     seen = tracks.with_confidence_threshold(confidence_threshold)
     est = estimate_offsets(seen, drift=sync == "drift", max_offset=max_offset)
     if calibrate is not None and est.determined[1:].any():
-        est = refine_with_cameras(seen, est, calibrate(
-            resample_tracks(tracks, est.offsets_frames, est.rate_ratios)))
+        cameras = calibrate(resample_tracks(tracks, est.offsets_frames, est.rate_ratios))
+        est = refine_with_cameras(seen, est, cameras)
+        est = adjust_with_cameras(seen, est, cameras)
     est = _snap(est)
     if not np.any(est.offsets_frames) and np.all(est.rate_ratios == 1):
         return tracks, est  # synchronised as far as the tracks tell: nothing resampled
