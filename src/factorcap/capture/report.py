@@ -55,6 +55,15 @@ def _floats(a) -> list:
     return vals if fin.all() else [v if ok else None for v, ok in zip(vals, fin.tolist())]
 
 
+def _on_grid(mm, per_column: np.ndarray) -> np.ndarray:
+    """Column values (Q,) summed onto the (n_frames, n_points) grid (0 where no column)."""
+    P = mm.n_points
+    if per_column.size == mm.n_frames * P:  # every (frame, point) is a column, in order (Eq. 2)
+        return per_column.reshape(mm.n_frames, P)
+    flat = mm.frame * P + mm.point
+    return np.bincount(flat, weights=per_column, minlength=mm.n_frames * P).reshape(mm.n_frames, P)
+
+
 def rejected_observations(rejected, errors, frame, point, camera_names, labels, n_frames) -> dict:
     """Where observations were rejected: counts per frame and the worst ones one by one.
 
@@ -75,6 +84,8 @@ def rejected_observations(rejected, errors, frame, point, camera_names, labels, 
         ``n`` (total), ``per_frame`` (n_frames counts), ``listed`` and ``items``: up to
         ``MAX_LISTED`` entries ``[camera, frame, label, reprojection_px]``, largest error first.
     """
+    if not rejected.any():
+        return {"n": 0, "per_frame": [0] * n_frames, "listed": 0, "items": []}
     f_idx, q_idx = np.nonzero(rejected)
     e = errors[f_idx, q_idx]
     order = np.argsort(-np.where(np.isfinite(e), e, np.inf), kind="stable")[:MAX_LISTED]
@@ -120,16 +131,15 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
             "n_rejected": int(rej[f].sum()),
         })
     P = mm.n_points
-    cells = mm.n_frames * P
-    flat = mm.frame * P + mm.point
-    grid_s = np.bincount(flat, weights=r2.sum(axis=0), minlength=cells).reshape(mm.n_frames, P)
-    grid_n = np.bincount(flat, weights=n_used.sum(axis=0, dtype=np.float64),
-                         minlength=cells).reshape(mm.n_frames, P)
+    grid_s = _on_grid(mm, r2.sum(axis=0))
+    grid_n = _on_grid(mm, n_used.sum(axis=0, dtype=np.float64))
     missing = motion.missing
     with np.errstate(invalid="ignore", divide="ignore"):
         point_rms = np.sqrt(grid_s.sum(axis=0) / grid_n.sum(axis=0))
         per_frame = np.sqrt(grid_s.sum(axis=1) / grid_n.sum(axis=1))
-    rej_point = np.bincount(mm.point, weights=rej.sum(axis=0), minlength=P)
+    any_rejected = bool(rej.any())
+    rej_point = (np.bincount(mm.point, weights=rej.sum(axis=0), minlength=P) if any_rejected
+                 else np.zeros(P))
     per_point = [{"label": motion.labels[p], "reprojection_rms_px": _f(point_rms[p]),
                   "n_frames_missing": int(missing[:, p].sum()), "n_rejected": int(rej_point[p])}
                  for p in range(P)]
