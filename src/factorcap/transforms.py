@@ -153,13 +153,20 @@ def rotvec_matrices(v) -> np.ndarray:
     (about 0.2 ms, which the optimisers of the self-calibration pay thousands of times).
     """
     v = np.asarray(v, dtype=np.float64).reshape(-1, 3)
-    a2 = np.sum(v * v, axis=1)
+    a2 = np.einsum("ij,ij->i", v, v)
+    small = a2 < 1e-8  # below 1e-4 rad
     a = np.sqrt(a2)
-    small = a < 1e-4
-    safe = np.where(small, 1.0, a)
-    c1 = np.where(small, 1.0 - a2 / 6.0, np.sin(safe) / safe)
-    c2 = np.where(small, 0.5 - a2 / 24.0, (1.0 - np.cos(safe)) / (safe * safe))
+    a[small] = 1.0
+    c1 = np.sin(a) / a
+    c2 = (1.0 - np.cos(a)) / (a * a)
+    if small.any():
+        c1[small] = 1.0 - a2[small] / 6.0
+        c2[small] = 0.5 - a2[small] / 24.0
+    x, y, z = v.T
     K = np.zeros((len(v), 3, 3))
-    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
-    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
-    return np.eye(3) + c1[:, None, None] * K + c2[:, None, None] * (K @ K)
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -z, y, -x
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = z, -y, x
+    R = c2[:, None, None] * (K @ K)
+    R += c1[:, None, None] * K
+    R[:, [0, 1, 2], [0, 1, 2]] += 1.0
+    return R

@@ -110,7 +110,7 @@ def _refine_essential(E, a, b, scale):
         """Essential matrices (H, 3, 3) of parameter rows p (H, 6)."""
         R = rotvec_matrices(p[:, :3]) @ R0
         t = t0 + p[:, 3:]
-        t = t / np.linalg.norm(t, axis=1, keepdims=True)
+        t = t / np.sqrt(np.einsum("ij,ij->i", t, t))[:, None]
         tx = np.zeros((len(p), 3, 3))
         tx[:, 0, 1], tx[:, 0, 2], tx[:, 1, 2] = -t[:, 2], t[:, 1], -t[:, 0]
         tx[:, 1, 0], tx[:, 2, 0], tx[:, 2, 1] = t[:, 2], -t[:, 1], t[:, 0]
