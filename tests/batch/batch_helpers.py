@@ -77,9 +77,12 @@ def check_complete(out: Path) -> int:
 def batch_process(*args, **kwargs) -> subprocess.Popen:
     """``factorcap batch ARGS`` in a subprocess of its own process group."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # Ctrl-C as at a terminal: a shell starts background jobs with SIGINT ignored, and a test run
+    # started that way would pass the ignoring on to the batch (which then, rightly, ignores it)
     return subprocess.Popen([sys.executable, "-m", "factorcap", "batch", *map(str, args)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, env=env, **kwargs)
+                            start_new_session=True, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL), **kwargs)
 
 
 def wait_for(predicate, timeout: float, step: float = 0.05) -> bool:
