@@ -27,8 +27,8 @@ def accessor(doc, blob, i):
     return a.reshape(acc.count, -1)
 
 
-def node_positions(path, frame):
-    """World position of every named node at ``frame``: a forward kinematics written here."""
+def node_worlds(path, frame):
+    """World matrix (4, 4) of every node index at ``frame``: a forward kinematics written here."""
     doc = pygltflib.GLTF2().load(str(path))
     blob = doc.binary_blob()
     trs = {i: [np.array(n.translation or [0, 0, 0], float), np.array(n.rotation or [0, 0, 0, 1], float)]
@@ -39,7 +39,6 @@ def node_positions(path, frame):
         value = accessor(doc, blob, s.output)[frame]
         trs[ch.target.node][0 if ch.target.path == "translation" else 1] = value.astype(float)
     parent = {c: i for i, n in enumerate(doc.nodes) for c in n.children}
-    out = {}
 
     def world(i):
         t, q = trs[i]
@@ -47,9 +46,33 @@ def node_positions(path, frame):
         M[:3, :3], M[:3, 3] = Rotation.from_quat(q).as_matrix(), t
         return M if i not in parent else world(parent[i]) @ M
 
-    for i, n in enumerate(doc.nodes):
-        out[n.name] = world(i)[:3, 3]
-    return out, doc
+    return {i: world(i) for i in range(len(doc.nodes))}, doc
+
+
+def node_positions(path, frame):
+    """World position of every named node at ``frame``."""
+    worlds, doc = node_worlds(path, frame)
+    return {doc.nodes[i].name: M[:3, 3] for i, M in worlds.items()}, doc
+
+
+def solid_vertices(path, frame):
+    """World vertices at ``frame`` of every primitive that names a viewer segment in its extras:
+    ``{segment: (viewer vertex indices, vertices (k, 3))}``; and the count of box primitives."""
+    worlds, doc = node_worlds(path, frame)
+    blob = doc.binary_blob()
+    out, boxes = {}, 0
+    for i, node in enumerate(doc.nodes):
+        if node.mesh is None:
+            continue
+        for prim in doc.meshes[node.mesh].primitives:
+            extras = prim.extras or {}
+            if "vertices" not in extras:
+                boxes += 1
+                continue
+            local = accessor(doc, blob, prim.attributes.POSITION).astype(float)
+            M = worlds[i]
+            out[extras["segment"]] = (list(extras["vertices"]), local @ M[:3, :3].T + M[:3, 3])
+    return out, boxes
 
 
 def _validator() -> Path | None:

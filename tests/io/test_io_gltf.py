@@ -13,6 +13,7 @@ pygltflib = pytest.importorskip("pygltflib", reason="pip install 'factorcap[gltf
 
 from gltf_helpers import accessor as _accessor  # noqa: E402
 from gltf_helpers import node_positions as _node_positions  # noqa: E402
+from gltf_helpers import solid_vertices  # noqa: E402
 from gltf_helpers import validate_glb  # noqa: E402
 
 
@@ -26,7 +27,10 @@ def test_glb_of_a_bvh_puts_every_joint_where_the_file_has_it(tmp_path):
         assert err < 1e-5  # m: 0.01 mm
     times = _accessor(doc, doc.binary_blob(), doc.animations[0].samplers[0].input)[:, 0]
     np.testing.assert_allclose(np.diff(times), 1 / m.rate, rtol=1e-5)
-    assert doc.meshes and all(p.material == 0 for mesh in doc.meshes for p in mesh.primitives)
+    side = {"centre": 1, "L": 2, "R": 3}  # boxes 0; the viewer's solids by side
+    prims = [p for mesh in doc.meshes for p in mesh.primitives]
+    assert prims and all(p.material == (side[p.extras["side"]] if "side" in (p.extras or {}) else 0)
+                         for p in prims)
 
 
 def test_glb_of_points_without_a_skeleton(tmp_path):
@@ -38,6 +42,29 @@ def test_glb_of_points_without_a_skeleton(tmp_path):
     j = next(j for j in seen if not m.missing[100, j])
     y = m.to_up_axis("+Y")
     np.testing.assert_allclose(pos[m.labels[j]], y.points[100, j] / 1000, atol=1e-6)
+
+
+@pytest.mark.parametrize("rel", ["cmu_hdm05/cmu_85_02_jumptwist.c3d",
+                                 "cmu_hdm05/hdm05_bd_05-01_01.c3d"])
+def test_glb_body_is_the_viewers_solids_moved_by_the_joints(rel, tmp_path):
+    """At 5 frames, each solid of the .glb (its joint's world matrix, by the reader written here,
+    applied to its mesh) lies where the viewer draws it (body_solids of the same frames)."""
+    from factorcap.view.solids import body_solids
+
+    m = read_motion(data_path(rel)).frames(0, 270)
+    out = write_motion(m, tmp_path / "body.glb")
+    viewer = body_solids(m.to_up_axis("+Y"))
+    mm = viewer.vertices / 1000  # the C3D is in mm, the .glb in m
+    worst = {}
+    for f in np.linspace(0, m.n_frames - 1, 5).round().astype(int):
+        solids, _ = solid_vertices(out, f)
+        for name, (idx, v) in solids.items():
+            d = np.linalg.norm(v - mm[f, idx], axis=1)
+            worst.setdefault(name, []).append(d)
+    assert len(worst) >= 12, sorted(worst)  # of the 16 solids of this marker set
+    median = {k: float(np.nanmedian(np.concatenate(d))) for k, d in worst.items()}
+    assert max(median.values()) < 0.02, median  # m: 2 cm per segment
+    assert validate_glb(out)["numErrors"] == 0
 
 
 @pytest.mark.parametrize("rel", ["cmu_hdm05/cmu_85_02_jumptwist.c3d",

@@ -1,10 +1,15 @@
-"""glTF 2.0 binary (``.glb``) output: the body as boxes on an animated joint hierarchy.
+"""glTF 2.0 binary (``.glb``) output: the body's solids on an animated joint hierarchy.
 
 - a person (any label set a skeleton fits, or a BVH read in) becomes one glTF node per joint,
   parents as in the skeleton, each with its rest offset as translation and its local rotation
-  animated per frame (the root's translation too); the body is drawn by one box per bone
-  (:func:`factorcap.skeleton.segment_boxes`) as a mesh on the joint it hangs from, so it moves
-  rigidly with its joint (no skinning needed; any glTF viewer and Blender show it);
+  animated per frame (the root's translation too); the body is drawn with the viewer's and the
+  renders' solids (:func:`factorcap.view.solids.body_solids`), each a mesh on the joint whose
+  bone it lies along (:func:`factorcap.skeleton.attach.attach_solids`), so it moves rigidly with
+  its joint (no skinning needed; any glTF viewer and Blender show it), coloured by side as the
+  viewer colours them; a solid no joint holds (never fully seen, or turned by the viewer with a
+  skin marker more than a quarter of its size away from any joint's frame) is left out, and the
+  bones that no mapped solid covers keep one box each (:func:`factorcap.skeleton.segment_boxes`),
+  as do all bones when the labels give no solids; each primitive's ``extras`` names its segment;
 - a motion whose labels match no skeleton is written as points: a node per point with an
   animated translation and a small cube;
 - axes and units as glTF requires: right-handed, +Y up, metres; times in seconds;
@@ -26,7 +31,7 @@ from ..errors import FactorcapError, InputError
 from ..motion import Motion, unit_scale
 from ._atomic import atomic_path
 
-__all__ = ["write_glb", "glb_skeleton"]
+__all__ = ["write_glb", "glb_skeleton", "body_pieces"]
 
 _INSTALL = "pip install 'factorcap[gltf]'"
 
@@ -76,12 +81,67 @@ class _Buffer:
         return len(self.gltf.accessors) - 1
 
 
-def _mesh(buf, gltf, lib, verts, tris, material: int) -> int:
+def _primitive(buf, lib, verts, tris, material: int):
     p = buf.add(verts, lib.VEC3, lib.ARRAY_BUFFER, minmax=True)
     i = buf.add(tris.reshape(-1), lib.SCALAR, lib.ELEMENT_ARRAY_BUFFER)
-    prim = lib.Primitive(attributes=lib.Attributes(POSITION=p), indices=i, material=material)
-    gltf.meshes.append(lib.Mesh(primitives=[prim]))
+    return lib.Primitive(attributes=lib.Attributes(POSITION=p), indices=i, material=material)
+
+
+def _mesh(buf, gltf, lib, verts, tris, material: int) -> int:
+    gltf.meshes.append(lib.Mesh(primitives=[_primitive(buf, lib, verts, tris, material)]))
     return len(gltf.meshes) - 1
+
+
+# materials: 0 the bone boxes and point cubes; 1, 2, 3 the viewer's solids of the centre, the left
+# and the right side, coloured as the viewer colours its first motion (hue 212 deg, the right side
+# +150 deg, the centre desaturated; factorcap.view.render)
+_SIDE_MATERIAL = {"": 1, "L": 2, "R": 3}
+
+
+def _materials(lib) -> list:
+    import colorsys
+
+    def material(name, rgb):
+        return lib.Material(name=name, doubleSided=True, pbrMetallicRoughness=lib.PbrMetallicRoughness(
+            baseColorFactor=[*map(float, rgb), 1.0], metallicFactor=0.0, roughnessFactor=0.8))
+
+    out = [material("body", (0.8, 0.55, 0.35))]
+    for name, hue, sat in (("centre", 212, 0.14), ("left", 212, 0.62), ("right", 2, 0.62)):
+        out.append(material(name, colorsys.hls_to_rgb(hue / 360.0, 0.52, sat)))
+    return out
+
+
+def body_pieces(motion: Motion, sk) -> list[tuple[int, np.ndarray, np.ndarray, int, dict]]:
+    """The meshes :func:`write_glb` hangs on the joints of ``sk``, one glTF primitive each.
+
+    The viewer's solids (:func:`factorcap.view.solids.body_solids`) of ``motion`` (+Y up), each
+    on the joint whose frame holds it best (:func:`factorcap.skeleton.attach.attach_solids`),
+    materials 1-3 by side; the bone boxes of :func:`factorcap.skeleton.segment_boxes` (material 0)
+    for the bones no mapped solid covers, and for every bone when the labels give no solids (an
+    unknown set) or no solid maps.
+
+    Returns
+    -------
+    list of (joint, vertices, triangles, material, extras)
+        Vertices (k, 3) in the joint's frame, metres; triangles (n, 3); ``extras`` of a solid:
+        ``{"segment": name, "side": "L", "R" or "centre", "vertices": [indices into
+        body_solids' vertices]}``, so
+        that a reader can match each glTF vertex to the viewer's; of a box ``{"segment": "box"}``.
+    """
+    from ..skeleton import segment_boxes
+    from ..skeleton.attach import attach_solids, uncovered_boxes
+    from ..view.solids import body_solids  # the one body model of views, renders and glTF
+
+    solids = body_solids(motion)
+    k = unit_scale(motion.units, "m") if motion.units != "unknown" else 1.0
+    segs = [(seg.name, seg.side, [solids.faces[i] for i in np.flatnonzero(solids.face_segment == n)])
+            for n, seg in enumerate(solids.segments)]
+    attached = attach_solids(solids.vertices * k, segs, sk) if solids.faces else []
+    return ([(s.joint, s.vertices, s.triangles, _SIDE_MATERIAL.get(s.side, 1),
+              {"segment": s.name, "side": s.side or "centre",
+               "vertices": list(s.indices)}) for s in attached]
+            + [(j, v, t, 0, {"segment": "box"})
+               for j, v, t in uncovered_boxes(segment_boxes(sk), attached, sk)])
 
 
 def _quat(R) -> np.ndarray:
@@ -93,9 +153,7 @@ def _quat(R) -> np.ndarray:
     return q
 
 
-def _skeleton_nodes(gltf, lib, buf, sk, times) -> list[int]:
-    from ..skeleton import segment_boxes
-
+def _skeleton_nodes(gltf, lib, buf, sk, times, pieces) -> list[int]:
     J = sk.n_joints
     base = len(gltf.nodes)
     for j in range(J):
@@ -104,14 +162,14 @@ def _skeleton_nodes(gltf, lib, buf, sk, times) -> list[int]:
     for j, p in enumerate(sk.parents):
         if p >= 0:
             gltf.nodes[base + p].children.append(base + j)
-    boxes: dict[int, list] = {}
-    for j, verts, tris in segment_boxes(sk):
-        boxes.setdefault(j, []).append((verts, tris))
-    for j, parts in boxes.items():
-        verts = np.concatenate([v for v, _ in parts])
-        starts = np.cumsum([0] + [len(v) for v, _ in parts[:-1]])
-        tris = np.concatenate([t + s for (_, t), s in zip(parts, starts)]).astype(np.uint16)
-        gltf.nodes[base + j].mesh = _mesh(buf, gltf, lib, verts, tris, 0)
+    on_joint: dict[int, list] = {}
+    for j, verts, tris, material, extras in pieces:
+        prim = _primitive(buf, lib, verts, np.asarray(tris).astype(np.uint16), material)
+        prim.extras = extras
+        on_joint.setdefault(j, []).append(prim)
+    for j, prims in on_joint.items():
+        gltf.meshes.append(lib.Mesh(name=sk.names[j], primitives=prims))
+        gltf.nodes[base + j].mesh = len(gltf.meshes) - 1
     anim = lib.Animation(name="motion")
     t = buf.add(times, lib.SCALAR, minmax=True)
     for j in range(J):
@@ -185,14 +243,11 @@ def write_glb(motion: Motion, path, *, cameras=None, cameras_units: str | None =
         raise InputError("the motion has no frames; nothing to write", path)
     m = motion.to_up_axis("+Y") if motion.up_axis != "+Y" else motion
     gltf = lib.GLTF2(asset=lib.Asset(version="2.0", generator="factorcap"))
-    gltf.materials.append(lib.Material(name="body", doubleSided=True, pbrMetallicRoughness=
-                                       lib.PbrMetallicRoughness(baseColorFactor=[0.8, 0.55, 0.35, 1.0],
-                                                                metallicFactor=0.0,
-                                                                roughnessFactor=0.8)))
+    gltf.materials.extend(_materials(lib))
     buf = _Buffer(gltf, lib)
     times = np.arange(m.n_frames, dtype=np.float64) / m.rate
     sk = glb_skeleton(m, path)
-    roots = (_skeleton_nodes(gltf, lib, buf, sk, times) if sk is not None
+    roots = (_skeleton_nodes(gltf, lib, buf, sk, times, body_pieces(m, sk)) if sk is not None
              else _point_nodes(gltf, lib, buf, m, times))
     if cameras:
         k = unit_scale(m.units, "m") if m.units != "unknown" else 1.0
