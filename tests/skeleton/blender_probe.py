@@ -2,8 +2,8 @@
 
 Imports a BVH (Blender's own importer, scale 1, BVH +Y up to Blender +Z up) and a glTF binary
 (Blender's glTF importer), and reports, for the 0-based motion frames given (comma-separated), the
-world position of every BVH bone's head and of every glTF node, and the pose of every glTF
-camera, in the files' own axes (+Y up); optionally renders the scene to a PNG, from a camera of its
+world position of every BVH bone's head, of every glTF node and of every vertex of its mesh,
+and the pose of every glTF camera, in the files' own axes (+Y up); optionally renders the scene to a PNG, from a camera of its
 own and through each glTF camera (PNG_<camera>.png):
 Blender's (x, y, z) is mapped back by (x, z, -y).
 """
@@ -58,6 +58,9 @@ for f in frames:
     # the glTF importer keys time t at frame t * fps, from frame 0
     scene.frame_set(f)
     result["glb"][str(f)] = {o.name: back(o.matrix_world.translation) for o in nodes}
+    result.setdefault("meshes", {})[str(f)] = {
+        o.name: [back(o.matrix_world @ v.co) for v in o.data.vertices] for o in nodes
+        if o.type == "MESH"}
 result["frame_start"] = scene.frame_start
 # the glTF cameras: position, viewing direction (-Z) and image up (+Y) in the file's axes
 result["cameras"] = {

@@ -111,6 +111,26 @@ def test_blender_glb_nodes_equal_our_joints(blender_run):
             assert err_mm < 1.0, (f, name, err_mm)
 
 
+def test_blender_shows_the_viewers_solids(blender_run):
+    """Blender's meshes are the file's solids where the file puts them: each vertex of a solid
+    (joint world matrix applied by the reader of these tests) has a vertex of Blender's mesh of
+    that joint within 1 mm, at every frame probed."""
+    from gltf_helpers import solid_vertices
+
+    result, _, _, glb = blender_run
+    doc = pygltflib.GLTF2().load(str(glb))
+    node_of = {p.extras["segment"]: doc.nodes[i].name for i in range(len(doc.nodes))
+               if doc.nodes[i].mesh is not None
+               for p in doc.meshes[doc.nodes[i].mesh].primitives if "vertices" in (p.extras or {})}
+    assert len(node_of) >= 12
+    for f in FRAMES:
+        meshes = result["meshes"][str(f)]
+        for segment, (_, ours) in solid_vertices(glb, f)[0].items():
+            theirs = np.array(meshes[node_of[segment]])
+            d = np.linalg.norm(ours[:, None] - theirs[None], axis=2).min(axis=1)
+            assert 1000 * d.max() < 1.0, (f, segment, 1000 * d.max())
+
+
 def test_blender_render_shows_the_body(blender_run):
     result, _, png, _ = blender_run
     import imageio.v3 as iio
