@@ -27,10 +27,10 @@ def test_glb_of_a_bvh_puts_every_joint_where_the_file_has_it(tmp_path):
         assert err < 1e-5  # m: 0.01 mm
     times = _accessor(doc, doc.binary_blob(), doc.animations[0].samplers[0].input)[:, 0]
     np.testing.assert_allclose(np.diff(times), 1 / m.rate, rtol=1e-5)
-    side = {"centre": 1, "L": 2, "R": 3}  # boxes 0; the viewer's solids by side
-    prims = [p for mesh in doc.meshes for p in mesh.primitives]
-    assert prims and all(p.material == (side[p.extras["side"]] if "side" in (p.extras or {}) else 0)
-                         for p in prims)
+    side = {"centre": 1, "L": 2, "R": 3}  # the viewer's colours by side
+    solids = [p for mesh in doc.meshes for p in mesh.primitives if "side" in (p.extras or {})]
+    assert len(solids) >= 7 and all(p.material == side[p.extras["side"]] for p in solids)
+    assert {p.material for p in solids} == {1, 2, 3}
 
 
 def test_glb_of_points_without_a_skeleton(tmp_path):

@@ -92,9 +92,9 @@ def _mesh(buf, gltf, lib, verts, tris, material: int) -> int:
     return len(gltf.meshes) - 1
 
 
-# materials: 0 the bone boxes and point cubes; 1, 2, 3 the viewer's solids of the centre, the left
-# and the right side, coloured as the viewer colours its first motion (hue 212 deg, the right side
-# +150 deg, the centre desaturated; factorcap.view.render)
+# materials: 0 the point cubes; 1, 2, 3 the body's centre, left and right side (solids and
+# boxes), coloured as the viewer colours its first motion (hue 212 deg, the right side +150 deg,
+# the centre desaturated; factorcap.view.render)
 _SIDE_MATERIAL = {"": 1, "L": 2, "R": 3}
 
 
@@ -116,8 +116,8 @@ def body_pieces(motion: Motion, sk) -> list[tuple[int, np.ndarray, np.ndarray, i
 
     The viewer's solids (:func:`factorcap.view.solids.body_solids`) of ``motion`` (+Y up), each
     on the joint whose frame holds it best (:func:`factorcap.skeleton.attach.attach_solids`),
-    materials 1-3 by side; the bone boxes of :func:`factorcap.skeleton.segment_boxes` (material 0)
-    for the bones no mapped solid covers, and for every bone when the labels give no solids (an
+    materials 1-3 by side; the bone boxes of :func:`factorcap.skeleton.segment_boxes` (coloured by
+    the side of their joint's name) for the bones no mapped solid covers, and for every bone when the labels give no solids (an
     unknown set) or no solid maps.
 
     Returns
@@ -128,6 +128,7 @@ def body_pieces(motion: Motion, sk) -> list[tuple[int, np.ndarray, np.ndarray, i
         body_solids' vertices]}``, so
         that a reader can match each glTF vertex to the viewer's; of a box ``{"segment": "box"}``.
     """
+    from ..markersets import parse_label
     from ..skeleton import segment_boxes
     from ..skeleton.attach import attach_solids, uncovered_boxes
     from ..view.solids import body_solids  # the one body model of views, renders and glTF
@@ -140,7 +141,7 @@ def body_pieces(motion: Motion, sk) -> list[tuple[int, np.ndarray, np.ndarray, i
     return ([(s.joint, s.vertices, s.triangles, _SIDE_MATERIAL.get(s.side, 1),
               {"segment": s.name, "side": s.side or "centre",
                "vertices": list(s.indices)}) for s in attached]
-            + [(j, v, t, 0, {"segment": "box"})
+            + [(j, v, t, _SIDE_MATERIAL.get(parse_label(sk.names[j]).side, 1), {"segment": "box"})
                for j, v, t in uncovered_boxes(segment_boxes(sk), attached, sk)])
 
 
