@@ -115,18 +115,18 @@ def body_pieces(motion: Motion, sk) -> list[tuple[int, np.ndarray, np.ndarray, i
     """The meshes :func:`write_glb` hangs on the joints of ``sk``, one glTF primitive each.
 
     The viewer's solids (:func:`factorcap.view.solids.body_solids`) of ``motion`` (+Y up), each
-    on the joint whose frame holds it best (:func:`factorcap.skeleton.attach.attach_solids`),
+    on the joint whose bone it lies along (:func:`factorcap.skeleton.attach.attach_solids`),
     materials 1-3 by side; the bone boxes of :func:`factorcap.skeleton.segment_boxes` (coloured by
-    the side of their joint's name) for the bones no mapped solid covers, and for every bone when the labels give no solids (an
-    unknown set) or no solid maps.
+    the side of their joint's name) for the bones no mapped solid covers, and for every bone when
+    the labels give no solids (an unknown set) or no solid maps.
 
     Returns
     -------
     list of (joint, vertices, triangles, material, extras)
         Vertices (k, 3) in the joint's frame, metres; triangles (n, 3); ``extras`` of a solid:
         ``{"segment": name, "side": "L", "R" or "centre", "vertices": [indices into
-        body_solids' vertices]}``, so
-        that a reader can match each glTF vertex to the viewer's; of a box ``{"segment": "box"}``.
+        body_solids' vertices]}``, so that a reader can match each glTF vertex to the viewer's;
+        of a box ``{"segment": "box"}``.
     """
     from ..markersets import parse_label
     from ..skeleton import segment_boxes
