@@ -49,7 +49,7 @@ def test_glb_of_points_without_a_skeleton(tmp_path):
 def test_glb_body_is_the_viewers_solids_moved_by_the_joints(rel, tmp_path):
     """At 5 frames, each solid of the .glb (its joint's world matrix, by the reader written here,
     applied to its mesh) lies where the viewer draws it (body_solids of the same frames)."""
-    from factorcap.view.solids import body_solids
+    from factorcap.body.solids import body_solids
 
     m = read_motion(data_path(rel)).frames(0, 270)
     out = write_motion(m, tmp_path / "body.glb")

@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from factorcap.errors import InputError
-from factorcap.view.body import body_model, load_segments_file
+from factorcap.body.model import body_model
+from factorcap.io.segments_file import load_segments_file
 
 from conftest import data_path
 from view_helpers import PIG, standing_points

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from factorcap.view.body import body_model
-from factorcap.view.clusters import joint_centre, local_points, mirror_points, triad_frames
+from factorcap.body.model import body_model
+from factorcap.body.clusters import joint_centre, local_points, mirror_points, triad_frames
 
 from conftest import data_path
 from view_helpers import PIG, standing_points

@@ -104,7 +104,7 @@ def view_cmd(motions, output, no_open, overlay, frames, provenance, cameras, tra
     """Write a self-contained HTML viewer of MOTION(s) (body as solids) and open it."""
     from ..io.results import cameras_path
     from ..view.html import write_viewer_html
-    from ..view.segments import load_segments_file
+    from ..io.segments_file import load_segments_file
     from ..view.cameras import read_cameras, read_view_tracks, read_video_frames
     from . import progress
 
@@ -156,7 +156,7 @@ def render_cmd(motions, output, frames, azimuth, elevation, size, fps, step, ove
     from tqdm import tqdm
 
     from ..view.render import render, render_filmstrip
-    from ..view.segments import load_segments_file
+    from ..io.segments_file import load_segments_file
 
     ms = _read(motions)
     segs = load_segments_file(segments) if segments else None

@@ -3,7 +3,7 @@
 - a person (any label set a skeleton fits, or a BVH read in) becomes one glTF node per joint,
   parents as in the skeleton, each with its rest offset as translation and its local rotation
   animated per frame (the root's translation too); the body is drawn with the viewer's and the
-  renders' solids (:func:`factorcap.view.solids.body_solids`), each a mesh on the joint whose
+  renders' solids (:func:`factorcap.body.solids.body_solids`), each a mesh on the joint whose
   bone it lies along (:func:`factorcap.skeleton.attach.attach_solids`), so it moves rigidly with
   its joint (no skinning needed; any glTF viewer and Blender show it), coloured by side as the
   viewer colours them; a solid no joint holds (never fully seen, or turned by the viewer with a
@@ -114,7 +114,7 @@ def _materials(lib) -> list:
 def body_pieces(motion: Motion, sk) -> list[tuple[int, np.ndarray, np.ndarray, int, dict]]:
     """The meshes :func:`write_glb` hangs on the joints of ``sk``, one glTF primitive each.
 
-    The viewer's solids (:func:`factorcap.view.solids.body_solids`) of ``motion`` (+Y up), each
+    The viewer's solids (:func:`factorcap.body.solids.body_solids`) of ``motion`` (+Y up), each
     on the joint whose bone it lies along (:func:`factorcap.skeleton.attach.attach_solids`),
     materials 1-3 by side; the bone boxes of :func:`factorcap.skeleton.segment_boxes` (coloured by
     the side of their joint's name) for the bones no mapped solid covers, and for every bone when
@@ -131,7 +131,7 @@ def body_pieces(motion: Motion, sk) -> list[tuple[int, np.ndarray, np.ndarray, i
     from ..markersets import parse_label
     from ..skeleton import segment_boxes
     from ..skeleton.attach import attach_solids, uncovered_boxes
-    from ..view.solids import body_solids  # the one body model of views, renders and glTF
+    from ..body.solids import body_solids  # the one body model of views, renders and glTF
 
     solids = body_solids(motion)
     k = unit_scale(motion.units, "m") if motion.units != "unknown" else 1.0

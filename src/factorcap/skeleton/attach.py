@@ -1,7 +1,7 @@
 """The viewer's solids carried by a skeleton's joints: one rigid mesh per body segment.
 
 The viewer and the renders draw a body with closed solids built from the motion's labels
-(:func:`factorcap.view.solids.body_solids`); a glTF file animates a joint hierarchy. This module
+(:func:`factorcap.body.solids.body_solids`); a glTF file animates a joint hierarchy. This module
 puts each solid on the joint that carries it, so that it moves rigidly with its joint:
 
 - **which joint**: the one a bone hangs from (a bone runs from a joint to a child of non-zero

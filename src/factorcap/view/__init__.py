@@ -1,8 +1,7 @@
 """Looking at motions: the body drawn as solids of planes (after paper section 3, Fig. 3).
 
-- :mod:`~factorcap.view.body`   closed solids of a person from a motion's labels (or a user file);
-- :mod:`~factorcap.view.solids` the solids' geometry; :func:`body_solids` gives a motion's body
-  as one mesh (vertices per frame, outward faces) for renders and exporters
+- the body's closed solids come from :mod:`factorcap.body` (shared with the glTF export);
+  ``body_model`` and ``body_solids`` are re-exported here
 - :mod:`~factorcap.view.cameras` the recovered cameras, their tracks and videos in the viewer
 - :mod:`~factorcap.view.scene`  motions made upright, decimated if huge, laid out side by side
 - :mod:`~factorcap.view.html`   one self-contained offline HTML viewer
@@ -19,12 +18,15 @@ import importlib
 __all__ = ["body_model", "body_solids", "write_viewer_html", "viewer_html", "render", "write_report_html",
            "report_html", "verdict"]
 
-_WHERE = {"body_model": "body", "body_solids": "solids", "write_viewer_html": "html", "viewer_html": "html",
+_WHERE = {"body_model": "..body.model", "body_solids": "..body.solids", "write_viewer_html": "html", "viewer_html": "html",
           "render": "render", "write_report_html": "report", "report_html": "report",
           "verdict": "report"}
 
 
 def __getattr__(name):
     if name in _WHERE:
-        return getattr(importlib.import_module(f"{__name__}.{_WHERE[name]}"), name)
+        where = _WHERE[name]
+        module = (importlib.import_module(where, __name__) if where.startswith("..")
+                  else importlib.import_module(f"{__name__}.{where}"))
+        return getattr(module, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -2,7 +2,7 @@
 
 The page needs no network: the JavaScript (canvas 2-D, :file:`assets/viewer.js`) and the data are
 inlined. Only the motion's own points are embedded; the solids' corners are derived in the page
-from the recipe of :attr:`factorcap.view.body.BodyModel.ops` (the same one the renders use).
+from the recipe of :attr:`factorcap.body.model.BodyModel.ops` (the same one the renders use).
 
 Encoding (:func:`pack_series`): each motion's points are quantised to int16 per axis with a
 per-motion offset and step (``-32768`` = missing; step = the motion's extent / 65,000, 0.05 mm for
@@ -206,7 +206,7 @@ def viewer_html(motions, names=None, provenance=None, layout: str = "side", titl
     max_frames : int
         Longer motions are decimated, with a note on the page.
     segments : dict, optional
-        User segment definitions (:func:`factorcap.view.segments.load_segments_file`).
+        User segment definitions (:func:`factorcap.io.segments_file.load_segments_file`).
     cameras : list of CameraSet or None, optional
         Cameras per motion (:func:`factorcap.view.cameras.read_cameras`), drawn as frusta and
         selectable as views.

@@ -1,7 +1,7 @@
 """Headless rendering of the body solids to a still (PNG) or a video (MP4, GIF).
 
 The drawing is the viewer's (:mod:`factorcap.view.html`): the closed solids of
-:mod:`factorcap.view.body`, back faces culled, flat-shaded faces sorted back to front,
+:mod:`factorcap.body.model`, back faces culled, flat-shaded faces sorted back to front,
 markers on top, a floor grid, seen by a perspective camera orbiting the subject. It uses matplotlib's
 Agg canvas directly (one figure, collections updated per frame; no pyplot, no display) and
 imageio-ffmpeg for MP4. Both are imported only when a render is asked for.

@@ -1,7 +1,7 @@
 """What the viewer and the renderer draw: motions made upright, decimated if huge, and laid out.
 
 Every motion is re-expressed with ``+Z`` up (a proper rotation, :meth:`Motion.to_up_axis`) and in
-metres when its units are known, its body planes are built (:mod:`factorcap.view.body`), and it gets
+metres when its units are known, its body planes are built (:mod:`factorcap.body.model`), and it gets
 two placements: *side by side* (each motion centred on its own floor spot, placed along +X) and
 *overlaid* (kept where it is, so a recovery and its ground truth can be compared in one frame).
 The per-frame provenance of a composed motion becomes runs of frames, the transitions flagged.
@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..motion import Motion
-from .body import BodyModel, body_model, body_size
+from ..body.model import BodyModel, body_model, body_size
 
 __all__ = ["SceneMotion", "Scene", "prepare_scene", "provenance_runs", "provenance_of",
            "DEFAULT_MAX_FRAMES", "HUES", "grid_step"]
@@ -242,7 +242,7 @@ def prepare_scene(motions, names=None, provenance=None, max_frames: int = DEFAUL
         A motion longer than this is decimated (every k-th frame, rate divided by k) and a note says
         so; the viewer stays responsive instead of embedding hundreds of megabytes.
     segments : dict, optional
-        User segment definitions for every motion (see :func:`factorcap.view.segments.load_segments_file`).
+        User segment definitions for every motion (see :func:`factorcap.io.segments_file.load_segments_file`).
     cameras : list of CameraSet or None, optional
         The cameras of each motion (:func:`factorcap.view.cameras.read_cameras`), re-expressed in
         the upright scene frame (:func:`factorcap.view.cameras.scene_cameras`).

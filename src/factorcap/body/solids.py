@@ -3,7 +3,7 @@
 - :func:`box_corners`, :func:`prism_corners`: the corners of a box along a bone and of a polygon
   extruded along its normal, for every frame at once (the viewer's JavaScript does the same);
 - :func:`box_faces`, :func:`prism_faces`: their faces, wound counter-clockwise seen from outside;
-- :func:`body_solids`: a motion's body (:func:`factorcap.view.body.body_model`) as vertices per
+- :func:`body_solids`: a motion's body (:func:`factorcap.body.model.body_model`) as vertices per
   frame and faces, in the motion's own frame and units, for a renderer or a glTF exporter.
 """
 
@@ -141,7 +141,7 @@ def body_solids(motion, segments=None) -> BodySolids:
         Any motion with labels of a known marker or keypoint set; its own frame, units and up axis
         are kept.
     segments : dict, optional
-        User segment definitions (:func:`factorcap.view.segments.load_segments_file`).
+        User segment definitions (:func:`factorcap.io.segments_file.load_segments_file`).
 
     Returns
     -------
@@ -153,7 +153,7 @@ def body_solids(motion, segments=None) -> BodySolids:
     >>> solids = body_solids(read_motion("walk.c3d"))        # doctest: +SKIP
     >>> solids.vertices.shape, solids.triangles().shape       # doctest: +SKIP
     """
-    from .body import body_model
+    from .model import body_model
 
     model = body_model(motion.labels, motion.points, segments=segments)
     verts = model.vertices(motion.points, up=motion.up_vector)

@@ -1,6 +1,6 @@
 """Landmarks of marker sets without anatomical landmarks: rigid clusters and one-sided arms.
 
-Two kinds of set name no joint, so the label tables of :mod:`factorcap.view.segments` find no
+Two kinds of set name no joint, so the label tables of :mod:`factorcap.body.segments` find no
 shoulder, knee or ankle in them:
 
 - *technical clusters* (c3d.org's ``RTH1..RTH4``, ``RSK1..4``, ``RFT1..3``, ``PV1..4``): three or
@@ -130,7 +130,7 @@ def joint_centre(points, parent, child):
 class ClusterLandmarks:
     """Landmarks the label tables cannot find, made from clusters or a one-sided arm.
 
-    ``resolver`` is the body's landmark resolver (:mod:`factorcap.view.body`): its ``labels``,
+    ``resolver`` is the body's landmark resolver (:mod:`factorcap.body.model`): its ``labels``,
     ``points``, ``landmark``, ``mean`` and ``add_op``.
     """
 

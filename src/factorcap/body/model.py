@@ -9,23 +9,23 @@ module closes every segment into a solid of planes:
   ``left_shoulder``, ``R.Acromium``, ``r_shoulder_study``, ``UpperArm_R`` and numediart's
   ``LL_HLE`` all match); a landmark can be the mean of two markers (``LWRA``/``LWRB``); a BVH end
   site on its joint (zero offset) is ignored; sets without anatomical landmarks get theirs from
-  :mod:`factorcap.view.clusters` (joints between marker clusters, a one-sided arm); the lookup
-  and the solids of one segment are in :mod:`factorcap.view.landmarks`;
+  :mod:`factorcap.body.clusters` (joints between marker clusters, a one-sided arm); the lookup
+  and the solids of one segment are in :mod:`factorcap.body.landmarks`;
 - each *segment* (torso, pelvis, upper and lower arms, hands, thighs, shanks, feet) has a list of
-  alternatives tried in order (:data:`factorcap.view.segments.SEGMENTS`): a *box* along the bone,
+  alternatives tried in order (:data:`factorcap.body.segments.SEGMENTS`): a *box* along the bone,
   sized as a fraction of the body height and turned by the segment's own frame (a marker on the
   segment such as Plug-in Gait's ``LUPA``, else the body's right), or a *prism*: the polygon
   through markers on the segment extruded along its normal; the *head* is a box around the head
   markers (or above the neck or the torso when there are none) on a *neck* box;
 - labels no segment uses stay as (small) markers; a label set where almost nothing matches becomes
   a stick figure (the minimum spanning tree of the points' median positions);
-- a user file (TOML or JSON) can define the segments of any other set (:func:`load_segments_file`).
+- a user file (TOML or JSON) can define the segments of any other set (:func:`factorcap.io.segments_file.load_segments_file`).
 
 Derived vertices (means, the solids' corners, a hand extended past the wrist) are appended after
 the motion's own points by a recipe of ops (:attr:`BodyModel.ops`) that the viewer's JavaScript
 replays; a face is a tuple of indices into ``(n_frames, n_points + n_derived, 3)``. A derived
 vertex is NaN when any point it uses is missing, so a missing point hides exactly the solids that
-use it. :func:`factorcap.view.solids.body_solids` gives the result as one mesh.
+use it. :func:`factorcap.body.solids.body_solids` gives the result as one mesh.
 """
 
 from __future__ import annotations
@@ -39,10 +39,9 @@ from ..markersets import parse_label, strip_prefix
 from .clusters import local_points, mirror_points
 from .landmarks import Resolver, head_solids, segment_solid
 from .segments import SEGMENTS as _SEGMENTS
-from .segments import load_segments_file
 from .solids import body_size, box_corners, prism_corners, quiet_nan, unit
 
-__all__ = ["Segment", "BodyModel", "body_model", "body_size", "load_segments_file"]
+__all__ = ["Segment", "BodyModel", "body_model", "body_size"]
 
 @dataclass(frozen=True)
 class Segment:
@@ -117,10 +116,10 @@ class BodyModel:
         ``["mean", [i, ...]]``, ``["extend", a, b, f]`` (``v_b + f (v_b - v_a)``),
         ``["along", a, p, q, s]`` (``v_a + s * size * unit(v_p - v_q)``),
         ``["local", a, b, c, x, y, z]`` (a point fixed in the frame of three markers, see
-        :func:`factorcap.view.clusters.triad_frames`), ``["mirror", p, a, b]`` (``v_p`` reflected in
+        :func:`factorcap.body.clusters.triad_frames`), ``["mirror", p, a, b]`` (``v_p`` reflected in
         the plane bisecting ``v_a v_b``),
         ``["box", a, b, width, depth, r0, r1]`` (8 corners, width axis toward ``v_r1 - v_r0``, see
-        :func:`factorcap.view.solids.box_corners`) and ``["prism", [i, ...], thickness]`` (2 n corners); sizes are fractions of
+        :func:`factorcap.body.solids.box_corners`) and ``["prism", [i, ...], thickness]`` (2 n corners); sizes are fractions of
         the body height; ``r0 = -1`` means the body's right.
         """
         return [[op[0], *[list(x) if isinstance(x, tuple) else x for x in op[1:]]]
@@ -252,7 +251,7 @@ def body_model(labels, points=None, segments=None) -> BodyModel:
     points : ndarray, shape (n_frames, n_points, 3), optional
         Used only to build a stick figure when the labels are not recognised.
     segments : dict of str to list, optional
-        User segments (see :func:`load_segments_file`) replacing the built-in ones: a name maps to a
+        User segments (see :func:`factorcap.io.segments_file.load_segments_file`) replacing the built-in ones: a name maps to a
         list of labels (or lists of labels, averaged); two entries make a box along them, three or
         more a prism through them.
 

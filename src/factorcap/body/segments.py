@@ -1,10 +1,10 @@
-"""What the body of :mod:`factorcap.view.body` is made of: landmark and segment tables, user files.
+"""What the body of :mod:`factorcap.body.model` is made of: landmark and segment tables, user files.
 
 - :data:`SIDED` and :data:`MIDLINE`: each landmark of a person and the marker roles that can stand
   for it, tried in order (roles as :func:`factorcap.markersets.parse_label` reads them);
 - :data:`SEGMENTS`: each drawn segment (paper section 3, Fig. 3: the body as planes) and its
   alternatives, each a closed solid: a box along a bone or a polygon through landmarks extruded;
-- :func:`load_segments_file`: segment definitions of any other marker set from a TOML/JSON file.
+- user segment files are read by :func:`factorcap.io.segments_file.load_segments_file`.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["SIDED", "MIDLINE", "SEGMENTS", "HEAD_SIZES", "FINGERS", "load_segments_file"]
+__all__ = ["SIDED", "MIDLINE", "SEGMENTS", "HEAD_SIZES", "FINGERS"]
 
 # landmark -> alternatives; each alternative is a tuple of roles averaged together. "X" landmarks are
 # looked up on each side; the others on the midline (side '') first, then on any side averaged.
@@ -68,8 +68,8 @@ MIDLINE = {
 #   ("prism", thickness, landmarks...)    the polygon through the landmarks, extruded along its normal.
 # Landmark names ending in "_X" are sided; sizes are fractions of the body height. Landmarks no
 # label names (joints between marker clusters, "pelvis_top_X", a one-sided arm, a missing
-# shoulder) come from :mod:`factorcap.view.clusters`. The head and neck
-# are built by :func:`factorcap.view.body` from whatever head landmarks there are (HEAD_SIZES).
+# shoulder) come from :mod:`factorcap.body.clusters`. The head and neck
+# are built by :func:`factorcap.body.model` from whatever head landmarks there are (HEAD_SIZES).
 SEGMENTS = [
     ("torso", [("prism", 0.11, "shoulder_L", "shoulder_R", "torso_hip_R", "torso_hip_L")]),
     ("pelvis", [("prism", 0.05, "asis_L", "asis_R", "psis_R", "psis_L"),
@@ -98,33 +98,3 @@ FINGERS = 0.8
 # head box: width (left-right), depth (front-back), and how far the top and the chin lie above and
 # below the head markers' centre, as fractions of the body height; neck width.
 HEAD_SIZES = {"width": 0.085, "depth": 0.105, "above": 0.055, "below": 0.075, "neck": 0.05}
-
-
-def load_segments_file(path) -> dict:
-    """Read user segment definitions from a TOML or JSON file.
-
-    The file holds a table ``segments`` mapping a segment name to a list of labels (prefixes such
-    as ``Male:`` are ignored; an inner list is averaged), and optionally ``width`` (ribbon width as a
-    fraction of body height)::
-
-        width = 0.05
-        [segments]
-        torso = ["LSHO", "RSHO", "RASI", "LASI"]
-        hand_L = [["LWRA", "LWRB"], "LFIN"]
-
-    Returns
-    -------
-    dict
-        Suitable for ``body_model(..., segments=...)``.
-    """
-    from ..io import read_settings
-
-    path = Path(path)
-    data = read_settings(path, "segments file")
-    segs = data.get("segments") if isinstance(data, dict) else None
-    if not isinstance(segs, dict) or not segs:
-        raise InputError('needs a table "segments" mapping names to lists of labels', path)
-    out = dict(segs)
-    if "width" in data:
-        out["width"] = data["width"]
-    return out

@@ -1,10 +1,10 @@
 """Landmarks of a person found among labels, and the solids of segments made from them.
 
 :class:`Resolver` looks each landmark (shoulder, knee, ...) up among the labels by its role and
-side (:data:`factorcap.view.segments.SIDED`, :data:`~factorcap.view.segments.MIDLINE`), falls back
-on :class:`factorcap.view.clusters.ClusterLandmarks`, and records the derived vertices (means,
-extensions, solids' corners) as ops of a :class:`factorcap.view.body.BodyModel`;
-:func:`segment_solid` makes one segment alternative of :data:`~factorcap.view.segments.SEGMENTS`
+side (:data:`factorcap.body.segments.SIDED`, :data:`~factorcap.body.segments.MIDLINE`), falls back
+on :class:`factorcap.body.clusters.ClusterLandmarks`, and records the derived vertices (means,
+extensions, solids' corners) as ops of a :class:`factorcap.body.model.BodyModel`;
+:func:`segment_solid` makes one segment alternative of :data:`~factorcap.body.segments.SEGMENTS`
 and :func:`head_solids` the head and neck.
 """
 
