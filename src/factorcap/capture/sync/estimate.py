@@ -21,6 +21,7 @@ from .bundle import bundle_offsets
 from .coarse import coarse_lag
 from .refine import refine_offsets
 from .resample import resample_tracks
+from ..threads import single_blas_thread
 
 __all__ = ["SyncEstimate", "SYNC_MODES", "estimate_offsets", "refine_with_cameras",
            "adjust_with_cameras", "synchronise",
@@ -267,6 +268,7 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
                                              np.nan))
 
 
+@single_blas_thread
 def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, calibrate=None,
                 confidence_threshold: float = 0.0):
     """Estimate the offsets (``sync`` "auto", or "drift" with rate ratios) and apply them.
