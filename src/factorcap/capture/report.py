@@ -55,6 +55,29 @@ def _floats(a) -> list:
     return vals if fin.all() else [v if ok else None for v, ok in zip(vals, fin.tolist())]
 
 
+def _residual_sums(resid: np.ndarray, weights: np.ndarray, chunk: int = 1 << 15) -> dict:
+    """Sums of the squared errors of the observations used (weight > 0, error finite), per camera
+    and per column, and their counts, in chunks of columns (no (F, Q) temporaries: on 4 M columns
+    they cost more in fresh memory than in arithmetic).
+
+    Returns a dict of ``r2_cam`` (F,), ``n_cam`` (F,) int, ``n_obs_cam`` (F,) int (weight > 0),
+    ``r2_col`` (Q,) and ``n_col`` (Q,) float.
+    """
+    F, Q = resid.shape
+    out = {"r2_cam": np.zeros(F), "n_cam": np.zeros(F, np.int64), "n_obs_cam": np.zeros(F, np.int64),
+           "r2_col": np.empty(Q), "n_col": np.empty(Q)}
+    for a in range(0, Q, chunk):
+        e, used = resid[:, a:a + chunk], weights[:, a:a + chunk] > 0
+        ok = used & np.isfinite(e)
+        r2 = np.square(e, where=ok, out=np.zeros(e.shape))
+        out["r2_cam"] += r2.sum(axis=1)
+        out["n_cam"] += ok.sum(axis=1)
+        out["n_obs_cam"] += used.sum(axis=1)
+        out["r2_col"][a:a + chunk] = r2.sum(axis=0)
+        out["n_col"][a:a + chunk] = ok.sum(axis=0)
+    return out
+
+
 def _on_grid(mm, per_column: np.ndarray) -> np.ndarray:
     """Column values (Q,) summed onto the (n_frames, n_points) grid (0 where no column)."""
     P = mm.n_points
@@ -107,17 +130,13 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
     from .. import __version__
 
     F = mm.n_cameras
-    used = info["weights"] > 0  # (F, Q)
     rej = info["rejected"]
     total_possible = tracks.n_cameras * tracks.n_frames * tracks.n_points
     n_obs = int(tracks.observed.sum())
     sv = info["singular_values"]
-    # squared reprojection errors of the observations used (0 elsewhere), and their counts
-    n_used = used & np.isfinite(resid)  # (F, Q) bool
-    r2 = np.square(resid, where=n_used, out=np.zeros(resid.shape))
-    n_cam = n_used.sum(axis=1)
-    cam_rms = np.sqrt(r2.sum(axis=1) / np.maximum(n_cam, 1))
-    n_obs_cam = used.sum(axis=1)
+    sums = _residual_sums(resid, info["weights"])
+    n_cam, n_obs_cam = sums["n_cam"], sums["n_obs_cam"]
+    cam_rms = np.sqrt(sums["r2_cam"] / np.maximum(n_cam, 1))
     cams = []
     for f, cam in enumerate(cameras):
         cams.append({
@@ -131,8 +150,8 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
             "n_rejected": int(rej[f].sum()),
         })
     P = mm.n_points
-    grid_s = _on_grid(mm, r2.sum(axis=0))
-    grid_n = _on_grid(mm, n_used.sum(axis=0, dtype=np.float64))
+    grid_s = _on_grid(mm, sums["r2_col"])
+    grid_n = _on_grid(mm, sums["n_col"])
     missing = motion.missing
     with np.errstate(invalid="ignore", divide="ignore"):
         point_rms = np.sqrt(grid_s.sum(axis=0) / grid_n.sum(axis=0))
@@ -157,7 +176,7 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
         "cameras": cams,
         "points": per_point,
         "reprojection_rms_per_frame_px": _floats(per_frame),
-        "reprojection_rms_px": _f(np.sqrt(r2.sum() / max(n_cam.sum(), 1))),
+        "reprojection_rms_px": _f(np.sqrt(sums["r2_cam"].sum() / max(n_cam.sum(), 1))),
         "rejected": rejected_observations(rej, resid, mm.frame, mm.point, [c.name for c in cameras],
                                           motion.labels, mm.n_frames),
         "observations": {

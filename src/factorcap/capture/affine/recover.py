@@ -182,6 +182,18 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
     return M, t, S, info
 
 
+def _rigidly_moved(pts: np.ndarray, R: np.ndarray, c: np.ndarray, chunk: int = 1 << 14) -> np.ndarray:
+    """``pts @ R.T + c`` for points (..., 3), in chunks of rows (a stacked product over 4 M points
+    took 0.12-0.14 s, chunked 0.09 s here)."""
+    flat = np.ascontiguousarray(pts).reshape(-1, 3)
+    out = np.empty_like(flat)
+    RT = np.ascontiguousarray(R.T)
+    for a in range(0, len(flat), chunk):
+        np.matmul(flat[a:a + chunk], RT, out=out[a:a + chunk])
+    out += c
+    return out.reshape(pts.shape)
+
+
 def _all_columns(mm: MeasurementMatrix) -> bool:
     return mm.W.shape[1] == mm.n_frames * mm.n_points
 
@@ -304,7 +316,7 @@ def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool | N
     axes = np.cross(M[:F], M[F:])
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
     R, c, heading_from = world_frame(labels, pts, up, axes)
-    pts = pts @ R.T + c
+    pts = _rigidly_moved(pts, R, c)
     k = 1.0
     out_units = "unknown"
     if known_length is not None:
