@@ -112,3 +112,21 @@ def test_header_events_are_said_not_carried(tmp_path, capsys):
     assert "not carried over from c3dorg_sample01_Eb015pi_gait.c3d: 3 header events" in text.out
     assert "3 events of the header's event block of c3dorg_sample01_Eb015pi_gait.c3d not " \
            "carried over (ezc3d does not write that block)" in text.err
+
+
+def test_events_counted_as_a_float_are_read_and_carried(tmp_path, capsys):
+    """EVENT:USED stored as a float (what ezc3d writes for a Python list) is a valid file."""
+    import ezc3d
+
+    c = ezc3d.c3d(str(BTS))
+    c.add_parameter("EVENT", "USED", [2])
+    c.add_parameter("EVENT", "LABELS", ["Left Foot Strike", "Right Foot Strike"])
+    c.add_parameter("EVENT", "CONTEXTS", ["Left", "Right"])
+    c.add_parameter("EVENT", "TIMES", np.array([[0.0, 0.0], [1.1, 1.7]]))
+    src = tmp_path / "float_used.c3d"
+    c.write(str(src))
+    assert ezc3d.c3d(str(src))["parameters"]["EVENT"]["USED"]["type"] == 4
+    assert main(["convert", str(src), str(tmp_path / "o.c3d")]) == 0
+    assert "44 analog channels, 6 force plates, 2 events" in capsys.readouterr().out
+    out = ezc3d.c3d(str(tmp_path / "o.c3d"))
+    np.testing.assert_allclose(_value(out, "EVENT", "TIMES")[1], [1.1, 1.7], rtol=1e-7)

@@ -173,11 +173,12 @@ def _description_problem(section: bytes, at: int, stop: int, name: str) -> str |
     return None
 
 
-# data types (1 byte char = -1, int8 = 1, int16 = 2, float = 4) that ezc3d relies on
+# data types (1 byte char = -1, int8 = 1, int16 = 2, float = 4) that ezc3d relies on; EVENT:USED may
+# also be a float (ezc3d itself writes a Python list [n] that way, and reads it back)
 _KINDS = {("POINT", "LABELS"): (-1,), ("POINT", "DESCRIPTIONS"): (-1,), ("POINT", "UNITS"): (-1,),
           ("ANALOG", "LABELS"): (-1,), ("ANALOG", "UNITS"): (-1,), ("ANALOG", "DESCRIPTIONS"): (-1,),
           ("POINT", "USED"): (2,), ("POINT", "FRAMES"): (2, 4), ("POINT", "DATA_START"): (2,),
           ("ANALOG", "USED"): (2,), ("POINT", "RATE"): (4,), ("POINT", "SCALE"): (4,),
           ("ANALOG", "RATE"): (4,), ("ANALOG", "GEN_SCALE"): (4,), ("ANALOG", "SCALE"): (4,),
-          ("ANALOG", "OFFSET"): (1, 2), ("EVENT", "USED"): (2,), ("EVENT", "LABELS"): (-1,),
+          ("ANALOG", "OFFSET"): (1, 2), ("EVENT", "USED"): (2, 4), ("EVENT", "LABELS"): (-1,),
           ("FORCE_PLATFORM", "USED"): (2,)}
