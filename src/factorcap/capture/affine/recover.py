@@ -182,16 +182,11 @@ def factorize(mm: MeasurementMatrix, model: str = "weak-perspective", robust: bo
     return M, t, S, info
 
 
-def _rigidly_moved(pts: np.ndarray, R: np.ndarray, c: np.ndarray, chunk: int = 1 << 14) -> np.ndarray:
-    """``pts @ R.T + c`` for points (..., 3), in chunks of rows (a stacked product over 4 M points
-    took 0.12-0.14 s, chunked 0.09 s here)."""
+def _rigidly_moved(pts: np.ndarray, R: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``pts @ R.T + c`` for points (..., 3): ``R (X + R^T c)`` by :func:`apply_columns` (a
+    stacked product over 4 M points took 0.12-0.14 s, chunked 0.09 s here)."""
     flat = np.ascontiguousarray(pts).reshape(-1, 3)
-    out = np.empty_like(flat)
-    RT = np.ascontiguousarray(R.T)
-    for a in range(0, len(flat), chunk):
-        np.matmul(flat[a:a + chunk], RT, out=out[a:a + chunk])
-    out += c
-    return out.reshape(pts.shape)
+    return apply_columns(R, flat.T, -(R.T @ c)).T.reshape(pts.shape)
 
 
 def _all_columns(mm: MeasurementMatrix) -> bool:
