@@ -166,3 +166,22 @@ def test_bad_scene_inputs(pig_motion):
         from factorcap.view.html import scene_html
 
         scene_html(prepare_scene(pig_motion), layout="grid")
+
+
+
+def test_the_browser_test_covers_every_marker_set_of_the_data(data_dir):
+    """Every 3-D motion file of ../shared/data has the label set of one file of the screenshot
+    test (tests/view/test_browser_scenes.py SETS): a new set there must be added to it."""
+    from factorcap.io import read_motion
+    from factorcap.markersets import strip_prefix
+
+    from test_browser_scenes import SETS  # the screenshot test's files (no browser needed here)
+
+    def label_set(path):
+        return frozenset(strip_prefix(x).lower() for x in read_motion(path).labels)
+
+    covered = {label_set(data_dir / rel) for rel in SETS.values()}
+    files = [p for ext in ("c3d", "trc", "bvh") for p in sorted(data_dir.rglob(f"*.{ext}"))]
+    assert len(files) >= 20
+    missing = [str(p.relative_to(data_dir)) for p in files if label_set(p) not in covered]
+    assert missing == []

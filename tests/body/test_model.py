@@ -14,7 +14,7 @@ from factorcap.body.model import body_model
 from factorcap.io.segments_file import load_segments_file
 
 from conftest import data_path
-from view_helpers import PIG, standing_points
+from body_helpers import PIG, standing_points
 
 FULL = {"head", "neck", "torso", "upper_arm_L", "upper_arm_R", "lower_arm_L", "lower_arm_R", "hand_L",
         "hand_R", "thigh_L", "thigh_R", "shank_L", "shank_R", "foot_L", "foot_R"}
@@ -263,21 +263,3 @@ def test_body_solids_mesh_has_outward_faces_in_the_motions_own_frame():
         assert normal @ (p.mean(axis=0) - centre) > 0, solids.segments[k].name
     tri = solids.triangles()
     assert tri.shape == (sum(len(f) - 2 for f in solids.faces), 3)
-
-
-def test_the_browser_test_covers_every_marker_set_of_the_data(data_dir):
-    """Every 3-D motion file of ../shared/data has the label set of one file of the screenshot
-    test (tests/view/test_browser_scenes.py SETS): a new set there must be added to it."""
-    from factorcap.io import read_motion
-    from factorcap.markersets import strip_prefix
-
-    from test_browser_scenes import SETS
-
-    def label_set(path):
-        return frozenset(strip_prefix(x).lower() for x in read_motion(path).labels)
-
-    covered = {label_set(data_dir / rel) for rel in SETS.values()}
-    files = [p for ext in ("c3d", "trc", "bvh") for p in sorted(data_dir.rglob(f"*.{ext}"))]
-    assert len(files) >= 20
-    missing = [str(p.relative_to(data_dir)) for p in files if label_set(p) not in covered]
-    assert missing == []

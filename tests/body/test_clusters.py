@@ -11,7 +11,7 @@ from factorcap.body.model import body_model
 from factorcap.body.clusters import joint_centre, local_points, mirror_points, triad_frames
 
 from conftest import data_path
-from view_helpers import PIG, standing_points
+from body_helpers import PIG, standing_points
 
 C3DORG = "walking/c3dorg_sample01_Eb015pi_gait.c3d"
 PYOMECA = "arm_raise/pyomeca_box_lift_upper_limb.c3d"
