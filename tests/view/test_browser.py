@@ -149,3 +149,30 @@ def test_viewer_in_headless_chromium(tmp_path, page_file):
         shot("10_toggled")
         assert open_page.errors == []
     keep_artefacts(art)
+
+
+def test_camera_views_distort_as_the_lens_models(tmp_path):
+    """The page's own projection (viewer.js) against factorcap.cameras on the same points, for
+    OpenCV's radial-tangential model with k3 and for the fisheye model: the same pixels."""
+    from factorcap.cameras import PinholeCamera
+    from factorcap.motion import up_rotation
+    from factorcap.synth import demo_motion
+    from factorcap.view.cameras import CameraSet
+
+    motion = demo_motion()
+    R = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # looking along +Y, image down = -Z (up +Z)
+    K = np.array([[900.0, 0, 640], [0, 900, 360], [0, 0, 1]])
+    lenses = [(np.array([-0.25, 0.08, 0.001, -0.0005, 0.03]), False),
+              (np.array([0.1, -0.03, 0.01, -0.002]), True)]
+    cams = [PinholeCamera(K, R, np.array([0.0, 1.0, 3.0]), d, f"c{i}", (1280.0, 720.0), fisheye=f)
+            for i, (d, f) in enumerate(lenses)]
+    out = tmp_path / "lens.html"
+    write_viewer_html([motion], out, cameras=[CameraSet(cams, motion.units, motion.up_axis)])
+    X = np.array([[0.1, 0.2, 0.5], [0.6, -0.1, 1.2], [-0.7, 0.3, 1.6], [1.0, 0.0, -0.4]])  # file frame
+    Xs = X @ up_rotation(motion.up_axis, "+Z").T  # the page draws +Z up (metres here)
+    with browser() as open_page:
+        page = open_page(out)
+        for i, cam in enumerate(cams):
+            got = [page.evaluate(f"window.factorcap.project(0, {i}, {x}, {y}, {z})") for x, y, z in Xs]
+            np.testing.assert_allclose(np.array(got), cam.project(X), atol=1e-6)
+        assert open_page.errors == []

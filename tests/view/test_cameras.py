@@ -16,20 +16,25 @@ def _project(entry, X):
     if entry["kind"] == "affine":
         return X @ np.asarray(entry["A"]).T + np.asarray(entry["b"])
     cam = PinholeCamera(np.asarray(entry["K"]), np.asarray(entry["R"]), np.asarray(entry["t"]),
-                        np.asarray(entry["dist"]))
+                        np.asarray(entry["dist"]), fisheye=entry["fisheye"])
     return cam.project(X)
 
 
-@pytest.mark.parametrize("up, units", [("+Y", "mm"), ("+Z", "m"), ("-X", "cm")])
-def test_scene_cameras_give_the_same_pixels_in_the_upright_metre_frame(up, units, rng):
+LENSES = {"radtan": (np.array([0.05, -0.01, 0.001, 0.0]), False),
+          "k3": (np.array([-0.12, 0.03, 0.0005, -0.0003, 0.02]), False),
+          "fisheye": (np.array([0.08, -0.02, 0.004, -0.001]), True)}
+
+
+@pytest.mark.parametrize("up, units, lens", [("+Y", "mm", "radtan"), ("+Z", "m", "k3"), ("-X", "cm", "fisheye")])
+def test_scene_cameras_give_the_same_pixels_in_the_upright_metre_frame(up, units, lens, rng):
     """Ground truth: the original cameras on the original points; the viewer re-expresses both
     (points: rotated to +Z up and scaled to metres) and must land on the same pixels."""
     k = {"m": 1.0, "cm": 100.0, "mm": 1000.0}[units]
     X = rng.normal(0, 0.5, (30, 3)) * k  # points in the file's frame and units
     R = up_rotation("+Y", "+Z") @ np.array([[0.8, -0.6, 0], [0.6, 0.8, 0], [0, 0, 1.0]])
     pin = PinholeCamera(np.array([[1500.0, 0, 960], [0, 1500, 540], [0, 0, 1]]), R,
-                        np.array([0.1, -0.2, 4.0]) * k, np.array([0.05, -0.01, 0.001, 0.0]),
-                        "p", (1920.0, 1080.0))
+                        np.array([0.1, -0.2, 4.0]) * k, LENSES[lens][0], "p", (1920.0, 1080.0),
+                        fisheye=LENSES[lens][1])
     aff = AffineCamera(rng.normal(0, 1, (2, 3)) * 300 / k, np.array([900.0, 500.0]), "a")
     Xs = (X @ up_rotation(up, "+Z").T) / k  # what the viewer draws
     for cam in (pin, aff):

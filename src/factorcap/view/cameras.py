@@ -86,7 +86,8 @@ def scene_cameras(cameras: CameraSet, motion_units: str, motion_up: str, size: f
     -------
     list of dict
         ``name``, ``kind`` ("pinhole" or "affine"), ``size`` [w, h] px, the projection
-        (``K``, ``R``, ``t``, ``dist`` or ``A``, ``b``) and ``frustum``: 5 points (apex, then the
+        (``K``, ``R``, ``t``, ``dist`` and ``fisheye``, or ``A``, ``b``; ``dist`` is k1, k2, p1,
+        p2, k3, or k1..k4 with ``fisheye``, as in :mod:`factorcap.distortion`) and ``frustum``: 5 points (apex, then the
         image corners top-left, top-right, bottom-right, bottom-left), scene frame.
     """
     from ..cameras import AffineCamera
@@ -108,7 +109,7 @@ def scene_cameras(cameras: CameraSet, motion_units: str, motion_up: str, size: f
             Rc, t = c.R @ R_up.T, k * c.t
             w, h = c.size if c.size else (2.0 * c.K[0, 2], 2.0 * c.K[1, 2])
             entry = {"kind": "pinhole", "K": c.K.tolist(), "R": Rc.tolist(), "t": t.tolist(),
-                     "dist": [float(x) for x in c.dist[:4]]}
+                     "dist": [float(x) for x in c.dist], "fisheye": bool(c.fisheye)}
             frustum = _pinhole_frustum(c.K, Rc, t, (w, h), 0.4 * size)
         entry.update(name=str(c.name or f"cam{i + 1}"), size=[round(float(w)), round(float(h))],
                      frustum=np.round(frustum, 6).tolist())

@@ -256,8 +256,13 @@
     var Z = R[2][0] * x + R[2][1] * y + R[2][2] * z + t[2];
     if (!(Z > 0)) return false;
     var xn = X / Z, yn = Y / Z, d = c.dist;
-    if (d[0] || d[1] || d[2] || d[3]) {
-      var r2 = xn * xn + yn * yn, rad = 1 + d[0] * r2 + d[1] * r2 * r2;
+    if (c.fisheye) {  /* OpenCV fisheye (Kannala-Brandt): d = k1..k4 */
+      var r = Math.hypot(xn, yn), th = Math.atan(r), t2 = th * th;
+      var thd = th * (1 + t2 * (d[0] + t2 * (d[1] + t2 * (d[2] + t2 * d[3]))));
+      var kf = r > 1e-15 ? thd / r : 1;
+      xn *= kf; yn *= kf;
+    } else if (d[0] || d[1] || d[2] || d[3] || d[4]) {  /* OpenCV radial-tangential: k1, k2, p1, p2, k3 */
+      var r2 = xn * xn + yn * yn, rad = 1 + r2 * (d[0] + r2 * (d[1] + r2 * (d[4] || 0)));
       var xd = xn * rad + 2 * d[2] * xn * yn + d[3] * (r2 + 2 * xn * xn);
       var yd = yn * rad + d[2] * (r2 + 2 * yn * yn) + 2 * d[3] * xn * yn;
       xn = xd; yn = yd;
@@ -874,6 +879,9 @@
         return (motions[mi || 0].videoEls || []).map(function (v) {
           return { ready: v.readyState, error: v.error ? v.error.code : 0, time: v.currentTime, duration: v.duration };
         });
+      },
+      project: function (mi, ci, x, y, z) {  /* a scene point through a camera's own formula (px), or null */
+        return projectCamera(motions[mi].cameras[ci], x, y, z) ? [IMG[0], IMG[1]] : null;
       },
       camView: function () { return state.camView ? { name: state.camView.c.name, rms: state.camView.rms, res: Array.from(state.camView.res) } : null; },
       motions: motions.map(function (m) {
