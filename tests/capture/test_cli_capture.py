@@ -288,7 +288,12 @@ def test_detector_tracks_get_model_and_image_size_hints(tmp_path, capsys):
 
     if not REFERENCE.exists():
         pytest.skip("real data not available")
-    folders = [str(p) for p in sorted((TRIAL / "pose").glob("cam0*_json"))]
+    alone = tmp_path / "pose"  # the JSON folders without the trial's videos beside them
+    alone.mkdir()
+    folders = []
+    for p in sorted((TRIAL / "pose").glob("cam0*_json")):
+        (alone / p.name).symlink_to(p, target_is_directory=True)
+        folders.append(str(alone / p.name))
     out = tmp_path / "r.trc"
     report = tmp_path / "r.json"
     assert main(["recover", *folders, "--rate", "60", "-o", str(out), "--report", str(report),
@@ -329,3 +334,22 @@ def test_rate_and_image_sizes_from_the_cameras_videos(tmp_path, capsys):
     bad.write_text("not a video")
     fails(capsys, ["recover", *folders, *(["--videos", str(bad)] * 4), "-o", str(out)],
            "bad.mp4: not a readable video")
+
+
+def test_image_sizes_from_the_videos_beside_pose2sim_folders(tmp_path, capsys):
+    """Pose2Sim's trial layout (TRIAL/pose/camXX_json beside TRIAL/videos/camXX.mp4): the sizes
+    and rate come from the videos without a flag, and the command says so."""
+    pytest.importorskip("imageio_ffmpeg")
+    from factorcap.testing import REFERENCE, TRIAL
+
+    if not REFERENCE.exists():
+        pytest.skip("real data not available")
+    folders = [str(p) for p in sorted((TRIAL / "pose").glob("cam0*_json"))]
+    report = tmp_path / "r.json"
+    assert main(["recover", *folders, "-o", str(tmp_path / "r.c3d"), "--report", str(report),
+                 "--camera-model", "weak-perspective"]) == 0
+    err = capsys.readouterr().err
+    assert "image sizes and rate from the videos beside the tracks" in err
+    assert "cam01.mp4, cam02.mp4, cam03.mp4, cam04.mp4" in err
+    rep = json.loads(report.read_text())
+    assert "cam04.mp4" in rep["input"]["from_videos"] and "60 Hz" in rep["input"]["from_videos"]

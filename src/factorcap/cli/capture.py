@@ -193,6 +193,8 @@ def _read_recordings(tracks, extra_tracks, rate, image_size, videos, individual=
         tr = read_tracks(list(tracks), **options)
     extra = read_tracks(list(extra_tracks), **options) if extra_tracks else None
     sizes = None
+    if not videos and not image_size and tr.image_sizes is None and not is_video_input(tracks):
+        videos = _videos_beside(tracks, tr.n_cameras)
     if videos:
         from ..io.video import videos_info
 
@@ -210,6 +212,25 @@ def _read_recordings(tracks, extra_tracks, rate, image_size, videos, individual=
         tr, extra = (None if t is None else replace(t, image_sizes=[tuple(v) for v in sizes])
                      for t in (tr, extra))
     return tr, extra
+
+
+def _videos_beside(tracks, n_cameras):
+    """The cameras' videos beside their track files (Pose2Sim's TRIAL/videos), said on stderr; or ()."""
+    from ..io.video import videos_beside, videos_info
+
+    found = videos_beside(tracks) if len(tracks) == n_cameras else None
+    if not found:
+        return ()
+    try:
+        videos_info(found, n_cameras)
+    except InputError as e:
+        click.echo(f"factorcap: warning: videos beside the tracks not used for the image sizes: {e}",
+                   err=True)
+        return ()
+    folders = sorted({str(f.parent) for f in found})
+    click.echo(f"factorcap: note: image sizes and rate from the videos beside the tracks ({', '.join(folders)}: "
+               + ", ".join(f.name for f in found) + "; --image-size or --videos override them)", err=True)
+    return found
 
 
 def _filtered(rec, lowpass, one_euro):

@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import InputError
 from ._common import check_input
 
-__all__ = ["video_info", "videos_info", "video_header"]
+__all__ = ["video_info", "videos_info", "video_header", "videos_beside"]
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg")
 
@@ -98,3 +98,49 @@ def videos_info(paths, n_cameras: int):
         raise InputError(f"the videos have different frame rates ({', '.join(f'{r:g}' for r in rates)} "
                          "Hz); the cameras must be synchronised at one rate", worst)
     return float(np.median(rates)), np.array([s for _, s in info], dtype=np.float64), paths
+
+
+def _camera_stem(path: Path) -> str:
+    """``cam01`` of ``cam01_json``, ``cam01.json``, ``cam01_keypoints.csv``, ``cam01.mp4``."""
+    stem = path.name.lower()
+    for suffix in (*VIDEO_SUFFIXES, ".json", ".csv", ".h5", ".slp"):
+        if stem.endswith(suffix):
+            stem = stem[: -len(suffix)]
+    for tail in ("_json", "_keypoints", "_pose", "_2d"):
+        if stem.endswith(tail):
+            stem = stem[: -len(tail)]
+    return stem
+
+
+def videos_beside(track_paths) -> list[Path] | None:
+    """The cameras' videos found beside per-camera track files, or None.
+
+    Pose2Sim's trial layout keeps ``TRIAL/pose/cam01_json`` beside ``TRIAL/videos/cam01.mp4``;
+    other tools write ``cam01.mp4`` next to ``cam01_keypoints.csv``. For every track path
+    (one per camera) this looks in its own folder, ``videos/`` beside it and ``videos/`` one
+    level up for exactly one video of the same camera name (``cam01_json`` -> ``cam01``).
+
+    Parameters
+    ----------
+    track_paths : sequence of path-like
+        One tracks file or folder per camera, in camera order (two or more).
+
+    Returns
+    -------
+    list of Path or None
+        One video per camera, in the same order, only when every camera has exactly one and no
+        two cameras share one.
+    """
+    paths = [Path(p) for p in track_paths]
+    if len(paths) < 2:
+        return None
+    found = []
+    for p in paths:
+        stem = _camera_stem(p)
+        folders = {p.parent, p.parent / "videos", p.parent.parent / "videos"}
+        hits = {v for d in folders if d.is_dir() for v in d.iterdir()
+                if v.suffix.lower() in VIDEO_SUFFIXES and _camera_stem(v) == stem and v.is_file()}
+        if len(hits) != 1:
+            return None
+        found.append(hits.pop())
+    return found if len(set(found)) == len(found) else None
