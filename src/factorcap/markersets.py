@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -118,14 +119,20 @@ def parse_labels(labels) -> list[LabelInfo]:
     every label starts with the same letter and dropping it pairs more left/right labels, it is
     dropped.
     """
+    return list(_parse_labels(tuple(labels)))
+
+
+@lru_cache(maxsize=256)
+def _parse_labels(labels: tuple) -> tuple:
+    """:func:`parse_labels` of one label set, cached (the placement asks for it many times per seam)."""
     infos = [parse_label(x) for x in labels]
     cores = [strip_prefix(x) for x in labels]
     if len(cores) > 3 and len({c[:1] for c in cores}) == 1 and all(len(c) > 2 for c in cores):
         alt = [LabelInfo(x, *(lambda i: (i.side, i.role))(parse_label(c[1:])))
                for x, c in zip(labels, cores)]
         if len(_pairs(alt)) > 2 * max(len(_pairs(infos)), 1):
-            return alt
-    return infos
+            return tuple(alt)
+    return tuple(infos)
 
 
 def side_pairs(labels) -> list[tuple[int, int]]:
@@ -149,6 +156,16 @@ _LOWER = r"^(asi|asis|psi|psis|hip|midhip|fwt|bwt|ias|ips|kne|knee|ank|ankle|hee
 def _role_mask(infos, pattern, side=None):
     rx = re.compile(pattern)
     return np.array([bool(rx.match(i.role)) and (side is None or i.side == side) for i in infos])
+
+
+@lru_cache(maxsize=256)
+def _axis_cues(labels: tuple):
+    """The left/right pairs, the (back, front) masks of every forward cue and side, and the upper
+    and lower body masks of one label set (cached: the placement asks many times per seam)."""
+    infos = _parse_labels(labels)
+    fwd = [(_role_mask(infos, back, side), _role_mask(infos, front, side))
+           for back, front in _FORWARD_CUES for side in ("L", "R", "")]
+    return _pairs(infos), fwd, _role_mask(infos, _UPPER), _role_mask(infos, _LOWER)
 
 
 def _mean_of(points, mask):
@@ -176,8 +193,7 @@ def body_axes(labels, points) -> dict[str, np.ndarray | None]:
     upper body), each an array of shape (n_frames, 3) (NaN where not computable) or None when the
     labels give no cue for that direction. Not normalised.
     """
-    infos = parse_labels(labels)
-    pairs = _pairs(infos)
+    pairs, fwd_masks, upper, lower = _axis_cues(tuple(labels))
     right = None
     if pairs:
         li = [a for a, _ in pairs]
@@ -186,15 +202,14 @@ def body_axes(labels, points) -> dict[str, np.ndarray | None]:
         right = _mean_of(d[:, :, None, :].reshape(d.shape[0], -1, 3), np.ones(d.shape[1], bool)) \
             if np.isfinite(d).any() else None
     fwd_terms = []
-    for back, front in _FORWARD_CUES:
-        for side in ("L", "R", ""):
-            b = _mean_of(points, _role_mask(infos, back, side))
-            f = _mean_of(points, _role_mask(infos, front, side))
-            if b is not None and f is not None:
-                fwd_terms.append(f - b)
+    for back_mask, front_mask in fwd_masks:
+        b = _mean_of(points, back_mask)
+        f = _mean_of(points, front_mask)
+        if b is not None and f is not None:
+            fwd_terms.append(f - b)
     forward = _nanmean_stack(fwd_terms)
-    up_hi = _mean_of(points, _role_mask(infos, _UPPER))
-    up_lo = _mean_of(points, _role_mask(infos, _LOWER))
+    up_hi = _mean_of(points, upper)
+    up_lo = _mean_of(points, lower)
     up = None if up_hi is None or up_lo is None else up_hi - up_lo
     return {"right": right, "forward": forward, "up": up}
 

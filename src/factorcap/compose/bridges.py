@@ -64,6 +64,9 @@ def end_derivatives(points, at_end: bool, window: int = 4, order: int = 2):
     D = _derivative_filter(k, order, bool(at_end))
     ok = np.isfinite(seg)
     full = ok.all(0)
+    if full.all():
+        vel, acc = D @ seg
+        return vel.reshape(P.shape[1:]), acc.reshape(P.shape[1:])
     out = np.zeros((2, seg.shape[1]))
     out[:, full] = D @ seg[:, full]
     # a column missing some samples (a marker gap at the seam): the fit over its seen samples only

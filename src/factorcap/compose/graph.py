@@ -17,50 +17,22 @@ from __future__ import annotations
 import numpy as np
 
 from .bridges import end_derivatives, hermite_curve, point_bridge
+from .matchcost import MIN_SEEN, VELOCITY_WEIGHT, best_candidate, direct_cost, screen_cost, yaw_fit
 
-__all__ = ["graph_bridge", "graph_placement", "WARPS", "VELOCITY_WEIGHT", "MIN_SEEN"]
+__all__ = ["graph_bridge", "graph_placement", "StretchIndex", "WARPS", "VELOCITY_WEIGHT", "MIN_SEEN"]
 
 # time warps tried: source frames per bridge frame
 WARPS = (0.8, 0.9, 1.0, 1.12, 1.25)
-# weight of the velocity mismatch (per frame, times the bridge's span) against the pose mismatch
-VELOCITY_WEIGHT = 0.25
-# a stretch must show at least this fraction of the points seen at both seams
-MIN_SEEN = 0.8
-
-
-def _basis(up):
-    e1 = np.eye(3)[np.argmin(np.abs(up))]
-    e1 = e1 - up * (e1 @ up)
-    e1 /= np.linalg.norm(e1)
-    return e1, np.cross(up, e1)
-
-
-def _yaw_fit(src, dst, up):
-    """Per candidate, the turn about ``up`` and translation best carrying ``src`` onto ``dst``.
-
-    ``src`` (m, q, 3) with NaN where a point is missing in that candidate, ``dst`` (q, 3) NaN-free.
-    Returns rotations (m, 3, 3), translations (m, 3) and the seen mask (m, q).
-    """
-    e1, e2 = _basis(up)
-    W = np.isfinite(src).all(-1).astype(float)
-    src = np.nan_to_num(src)
-    sw = np.maximum(W.sum(1, keepdims=True), 1e-12)
-    cs, cd = (W[..., None] * src).sum(1) / sw, W @ dst / sw
-    a, b = src - cs[:, None], dst[None] - cd[:, None]
-    ax, ay, bx, by = a @ e1, a @ e2, b @ e1, b @ e2
-    c = np.sum(W * (ax * bx + ay * by), 1)
-    s = np.sum(W * (ax * by - ay * bx), 1)
-    q = np.arctan2(s, c)
-    K = np.array([[0, -up[2], up[1]], [up[2], 0, -up[0]], [-up[1], up[0], 0]])
-    R = np.eye(3) + np.sin(q)[:, None, None] * K + (1 - np.cos(q))[:, None, None] * (K @ K)
-    t = cd - np.einsum("mij,mj->mi", R, cs)
-    return R, t, W > 0
 
 
 def _sample(S, times):
     """``S`` (f, P, 3) at fractional frame ``times`` (any shape), linear in time."""
     i = np.clip(np.floor(times).astype(int), 0, len(S) - 2)
     f = (times - i)[..., None, None]
+    if i.ndim == 1 and i.size > 1 and np.all(np.diff(i) == 1):  # consecutive frames: slices, no gather
+        return (1 - f) * S[i[0]:i[-1] + 1] + f * S[i[0] + 1:i[-1] + 2]
+    if i.ndim == 2 and i.shape[1] > 1 and np.all(np.diff(i, axis=1) == 1):
+        return np.stack([_sample(S, row) for row in times])
     return (1 - f) * S[i] + f * S[i + 1]
 
 
@@ -72,18 +44,83 @@ def _end_velocities(S, times, warp, at_end):
     return end_derivatives(X, at_end, 4, 1)[0]
 
 
-def _candidates(S, n, cols, warp):
-    """Start times and the (pose, velocity) at both ends of every stretch of ``S`` at one warp."""
-    span = warp * (n + 1)
-    starts = np.arange(np.ceil(3 * warp), len(S) - 1 - span - 3 * warp)
-    if starts.size == 0:
-        return None
-    X, ends = S[:, cols], starts + span
-    return starts, (_sample(X, starts), _end_velocities(X, starts, warp, True),
-                    _sample(X, ends), _end_velocities(X, ends, warp, False))
+class StretchIndex:
+    """Every stretch of some clips that can span a bridge of ``n`` frames, at each time warp.
+
+    Per clip and warp (computed once, on first use, for all points): the stretches' start times and
+    the pose and velocity at both ends (:func:`_end_velocities`: a linear fit over 4 samples spaced
+    ``warp`` source frames). A search may restrict each clip to a frame window (the held-out tests
+    of :func:`factorcap.compose.transitions.auto_bridge` never see their held-out frames): a stretch
+    is kept when it lies in the window as it would in the window cut out as a clip of its own.
+
+    Parameters
+    ----------
+    clips : list of ndarray, shape (f, n_points, 3)
+        The clips searched, each in any frame (all with the same points).
+    n : int
+        Frames strictly between the bridge's two seams.
+    warps : sequence of float
+        Time warps (source frames per bridge frame).
+    """
+
+    def __init__(self, clips, n: int, warps=WARPS):
+        self.clips = [np.asarray(c, float) for c in clips]
+        self.n, self.warps = int(n), tuple(float(w) for w in warps)
+        self._features = {}
+
+    def features(self, ci: int, warp: float):
+        """``(starts, p0, v0, p1, v1)`` of every stretch of clip ``ci`` at ``warp`` (all points), or
+        None when the clip is too short."""
+        key = (ci, warp)
+        if key not in self._features:
+            S = self.clips[ci]
+            span = warp * (self.n + 1)
+            starts = np.arange(np.ceil(3 * warp), len(S) - 1 - span - 3 * warp)
+            ends = starts + span
+            self._features[key] = None if starts.size == 0 else (
+                starts, _sample(S, starts), _end_velocities(S, starts, warp, True),
+                _sample(S, ends), _end_velocities(S, ends, warp, False))
+        return self._features[key]
+
+    def candidates(self, cols, windows=None):
+        """The stretches of the clips' ``windows`` (``(clip, lo, hi)``: frames ``lo:hi``; default
+        every clip whole), at every warp, on the points ``cols``.
+
+        Returns ``(meta, p0, v0, p1, v1)``: ``meta`` (m, 3) of (window index, start within the
+        window, warp), windows outer and warps inner, and the ends' poses and velocities (m, q, 3);
+        None when no stretch fits.
+        """
+        if windows is None:
+            windows = [(ci, 0, len(c)) for ci, c in enumerate(self.clips)]
+        meta, parts = [], []
+        for wi, (ci, lo, hi) in enumerate(windows):
+            for w in self.warps:
+                got = self.features(ci, w)
+                if got is None:
+                    continue
+                starts = got[0] - lo
+                # the same test as for the window cut out as a clip: np.arange(ceil(3 w), stop)
+                keep = (starts >= np.ceil(3 * w)) & (starts < (hi - lo) - 1 - w * (self.n + 1) - 3 * w)
+                if not keep.any():
+                    continue
+                meta.append(np.column_stack([np.full(keep.sum(), wi), starts[keep], np.full(keep.sum(), w)]))
+                parts.append([x[keep][:, cols] for x in got[1:]])
+        if not meta:
+            return None
+        return (np.concatenate(meta),) + tuple(np.concatenate(x) for x in zip(*parts))
 
 
-def graph_bridge(first, second, n: int, up, sources=None, warps=WARPS) -> tuple[np.ndarray, dict]:
+def _seam_targets(a, b):
+    """End velocities of ``a`` and start velocities of ``b`` and the points usable at the seam."""
+    va, _ = end_derivatives(a, True, 4, 1)
+    vb, _ = end_derivatives(b, False, 4, 1)
+    cols = np.flatnonzero(np.isfinite(a[-1]).all(1) & np.isfinite(b[0]).all(1)
+                          & np.isfinite(va).all(1) & np.isfinite(vb).all(1))
+    return va, vb, cols
+
+
+def graph_bridge(first, second, n: int, up, sources=None, warps=WARPS, *, index=None,
+                 windows=None) -> tuple[np.ndarray, dict]:
     """Bridge of ``n`` frames borrowed from the best-matching stretch of ``sources``.
 
     Parameters
@@ -98,6 +135,9 @@ def graph_bridge(first, second, n: int, up, sources=None, warps=WARPS) -> tuple[
         Clips (f, n_points, 3) searched, each in any frame (default ``[first, second]``).
     warps : sequence of float
         Time warps tried (source frames per bridge frame).
+    index : StretchIndex, optional
+        Searched instead of ``sources`` (built for ``n``), restricted to its ``windows``
+        (``(clip, lo, hi)``; default every clip whole): one index serves several searches.
 
     Returns
     -------
@@ -105,40 +145,37 @@ def graph_bridge(first, second, n: int, up, sources=None, warps=WARPS) -> tuple[
         The stretch after alignment plus the cubic Hermite blend of the seam residuals; a point
         the stretch lacks follows the quintic point bridge.
     record : dict
-        ``source`` (index), ``start`` (source frame), ``warp``, ``cost`` (pose RMS plus weighted
-        velocity RMS, motion units); empty when no stretch fits (the bridge is then the quintic).
+        ``source`` (index into ``sources`` or ``windows``), ``start`` (frame within it), ``warp``,
+        ``cost`` (pose RMS plus weighted velocity RMS, motion units); empty when no stretch fits
+        (the bridge is then the quintic).
     """
     a, b = np.asarray(first, float), np.asarray(second, float)
     up = np.asarray(up, float) / np.linalg.norm(up)
     fallback = point_bridge(a, b, n, 4, 2, True)
     if n <= 0:
         return fallback, {}
-    va, _ = end_derivatives(a, True, 4, 1)
-    vb, _ = end_derivatives(b, False, 4, 1)
-    sources = [a, b] if sources is None else list(sources)
-    cols = np.flatnonzero(np.isfinite(a[-1]).all(1) & np.isfinite(b[0]).all(1)
-                          & np.isfinite(va).all(1) & np.isfinite(vb).all(1))
+    va, vb, cols = _seam_targets(a, b)
     if cols.size < 3:
         return fallback, {}
+    if index is None:
+        index = StretchIndex([a, b] if sources is None else list(sources), n, warps)
+    got = index.candidates(cols, windows)
+    if got is None:
+        return fallback, {}
+    meta, p0, v0, p1, v1 = got
     dst = np.concatenate([a[-1, cols], b[0, cols]])
     vdst = np.concatenate([va[cols], vb[cols]])
-    best = (np.inf, None)
-    for si, S in enumerate(sources):
-        for w in warps:
-            got = _candidates(S, n, cols, w)
-            if got is None:
-                continue
-            starts, (p0, v0, p1, v1) = got
-            src, vsrc = np.concatenate([p0, p1], 1), np.concatenate([v0, v1], 1)
-            R, t, seen = _yaw_fit(src, dst, up)
-            cost = _fit_cost(R, t, src, vsrc, dst, vdst, seen, n + 1)
-            k = int(np.argmin(cost))
-            if cost[k] < best[0]:
-                best = (float(cost[k]), (si, float(starts[k]), w, R[k], t[k]))
-    if best[1] is None:
+    src, vsrc = np.concatenate([p0, p1], 1), np.concatenate([v0, v1], 1)
+    best = best_candidate(screen_cost(src, vsrc, dst, vdst, up, n + 1),
+                          lambda r: direct_cost(src[r], vsrc[r], dst, vdst, up, n + 1), _size(dst))
+    if best is None:
         return fallback, {}
-    si, s0, w, R, t = best[1]
-    S = sources[si]
+    k, cost = best
+    R, t, _ = yaw_fit(src[k:k + 1], dst, up)
+    R, t = R[0], t[0]
+    wi, s_rel, w = meta[k]
+    ci, lo, _ = (windows[int(wi)] if windows is not None else (int(wi), 0, 0))
+    S, s0 = index.clips[ci], float(s_rel + lo)
     times = s0 + w * np.arange(n + 2)
     St = _sample(S, times) @ R.T + t
     v_s0 = _end_velocities(S, times[:1], w, True)[0] @ R.T
@@ -146,7 +183,7 @@ def graph_bridge(first, second, n: int, up, sources=None, warps=WARPS) -> tuple[
     corr = hermite_curve(a[-1] - St[0], va - v_s0, 0.0, b[0] - St[-1], vb - v_s1, 0.0, n, quintic=False)
     out = St[1:-1] + corr
     out = np.where(np.isfinite(out), out, fallback)
-    return out, {"source": si, "start": s0, "warp": w, "cost": best[0]}
+    return out, {"source": int(wi), "start": float(s_rel), "warp": float(w), "cost": cost}
 
 
 def graph_placement(A, B, gap: int, up, scale: float, warps=WARPS):
@@ -183,42 +220,31 @@ def graph_placement(A, B, gap: int, up, scale: float, warps=WARPS):
         return None, {}
     A, Bs = np.asarray(A, float), scale * np.asarray(B, float)
     up = np.asarray(up, float) / np.linalg.norm(up)
-    va, _ = end_derivatives(A, True, 4, 1)
-    vb, _ = end_derivatives(Bs, False, 4, 1)
-    cols = np.flatnonzero(np.isfinite(A[-1]).all(1) & np.isfinite(Bs[0]).all(1)
-                          & np.isfinite(va).all(1) & np.isfinite(vb).all(1))
+    va, vb, cols = _seam_targets(A, Bs)
     if cols.size < 3:
         return None, {}
-    best = (np.inf, None)
-    for si, S in enumerate((A, Bs)):
-        for w in warps:
-            got = _candidates(S, gap - 1, cols, w)
-            if got is None:
-                continue
-            starts, (p0, v0, p1, v1) = got
-            Rs, ts, seen0 = _yaw_fit(p0, A[-1, cols], up)
-            Re, te, seen1 = _yaw_fit(p1, Bs[0, cols], up)
-            c0 = _fit_cost(Rs, ts, p0, v0, A[-1, cols], va[cols], seen0, gap)
-            c1 = _fit_cost(Re, te, p1, v1, Bs[0, cols], vb[cols], seen1, gap)
-            cost = c0 + c1
-            k = int(np.argmin(cost))
-            if cost[k] < best[0]:
-                best = (float(cost[k]), (si, float(starts[k]), w, Rs[k], ts[k], Re[k], te[k]))
-    if best[1] is None:
+    got = StretchIndex((A, Bs), gap - 1, warps).candidates(cols)
+    if got is None:
         return None, {}
-    si, s0, w, Rs, ts, Re, te = best[1]
-    R = Rs @ Re.T
-    t = ts - R @ te
-    return SimilarityTransform.from_parts(scale, R, t), {"source": si, "start": s0, "warp": w, "cost": best[0]}
+    meta, p0, v0, p1, v1 = got
+    d0, dv0, d1, dv1 = A[-1, cols], va[cols], Bs[0, cols], vb[cols]
+
+    def direct(r):
+        return direct_cost(p0[r], v0[r], d0, dv0, up, gap) + direct_cost(p1[r], v1[r], d1, dv1, up, gap)
+
+    best = best_candidate(screen_cost(p0, v0, d0, dv0, up, gap) + screen_cost(p1, v1, d1, dv1, up, gap),
+                          direct, _size(d0) + _size(d1))
+    if best is None:
+        return None, {}
+    k, cost = best
+    (Rs, ts, _), (Re, te, _) = yaw_fit(p0[k:k + 1], d0, up), yaw_fit(p1[k:k + 1], d1, up)
+    R = Rs[0] @ Re[0].T
+    t = ts[0] - R @ te[0]
+    si, s0, w = meta[k]
+    return (SimilarityTransform.from_parts(scale, R, t),
+            {"source": int(si), "start": float(s0), "warp": float(w), "cost": cost})
 
 
-def _fit_cost(R, t, p, v, dst, vdst, seen, gap):
-    """Pose RMS plus weighted velocity RMS of candidates ``p, v`` (m, q, 3) carried by ``R, t``."""
-    seen = seen & np.isfinite(v).all(-1)
-    pose = np.einsum("mij,mqj->mqi", R, np.nan_to_num(p)) + t[:, None]
-    vel = np.einsum("mij,mqj->mqi", R, np.nan_to_num(v))
-    cnt = np.maximum(seen.sum(1), 1)
-    cost = (np.sqrt(np.sum(seen * np.sum((pose - dst) ** 2, -1), 1) / cnt)
-            + VELOCITY_WEIGHT * gap * np.sqrt(np.sum(seen * np.sum((vel - vdst) ** 2, -1), 1) / cnt))
-    cost[seen.sum(1) < MIN_SEEN * seen.shape[1]] = np.inf
-    return cost
+def _size(X) -> float:
+    """RMS distance of the points ``X`` (q, 3) from their centre (motion units)."""
+    return float(np.sqrt(np.mean(np.sum((X - X.mean(0)) ** 2, -1))))

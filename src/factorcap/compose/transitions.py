@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import FactorcapError
 from .rigid import batch_rigid
 from .bridges import keep_pair_lengths, point_bridge, rigid_clusters, rigid_segment_bridge
-from .graph import graph_bridge
+from .graph import StretchIndex, graph_bridge
 
 __all__ = ["linear_bridge", "hermite_bridge", "quintic_bridge", "auto_bridge", "blend_weights", "crossfade",
            "best_transition",
@@ -211,14 +211,16 @@ def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120,
     if n < 0:
         raise FactorcapError(f"transition length must be >= 0 frames, got {n}")
     clusters = rigid_clusters(np.concatenate([a[-120:], b[:120]])) if n > 0 else []
-    tests, sources = [], []  # sources: the clips a borrowed bridge may search (never the held-out frames)
+    # sources: the frame windows (clip 0 = a, 1 = b) a borrowed bridge may search, never the
+    # held-out frames
+    tests, sources = [], []
     for c in np.atleast_1d(holdout).astype(int):
         if a.shape[0] >= n + c + 8 and np.isfinite(a[-(n + c):-c]).any():
             tests.append((a[:-(n + c)], a[-(n + c):-c], a[-c:]))
-            sources.append([a[:-(n + c)], b])
+            sources.append([(0, 0, len(a) - (n + c)), (1, 0, len(b))])
         if b.shape[0] >= n + c + 8 and np.isfinite(b[c:c + n]).any():
             tests.append((b[:c], b[c:c + n], b[c + n:]))
-            sources.append([a, b[c + n:]])
+            sources.append([(0, 0, len(a)), (1, c + n, len(b))])
     if n == 0 or not tests:
         _, w, o, q = _AUTO[0]
         return _bridge(a, b, n, w, o, q, True, "auto_bridge", clusters), "quintic", {}
@@ -260,13 +262,14 @@ def _safe_choice(a, b, n, tests, sources, scores, blend, up, err):
     truth = [T for _, T, _ in tests]
     scores["linear"] = float(np.mean([err(linear_bridge(L, R, n), T) for (L, _, R), T in zip(tests, truth)]))
     if up is not None:
-        scores["graph"] = float(np.mean([err(graph_bridge(L, R, n, up, src)[0], T)
+        index = StretchIndex([a, b], n)  # one index of the two clips for every search below
+        scores["graph"] = float(np.mean([err(graph_bridge(L, R, n, up, index=index, windows=src)[0], T)
                                          for (L, _, R), T, src in zip(tests, truth, sources)]))
     best = min(("blend", "linear", "graph"), key=lambda k: scores.get(k, np.inf))
     if best == "linear":
         return linear_bridge(a, b, n), "linear", scores
     if best == "graph":
-        br, rec = graph_bridge(a, b, n, up)
+        br, rec = graph_bridge(a, b, n, up, index=index)
         scores["graph_source"] = rec
         return br, "graph", scores
     return blend, "blend", scores
