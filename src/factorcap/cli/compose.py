@@ -23,6 +23,12 @@ def _library(path, create=True):
     return Library(root, create=create)
 
 
+def _borrow_sources(library):
+    from ..compose.borrow import LibrarySources
+
+    return LibrarySources.from_library(library)
+
+
 def _summary(composed, out, side):
     m = composed.motion
     n_tr = sum(1 for s in composed.segments if s["kind"] == "transition")
@@ -59,8 +65,11 @@ def _label_map(path):
               help="Label mapping file (.toml .json .csv: old -> new).")
 @click.option("--resample", is_flag=True, help="Resample motions whose rate differs from the first's.")
 @click.option("--up-only", is_flag=True, help="Align by turning about the up axis only.")
+@click.option("--library", "lib", default=None, type=click.Path(path_type=Path),
+              help="Primitive library folder whose motions the auto transition may borrow a bridge from "
+                   "(used only where that rebuilds frames held out of the clips best).")
 @all_points_option
-def connect_cmd(motions, output, transition, length, mapping, resample, up_only, all_points):
+def connect_cmd(motions, output, transition, length, mapping, resample, up_only, lib, all_points):
     """Connect MOTIONS (two or more files) one after another into OUTPUT."""
     from ..compose import connect
     from ..compose.output import write_composed
@@ -73,10 +82,11 @@ def connect_cmd(motions, output, transition, length, mapping, resample, up_only,
         n = None if length is None or auto else int(length)
     except ValueError:
         raise InputError(f"--length must be a number of frames or 'auto', got {length!r}") from None
+    library = _borrow_sources(_library(lib, create=False)) if lib is not None else None
     ms = [read_motion(p, all_points=all_points) for p in motions]
     composed = connect(ms, transition, n, names=[p.stem for p in motions], label_map=_label_map(mapping),
                        resample_rates=resample, up_only=up_only,
-                       auto_window=int(round(0.25 * ms[0].rate)) if auto else None)
+                       auto_window=int(round(0.25 * ms[0].rate)) if auto else None, library=library)
     _summary(composed, *write_composed(composed, output))
 
 
@@ -89,7 +99,10 @@ def connect_cmd(motions, output, transition, length, mapping, resample, up_only,
               help="Label mapping file (.toml .json .csv: old -> new).")
 @click.option("--resample", is_flag=True, help="Resample primitives whose rate differs from the first's.")
 @click.option("--up-only", is_flag=True, help="Align by turning about the up axis only.")
-def compose_cmd(plan, output, lib, mapping, resample, up_only):
+@click.option("--borrow", is_flag=True,
+              help="Let auto transitions borrow bridges from the library's motions (used only where that "
+                   "rebuilds frames held out of the clips best).")
+def compose_cmd(plan, output, lib, mapping, resample, up_only, borrow):
     """Compose the primitives listed in PLAN (TOML) into OUTPUT."""
     from ..compose.output import write_composed
     from ..compose.plan import read_plan, run_plan
@@ -107,8 +120,9 @@ def compose_cmd(plan, output, lib, mapping, resample, up_only):
             library[0] = _library(lib)
         return library[0].load(item.source)
 
+    sources = _borrow_sources(_library(lib, create=False)) if borrow else None
     composed = run_plan(items, load, label_map=_label_map(mapping), resample_rates=resample,
-                        up_only=up_only)
+                        up_only=up_only, library=sources)
     _summary(composed, *write_composed(composed, output))
 
 

@@ -125,7 +125,8 @@ def _seam_stats(fixed, moving, shared, fixed_info):
 def connect(motions, transition: str = "auto", length=None, *, names=None, placements=None,
             label_map: dict | None = None, resample_rates: bool = False, up_only: bool = False,
             auto_window: int | None = None, align: bool = True,
-            floor: bool = True, fill_points: bool = True, lock_feet: bool = True) -> ComposedMotion:
+            floor: bool = True, fill_points: bool = True, lock_feet: bool = True,
+            library=None) -> ComposedMotion:
     """Connect primitives one after another (paper section 4).
 
     Labels are matched through :func:`factorcap.compose.labels.map_labels` (prefixes, aliases, the
@@ -183,6 +184,11 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
     lock_feet : bool
         Hold feet in contact with the floor at a seam on their footprints in the bridge
         (:func:`factorcap.compose.contacts.lock_contacts`; recorded as ``feet_locked``).
+    library : LibrarySources or list of Motion, optional
+        Other motions the "auto" transition may borrow a bridge from
+        (:class:`factorcap.compose.borrow.LibrarySources`: their shared labels, scaled to the seam's
+        body); used at a seam only when that rebuilds frames held out of its two clips better than
+        the other bridges (``chosen == "library"``).
 
     Returns
     -------
@@ -214,7 +220,18 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
     fill_rec = _fill_lacking(Y, frame, names, fill_points)
     # pass 3: primitives and transitions one after another
     starts = [m.metadata.get("source_start", 0) for m in motions]
-    return _assemble(Y, lo, hi, seams, frame, names, infos, fill_rec, starts, lock_feet)
+    lib = _library_sources(library, frame)
+    return _assemble(Y, lo, hi, seams, frame, names, infos, fill_rec, starts, lock_feet, lib)
+
+
+def _library_sources(library, frame: _Frame):
+    """The library motions in the composition's labels, up axis, units and rate (None: none given)."""
+    if library is None:
+        return None
+    from .borrow import LibrarySources
+
+    src = library if isinstance(library, LibrarySources) else LibrarySources(library)
+    return src.prepare(frame.union, frame.up_axis, frame.units, frame.rate)
 
 
 @dataclass
@@ -429,7 +446,8 @@ class _Pieces:
         self.fmask.append(np.broadcast_to(f, (len(points), self.n_points)))
 
 
-def _assemble(Y, lo, hi, seams, frame: _Frame, names, infos, fill_rec, starts, lock_feet) -> ComposedMotion:
+def _assemble(Y, lo, hi, seams, frame: _Frame, names, infos, fill_rec, starts, lock_feet,
+              library=None) -> ComposedMotion:
     """Cut the aligned primitives, put the transitions between them and build the record."""
     out = _Pieces(len(frame.union))
 
@@ -455,7 +473,7 @@ def _assemble(Y, lo, hi, seams, frame: _Frame, names, infos, fill_rec, starts, l
             continue
         prim(i - 1, a_from, hi[i - 1])
         if seam.method != "none" and seam.n > 0:
-            br, n, extra = _seam_bridge(seam, A, Bt, frame.rate, frame.up)
+            br, n, extra = _seam_bridge(seam, A, Bt, frame.rate, frame.up, library)
             if lock_feet:
                 br, extra["feet_locked"] = lock_contacts(A, br, Bt, foot_points(frame.own), frame.up, frame.rate)
             out.add(br, "transition", f"transition:{seam.method}", filled=derived, method=seam.method,
@@ -472,23 +490,23 @@ def _assemble(Y, lo, hi, seams, frame: _Frame, names, infos, fill_rec, starts, l
                           out.segments, np.concatenate(out.fmask) & np.isfinite(pts[..., 0]))
 
 
-def _seam_bridge(seam: _Seam, A, Bt, rate, up=None):
+def _seam_bridge(seam: _Seam, A, Bt, rate, up=None, library=None):
     """The bridge of one seam, lengthened (up to 1 s) when its length is automatic until it is no
     faster than the motions themselves. Returns ``(bridge, n, record)``."""
     n = seam.n
-    br, extra = _bridge(seam.method, A, Bt, n, up)
+    br, extra = _bridge(seam.method, A, Bt, n, up, library)
     if seam.auto_len:
         own_speed = max(_peak_speed(A), _peak_speed(Bt))
         while _peak_speed(np.concatenate([A[-2:], br, Bt[:2]])) > own_speed and n < rate:
             n = int(min(rate, round(n * 1.5)))
-            br, extra = _bridge(seam.method, A, Bt, n, up)
+            br, extra = _bridge(seam.method, A, Bt, n, up, library)
     return br, n, extra
 
 
-def _bridge(method, A, B, n, up=None):
+def _bridge(method, A, B, n, up=None, library=None):
     """One bridge and what to record about it."""
     if method == "auto":
-        br, chosen, scores = auto_bridge(A, B, n, up=up)
+        br, chosen, scores = auto_bridge(A, B, n, up=up, library=library)
         return br, {"chosen": chosen, "holdout_error": scores}
     fn = {"linear": linear_bridge, "hermite": hermite_bridge, "quintic": quintic_bridge}[method]
     return fn(A, B, n), {}

@@ -66,7 +66,16 @@ class StretchIndex:
     def __init__(self, clips, n: int, warps=WARPS):
         self.clips = [np.asarray(c, float) for c in clips]
         self.n, self.warps = int(n), tuple(float(w) for w in warps)
-        self._features = {}
+        self._features, self._keys = {}, {}
+
+    def add(self, clip, key=None) -> int:
+        """Index of ``clip`` among the clips, appended unless one was added with the same ``key``."""
+        if key is not None and key in self._keys:
+            return self._keys[key]
+        self.clips.append(np.asarray(clip, float))
+        if key is not None:
+            self._keys[key] = len(self.clips) - 1
+        return len(self.clips) - 1
 
     def features(self, ci: int, warp: float):
         """``(starts, p0, v0, p1, v1)`` of every stretch of clip ``ci`` at ``warp`` (all points), or

@@ -132,11 +132,13 @@ def read_plan(path) -> list[PlanItem]:
 
 
 def run_plan(items, load_primitive, label_map=None, resample_rates=False,
-             up_only=False) -> ComposedMotion:
+             up_only=False, library=None) -> ComposedMotion:
     """Compose the plan ``items``; ``load_primitive(item) -> Motion`` resolves names and files.
 
     Each range of an item (or the whole motion) becomes one primitive; ``repeat`` repeats the item;
     placements apply to the item's first piece; the item's transition joins it to what follows.
+    ``library`` (:class:`factorcap.compose.borrow.LibrarySources`) lets auto transitions borrow
+    bridges from other motions (see :func:`factorcap.compose.connect`).
     """
     motions, names, trans, lens, places = [], [], [], [], []
     auto = False
@@ -160,4 +162,4 @@ def run_plan(items, load_primitive, label_map=None, resample_rates=False,
                 auto = auto or item.length == "auto"
     return connect(motions, trans[:-1], lens[:-1], names=names, placements=places,
                    label_map=label_map, resample_rates=resample_rates, up_only=up_only,
-                   auto_window=int(round(0.25 * motions[0].rate)) if auto else None)
+                   auto_window=int(round(0.25 * motions[0].rate)) if auto else None, library=library)

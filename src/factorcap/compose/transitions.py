@@ -24,6 +24,7 @@ import numpy as np
 from ..errors import FactorcapError
 from .rigid import batch_rigid
 from .bridges import keep_pair_lengths, point_bridge, rigid_clusters, rigid_segment_bridge
+from .borrow import borrowed_bridge, scaled_library
 from .graph import StretchIndex, graph_bridge
 
 __all__ = ["linear_bridge", "hermite_bridge", "quintic_bridge", "auto_bridge", "blend_weights", "crossfade",
@@ -159,7 +160,7 @@ def blend_weights(candidates, target, shrink=0.01) -> np.ndarray:
 
 
 def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120,
-                up=None) -> tuple[np.ndarray, str, dict]:
+                up=None, library=None) -> tuple[np.ndarray, str, dict]:
     """The blend of bridge kinds that best predicts the data around the seam (cross-validated).
 
     Four candidates (quintic on 4-frame derivatives, quintic on 8-frame cubic fits, cubic Hermite,
@@ -179,7 +180,11 @@ def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120,
     The same held-out frames then decide between this blend, the paper's linear bridge and (given
     ``up``) a bridge borrowed from the clips' own best-matching stretch
     (:func:`factorcap.compose.graph.graph_bridge`, searching only frames outside the held-out ones):
-    whichever rebuilds them best is returned. The choice uses the two clips only.
+    whichever rebuilds them best is returned. Given a ``library`` (other motions), a fourth
+    candidate searches its motions as well as the clips (:func:`factorcap.compose.borrow.borrowed_bridge`:
+    each motion scaled to the seam's body, a few excerpts chosen by a coarse pose index); it is
+    used only when it rebuilds the held-out frames better than the three others. The choice uses
+    the two clips only.
 
     Parameters
     ----------
@@ -193,18 +198,23 @@ def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120,
         Frames of each motion whose peak jerk bounds the blend's.
     up : array-like, shape (3,), optional
         Up vector; without it no borrowed bridge is tried.
+    library : list of (str, ndarray), optional
+        Named motions ``(f, n_points, 3)`` in the seam's columns, frame and units (NaN where a
+        motion lacks a point; see :meth:`factorcap.compose.borrow.LibrarySources.prepare`).
 
     Returns
     -------
     bridge : ndarray, shape (n, n_points, 3)
     method : str
-        ``"blend"``, ``"linear"``, ``"graph"``, or ``"quintic"`` when the test could not be made.
+        ``"blend"``, ``"linear"``, ``"graph"``, ``"library"``, or ``"quintic"`` when the test
+        could not be made.
     scores : dict
         Mean held-out error per candidate and of the blend (motion units; the blend's is
         cross-fitted: each test window scored with weights fitted on the others),
         ``"weights"``: the blend's weight per candidate, ``"shrink"``: the ridge strength used
-        (None when the weights fell back to equal ones), ``"linear"`` and ``"graph"``: the held-out
-        errors of the linear and borrowed bridges, ``"graph_source"``: the stretch borrowed.
+        (None when the weights fell back to equal ones), ``"linear"``, ``"graph"`` and
+        ``"library"``: the held-out errors of the linear and borrowed bridges, ``"graph_source"``:
+        the stretch borrowed.
         Empty when not tested.
     """
     a, b = _check(first, second, "auto_bridge")
@@ -252,26 +262,36 @@ def auto_bridge(first, second, n: int, holdout=(8, 24), context: int = 120,
     scores["weights"] = {name: float(x) for (name, *_), x in zip(_AUTO, W[pick])}
     scores["shrink"] = float(shrinks[pick]) if np.isfinite(shrinks[pick]) else None  # None: equal weights
     out = keep_pair_lengths(a, b, options[pick], clusters=clusters)
-    return _safe_choice(a, b, n, tests, sources, scores, out, up, err)
+    return _safe_choice(a, b, n, tests, sources, scores, out, up, err, library)
 
 
-def _safe_choice(a, b, n, tests, sources, scores, blend, up, err):
-    """The blend, the paper's linear bridge or the borrowed bridge, whichever rebuilds the held-out
-    frames of the two clips best (the blend by its cross-fitted score): a criterion from the clips
-    only, so that the automatic bridge is not worse than the linear one where the clips can tell."""
+def _safe_choice(a, b, n, tests, sources, scores, blend, up, err, library=None):
+    """The blend, the paper's linear bridge or a borrowed bridge (from the clips; from the clips or
+    the ``library``), whichever rebuilds the held-out frames of the two clips best (the blend by its
+    cross-fitted score): a criterion from the clips only, so that the automatic bridge is not worse
+    than the linear one where the clips can tell."""
     truth = [T for _, T, _ in tests]
     scores["linear"] = float(np.mean([err(linear_bridge(L, R, n), T) for (L, _, R), T in zip(tests, truth)]))
+    lib = []
     if up is not None:
         index = StretchIndex([a, b], n)  # one index of the two clips for every search below
         scores["graph"] = float(np.mean([err(graph_bridge(L, R, n, up, index=index, windows=src)[0], T)
                                          for (L, _, R), T, src in zip(tests, truth, sources)]))
-    best = min(("blend", "linear", "graph"), key=lambda k: scores.get(k, np.inf))
+        lib = scaled_library(library, a) if library else []
+        if lib:
+            scores["library"] = float(np.mean([err(borrowed_bridge(L, R, n, up, index, src, lib)[0], T)
+                                               for (L, _, R), T, src in zip(tests, truth, sources)]))
+    best = min(("blend", "linear", "graph", "library"), key=lambda k: scores.get(k, np.inf))
     if best == "linear":
         return linear_bridge(a, b, n), "linear", scores
     if best == "graph":
         br, rec = graph_bridge(a, b, n, up, index=index)
         scores["graph_source"] = rec
         return br, "graph", scores
+    if best == "library":
+        br, rec = borrowed_bridge(a, b, n, up, index, [(0, 0, len(a)), (1, 0, len(b))], lib)
+        scores["graph_source"] = rec
+        return br, "library", scores
     return blend, "blend", scores
 
 
