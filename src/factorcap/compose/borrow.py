@@ -117,7 +117,8 @@ def _descriptor(X, up):
     return np.concatenate([h, r], axis=1)
 
 
-def excerpts(S, first_end, second_start, n: int, up, k: int = EXCERPTS, warp_max: float = 1.25):
+def excerpts(S, first_end, second_start, n: int, up, k: int = EXCERPTS, warp_max: float = 1.25,
+             cache: dict | None = None):
     """Frame windows ``(lo, hi)`` of ``S`` worth searching for a stretch from ``first_end`` to
     ``second_start`` across ``n`` bridge frames.
 
@@ -132,12 +133,13 @@ def excerpts(S, first_end, second_start, n: int, up, k: int = EXCERPTS, warp_max
         One library motion (the seam's columns, scaled to the seam's body).
     first_end, second_start : ndarray, shape (q, 3)
         The seam's two end poses.
+    cache : dict, optional
+        Keeps ``S``'s descriptors between calls (keyed by ``id(S)`` and the points used).
 
     Returns
     -------
     list of (int, int)
     """
-    S = np.asarray(S, float)
     span = int(np.ceil(warp_max * (n + 1)))
     m = len(S) - span
     cols = np.isfinite(first_end).all(1) & np.isfinite(second_start).all(1) & np.isfinite(S).all(2).any(0)
@@ -145,7 +147,12 @@ def excerpts(S, first_end, second_start, n: int, up, k: int = EXCERPTS, warp_max
         return []
     with warnings.catch_warnings(), np.errstate(invalid="ignore"):
         warnings.simplefilter("ignore", RuntimeWarning)
-        D = _descriptor(S[:, cols], up)
+        key = (id(S), cols.tobytes())
+        D = cache.get(key) if cache is not None else None
+        if D is None:
+            D = _descriptor(S[:, cols], up)
+            if cache is not None:
+                cache[key] = D
         d0 = np.nanmean((D - _descriptor(first_end[None, cols], up)) ** 2, axis=1)
         d1 = np.nanmean((D - _descriptor(second_start[None, cols], up)) ** 2, axis=1)
     step = n + 1
@@ -168,9 +175,9 @@ def excerpts(S, first_end, second_start, n: int, up, k: int = EXCERPTS, warp_max
     return merged
 
 
-def borrowed_bridge(first, second, n: int, up, index, windows, library):
-    """:func:`factorcap.compose.graph.graph_bridge` over the clips' ``windows`` of ``index`` and the
-    :func:`excerpts` of every ``library`` motion for this seam (added to ``index``, once each).
+def borrowed_bridge(first, second, n: int, up, index, library, clips, cache=None):
+    """The best stretch for this seam among the clips' and the :func:`excerpts` of every
+    ``library`` motion (added to ``index``, once each).
 
     Parameters
     ----------
@@ -178,34 +185,35 @@ def borrowed_bridge(first, second, n: int, up, index, windows, library):
         The seam's two sides (composition frame).
     index : StretchIndex
         Holds the clips (and the excerpts of earlier calls).
-    windows : list of (int, int, int)
-        The clips' frame windows searched (see :meth:`StretchIndex.candidates`).
     library : list of (str, ndarray)
         Library motions in the seam's columns, scaled to its body.
+    clips : tuple
+        ``(bridge, record)`` of :func:`factorcap.compose.graph.graph_bridge` over the clips for this
+        seam: a library stretch is used only when its cost is lower (the clips win ties).
+    cache : dict, optional
+        Shared by the calls of one seam (the library's coarse index).
 
     Returns
     -------
     bridge : ndarray, shape (n, q, 3)
     record : dict
-        As :func:`graph_bridge`'s, ``source`` being ``"clips"`` or ``"library:<name>"`` and
-        ``start`` the frame within that motion (for the clips, within the window).
+        As :func:`graph_bridge`'s, ``source`` being ``"clips"`` (``window``: the clip) or
+        ``"library:<name>"`` and ``start`` the frame within that motion.
     """
     from .graph import graph_bridge
 
     extra, origin = [], []
     a, b = np.asarray(first, float), np.asarray(second, float)
     for name, X in library:
-        for lo, hi in excerpts(X, a[-1], b[0], n, up):
+        for lo, hi in excerpts(X, a[-1], b[0], n, up, cache=cache):
             extra.append((index.add(X[lo:hi], key=(name, lo, hi)), 0, hi - lo))
             origin.append((name, lo))
-    br, rec = graph_bridge(a, b, n, up, index=index, windows=list(windows) + extra)
-    if rec:
-        k = rec["source"] - len(windows)
-        if k >= 0:
-            rec = {**rec, "source": f"library:{origin[k][0]}", "start": rec["start"] + origin[k][1]}
-        else:
-            rec = {**rec, "source": "clips", "window": int(rec["source"])}
-    return br, rec
+    br, rec = graph_bridge(a, b, n, up, index=index, windows=extra) if extra else (None, {})
+    if rec and rec["cost"] < clips[1].get("cost", np.inf):
+        name, lo = origin[rec["source"]]
+        return br, {**rec, "source": f"library:{name}", "start": rec["start"] + lo}
+    crec = clips[1]
+    return clips[0], ({**crec, "source": "clips", "window": crec["source"]} if crec else {})
 
 
 def scaled_library(library, clip) -> list[tuple[str, np.ndarray]]:

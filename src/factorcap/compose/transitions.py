@@ -272,26 +272,24 @@ def _safe_choice(a, b, n, tests, sources, scores, blend, up, err, library=None):
     than the linear one where the clips can tell."""
     truth = [T for _, T, _ in tests]
     scores["linear"] = float(np.mean([err(linear_bridge(L, R, n), T) for (L, _, R), T in zip(tests, truth)]))
-    lib = []
+    lib, cache = [], {}
     if up is not None:
         index = StretchIndex([a, b], n)  # one index of the two clips for every search below
-        scores["graph"] = float(np.mean([err(graph_bridge(L, R, n, up, index=index, windows=src)[0], T)
-                                         for (L, _, R), T, src in zip(tests, truth, sources)]))
+        found = [graph_bridge(L, R, n, up, index=index, windows=src) for (L, _, R), src in zip(tests, sources)]
+        scores["graph"] = float(np.mean([err(br, T) for (br, _), T in zip(found, truth)]))
         lib = scaled_library(library, a) if library else []
         if lib:
-            scores["library"] = float(np.mean([err(borrowed_bridge(L, R, n, up, index, src, lib)[0], T)
-                                               for (L, _, R), T, src in zip(tests, truth, sources)]))
+            scores["library"] = float(np.mean([err(borrowed_bridge(L, R, n, up, index, lib, f, cache)[0], T)
+                                               for (L, _, R), T, f in zip(tests, truth, found)]))
     best = min(("blend", "linear", "graph", "library"), key=lambda k: scores.get(k, np.inf))
     if best == "linear":
         return linear_bridge(a, b, n), "linear", scores
-    if best == "graph":
-        br, rec = graph_bridge(a, b, n, up, index=index)
+    if best in ("graph", "library"):
+        br, rec = graph_bridge(a, b, n, up, index=index, windows=[(0, 0, len(a)), (1, 0, len(b))])
+        if best == "library":
+            br, rec = borrowed_bridge(a, b, n, up, index, lib, (br, rec), cache)
         scores["graph_source"] = rec
-        return br, "graph", scores
-    if best == "library":
-        br, rec = borrowed_bridge(a, b, n, up, index, [(0, 0, len(a)), (1, 0, len(b))], lib)
-        scores["graph_source"] = rec
-        return br, "library", scores
+        return br, best, scores
     return blend, "blend", scores
 
 
