@@ -145,3 +145,22 @@ def test_graph_placement_matches_the_brute_force_stretch(karate):
     assert (rec["source"], rec["start"], rec["warp"]) == (int(meta[k, 0]), meta[k, 1], meta[k, 2])
     assert rec["cost"] == pytest.approx(cost[k], rel=1e-9)
     assert T is not None
+
+
+@pytest.mark.parametrize("warp", WARPS)
+@pytest.mark.parametrize("at_end", [True, False])
+def test_run_velocities_equal_the_sampled_fit(karate, warp, at_end):
+    """The velocities of a run of stretch ends (weights folded per source frame) equal the 4-sample
+    fit on interpolated samples, also where a marker is missing (fitted on its seen samples)."""
+    from factorcap.compose.bridges import end_derivatives
+    from factorcap.compose.graph import _end_velocities, _sample
+
+    S = karate.points[500:700].copy()
+    S[40:47, 2] = np.nan
+    S[90, 5] = np.nan
+    starts = np.arange(10.0, 150.0) + 0.37 * (warp != 1.0)
+    offs = warp * (np.arange(-3.0, 1.0) if at_end else np.arange(0.0, 4.0))
+    ref = np.stack([end_derivatives(_sample(S, t + offs), at_end, 4, 1)[0] for t in starts])
+    got = _end_velocities(S, starts, warp, at_end)
+    assert np.array_equal(np.isnan(got), np.isnan(ref))
+    assert np.nanmax(np.abs(got - ref)) < 1e-9

@@ -40,8 +40,39 @@ def _end_velocities(S, times, warp, at_end):
     """Velocity per bridge frame at each of ``times`` from a linear fit over 4 samples spaced
     ``warp`` source frames, before (``at_end``) or after the time, as the seams' own are fitted."""
     offs = warp * (np.arange(-3.0, 1.0) if at_end else np.arange(0.0, 4.0))
-    X = _sample(S, np.asarray(times)[None] + offs[:, None])  # (4, m, P, 3)
+    T = np.asarray(times)[None] + offs[:, None]
+    if T.ndim == 2 and T.shape[1] > 1:
+        fast = _run_velocities(S, T, at_end)
+        if fast is not None:
+            return fast
+    X = _sample(S, T)  # (4, m, P, 3)
     return end_derivatives(X, at_end, 4, 1)[0]
+
+
+def _run_velocities(S, T, at_end):
+    """:func:`_end_velocities` at consecutive frames ``T`` (4, m) (a run of start times): the fit's
+    weights folded into one weight per source frame, a few slices of ``S``; the samples touching a
+    missing value are fitted as :func:`end_derivatives` fits them (on their seen samples). None when
+    the times are not a run."""
+    i = np.clip(np.floor(T).astype(int), 0, len(S) - 2)
+    if not np.all(np.diff(i, axis=1) == 1):
+        return None
+    f = T - i
+    if np.ptp(f, axis=1).max() > 1e-9:
+        return None
+    d = end_derivatives(np.eye(4)[:, :, None], at_end, 4, 1)[0][:, 0]  # the fit's weight per sample
+    lo, m = int(i[:, 0].min()), T.shape[1]
+    w = np.zeros(int(i[:, 0].max()) + 2 - lo)
+    for j in range(4):
+        w[i[j, 0] - lo] += d[j] * (1 - f[j, 0])
+        w[i[j, 0] + 1 - lo] += d[j] * f[j, 0]
+    # every frame a sample touches counts, a zero weight too: a missing one makes it missing, as in _sample
+    out = sum(c * S[lo + k:lo + k + m] for k, c in enumerate(w))
+    bad = ~np.isfinite(out)
+    if bad.any():  # missing samples: the direct fit, on the seen samples, where they touch
+        rows = np.flatnonzero(bad.any(axis=(1, 2)))
+        out[rows] = end_derivatives(_sample(S, T[:, rows]), at_end, 4, 1)[0]
+    return out
 
 
 class StretchIndex:
