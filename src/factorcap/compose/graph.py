@@ -68,10 +68,11 @@ def _run_velocities(S, T, at_end):
         w[i[j, 0] + 1 - lo] += d[j] * f[j, 0]
     # every frame a sample touches counts, a zero weight too: a missing one makes it missing, as in _sample
     out = sum(c * S[lo + k:lo + k + m] for k, c in enumerate(w))
-    bad = ~np.isfinite(out)
-    if bad.any():  # missing samples: the direct fit, on the seen samples, where they touch
-        rows = np.flatnonzero(bad.any(axis=(1, 2)))
-        out[rows] = end_derivatives(_sample(S, T[:, rows]), at_end, 4, 1)[0]
+    bad = np.nonzero(~np.isfinite(out))
+    if bad[0].size:  # missing samples: the direct fit, on the seen samples, where they touch
+        r, p, c = bad
+        X = np.stack([(1 - f[j, r]) * S[i[j, r], p, c] + f[j, r] * S[i[j, r] + 1, p, c] for j in range(4)])
+        out[bad] = end_derivatives(X, at_end, 4, 1)[0]
     return out
 
 
