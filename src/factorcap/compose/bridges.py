@@ -73,7 +73,12 @@ def end_derivatives(points, at_end: bool, window: int = 4, order: int = 2):
     # (was: the missing samples read as 0, a velocity of metres per frame); too few seen: 0
     if not full.all():
         cols = np.flatnonzero(~full)
-        pats, inv = np.unique(ok[:, cols].T, axis=0, return_inverse=True)
+        sub = ok[:, cols]
+        if k <= 62:  # each column's pattern of seen samples as one integer (np.unique on rows is slow)
+            codes, inv = np.unique((sub.T * (1 << np.arange(k, dtype=np.int64))).sum(1), return_inverse=True)
+            pats = (codes[:, None] >> np.arange(k)) & 1 == 1
+        else:
+            pats, inv = np.unique(sub.T, axis=0, return_inverse=True)
         for q, pat in enumerate(pats):
             sel = cols[inv.ravel() == q]
             if pat.sum() >= 2:

@@ -86,36 +86,45 @@ def _cross_matrix(b):
                      np.column_stack([z, z, b[:, 2]])], -1).reshape(-1, 3)
 
 
-def _closed_cost(p, v, dst, vdst, up, gap):
-    """:func:`direct_cost` for candidates seeing every point, from sums: with the centred poses
-    ``a``, ``b`` and the fitted turn, the pose residual is ``|a|^2 + |b|^2 - 2 (hypot(c, s) + u)``
-    (``c``, ``s`` the turn's cosine and sine sums, ``u`` the sum along up)."""
+def _closed_cost(p, v, dst, vdst, up, gap, W):
+    """:func:`direct_cost` from sums, for candidates whose velocities are seen wherever their poses
+    are (``W`` (m, q): the points seen): with the centred poses ``a``, ``b`` of the seen points and
+    the fitted turn, the pose residual is ``|a|^2 + |b|^2 - 2 (hypot(c, s) + u)`` (``c``, ``s`` the
+    turn's cosine and sine sums, ``u`` the sum along up); the velocities' likewise."""
     e1, e2 = basis(up)
     E = np.stack([e1, e2, up]).T
     m, q = p.shape[:2]
-    P, D = p @ E, dst @ E
-    a = (P - P.mean(1, keepdims=True)).reshape(m, -1)
-    b = D - D.mean(0)
-    c, s, u = (a @ _cross_matrix(b)).T
+    D = (dst - dst.mean(0)) @ E  # the residual does not change when the target is shifted
+    P = np.nan_to_num(p) @ E
+    sw = W.sum(1)
+    cnt = np.maximum(sw, 1)
+    cs = np.einsum("mq,mqi->mi", W, P) / cnt[:, None]
+    cd = W @ D / cnt[:, None]
+    a = ((P - cs[:, None]) * W[..., None]).reshape(m, -1)
+    c, s, u = (a @ _cross_matrix(D)).T  # the sums against D - cd equal those against D (sum of a is 0)
     h = np.hypot(c, s)
-    sse = np.einsum("ij,ij->i", a, a) + np.sum(b * b) - 2 * (h + u)
-    cos, sin = np.where(h > 0, c / np.where(h > 0, h, 1), 1.0), np.where(h > 0, s / np.where(h > 0, h, 1), 0.0)
-    V, VD = (v @ E).reshape(m, -1), vdst @ E
+    sse = np.einsum("ij,ij->i", a, a) + W @ np.sum(D * D, 1) - sw * np.sum(cd * cd, 1) - 2 * (h + u)
+    safe = np.where(h > 0, h, 1.0)
+    cos, sin = np.where(h > 0, c / safe, 1.0), np.where(h > 0, s / safe, 0.0)
+    V, VD = (np.nan_to_num(v) @ E * W[..., None]).reshape(m, -1), vdst @ E
     cv, sv, uv = (V @ _cross_matrix(VD)).T
-    vsse = np.einsum("ij,ij->i", V, V) + np.sum(VD * VD) - 2 * (cos * cv + sin * sv + uv)
-    return np.sqrt(np.maximum(sse, 0) / q) + VELOCITY_WEIGHT * gap * np.sqrt(np.maximum(vsse, 0) / q)
+    vsse = np.einsum("ij,ij->i", V, V) + W @ np.sum(VD * VD, 1) - 2 * (cos * cv + sin * sv + uv)
+    cost = np.sqrt(np.maximum(sse, 0) / cnt) + VELOCITY_WEIGHT * gap * np.sqrt(np.maximum(vsse, 0) / cnt)
+    cost[sw < MIN_SEEN * q] = np.inf
+    return cost
 
 
 def screen_cost(p, v, dst, vdst, up, gap):
-    """:func:`direct_cost` for many candidates: in closed form where a candidate sees every point
-    (equal to the direct formula up to rounding), directly elsewhere."""
-    full = np.isfinite(p).all((1, 2)) & np.isfinite(v).all((1, 2))
-    if full.all():
-        return _closed_cost(p, v, dst, vdst, up, gap)
+    """:func:`direct_cost` for many candidates: from sums (equal to the direct formula up to
+    rounding) where a candidate's velocities are seen wherever its poses are, directly elsewhere."""
+    W = np.isfinite(p).all(-1)
+    ok = ~(W & ~np.isfinite(v).all(-1)).any(1)
+    if ok.all():
+        return _closed_cost(p, v, dst, vdst, up, gap, W.astype(float))
     cost = np.empty(len(p))
-    if full.any():
-        cost[full] = _closed_cost(p[full], v[full], dst, vdst, up, gap)
-    cost[~full] = direct_cost(p[~full], v[~full], dst, vdst, up, gap)
+    if ok.any():
+        cost[ok] = _closed_cost(p[ok], v[ok], dst, vdst, up, gap, W[ok].astype(float))
+    cost[~ok] = direct_cost(p[~ok], v[~ok], dst, vdst, up, gap)
     return cost
 
 
