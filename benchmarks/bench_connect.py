@@ -5,7 +5,8 @@ Run from the project root: ``python benchmarks/bench_connect.py [--windows N] [-
 
 Windows cut as in ``bench_compose_heldout.py`` (120 Hz, clip A = 300 frames before a cut, clip B =
 300 frames after a gap of g = 15 / 60 frames, B moved by a seeded random similarity) from two tuning
-files (HDM05, CMU karate) and one held-out walk (Bandai). Per window, best of ``--repeat`` CPU times
+files (HDM05, CMU karate), one held-out walk (Bandai) and the numediart rolling (15-27 % of the
+samples missing). Per window, best of ``--repeat`` CPU times
 (``time.process_time``: less sensitive to a loaded machine than wall time) of the library call
 ``connect([A, B], t, g)`` with t = auto and t = linear, and of the numpy floor: the same output frames
 made by one ``np.concatenate`` of A, the paper's linear bridge and B (no alignment, no checks). The
@@ -36,7 +37,7 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 HERE = Path(__file__).resolve().parent
 DATA = HERE.parents[0] / ".." / "shared" / "data"
 FILES = ["cmu_hdm05/hdm05_bd_05-01_01.c3d", "cmu_hdm05/cmu_135_02_karate_empi.c3d",
-         "walking/bandai2_walk_normal_001.bvh"]
+         "walking/bandai2_walk_normal_001.bvh", "occlusion/numediart_03_rolling.c3d"]
 LIBRARY = ["cmu_hdm05/cmu_85_02_jumptwist.c3d", "walking/c3dorg_sample01_Eb015pi_gait.c3d"]
 GAPS = (15, 60)
 N_CLIP = 300
