@@ -58,14 +58,18 @@ def test_library_holding_the_continuation_is_chosen_and_rebuilds_better(hdm, k, 
 
 
 def test_connect_records_the_library_bridge(hdm):
-    """Through connect: the seam's record says the library bridge was used and where from."""
+    """Through connect: the seam's record says the library bridge was used and where from, and the
+    bridge is closer to the truth than without the library (measured 11.1 mm against 13.3 mm: B's
+    placement, the same in both, bounds it)."""
     k, g = 2000, 40
     A, B = hdm.frames(k - 300, k), hdm.frames(k + g, k + g + 300)
     c = connect([A, B], "auto", g, library=[_moved(hdm)])
     seg = c.segments[1]
     assert seg["chosen"] == "library" and seg["holdout_error"]["graph_source"]["source"] == "library:lib0"
     err = _rmse(c.motion.points[300:300 + g], hdm.points[k:k + g])
-    assert err < 30.0  # the placement of B (not the bridge) bounds it: the bridge meets B where it is put
+    base = connect([A, B], "auto", g)
+    assert base.segments[1]["chosen"] != "library"
+    assert err < _rmse(base.motion.points[300:300 + g], hdm.points[k:k + g])
 
 
 def test_a_library_of_another_skeleton_changes_nothing(hdm, wave):
