@@ -6,7 +6,7 @@ from scipy.spatial.transform import Rotation
 
 from conftest import data_path
 from factorcap import Motion, SimilarityTransform
-from factorcap.compose import connect
+from factorcap.compose import connect, resample
 from factorcap.compose.paper import params_from_paper
 from factorcap.compose.placement import heading_check, tilt_deg, upright_of
 from factorcap.errors import FactorcapError
@@ -113,3 +113,31 @@ def test_points_marked_non_markers_are_never_used(cmu):
     assert "LKneeMoment" not in c.motion.labels
     np.testing.assert_allclose(c.motion.points, ref.motion.points)
     assert c.segments[0]["dropped_labels"] == ["LKneeMoment"]
+
+
+def _at_120hz(rel):
+    m = read_motion(data_path(rel))
+    return resample(m.select([x for x in m.labels if not x.startswith("*")]).to_units("mm"), 120.0)
+
+
+@pytest.mark.parametrize("rel, k, deg, mm", [("walking/c3dorg_sample01_Eb015pi_gait.c3d", 417, 3.0, 40.0),
+                                              ("sit_to_stand/opencap_STS1_sit_to_stand_x5.trc", 345, 2.0, 25.0)])
+def test_a_repeated_motion_across_half_a_second_is_placed_by_its_own_cycle(rel, k, deg, mm):
+    """A gait and a sit-to-stand series (resampled to 120 Hz), 60 frames missing: A = 2.5 s before
+    the cut, B = 2.5 s after, B turned 150 deg, moved 2 m and scaled. A part of one clip cut for the
+    held-out choice holds no whole cycle; lent the other clip, the borrowed (graph) placement wins the
+    test it wins at the seam: B within ``deg`` and ``mm`` (median point distance) of its place.
+    Measured 2.2 deg / 16 mm and 1.4 deg / 9 mm; before (the graph tested on the cut clip alone: the
+    boundary fit and least jerk chosen) 9.8 deg / 111 mm and 1.1 deg / 50 mm."""
+    m = _at_120hz(rel)
+    g, up = 60, m.up_vector
+    a, b = m.frames(k - 300, k), m.frames(k + g, k + g + 300)
+    e1 = np.eye(3)[np.argmin(np.abs(up))]
+    T = SimilarityTransform.from_parts(0.8, Rotation.from_rotvec(np.radians(150.0) * up).as_matrix(),
+                                       2000.0 * (e1 - up * (e1 @ up)))
+    c = connect([a, b.with_points(T(b.points))], "linear", g)
+    err = np.nanmedian(np.linalg.norm(c.motion.points[-300:] - b.points, axis=-1))
+    rot = _recovered_rotation_deg(c, T)
+    assert rot < deg and err < mm, (rot, err)
+    place = c.segments[2]["placement"]
+    assert place["method"] == "graph" and place["heading_check"]["agree"]

@@ -227,7 +227,7 @@ def graph_bridge(first, second, n: int, up, sources=None, warps=WARPS, *, index=
     return out, {"source": int(wi), "start": float(s_rel), "warp": float(w), "cost": cost}
 
 
-def graph_placement(A, B, gap: int, up, scale: float, warps=WARPS):
+def graph_placement(A, B, gap: int, up, scale: float, warps=WARPS, extra=()):
     """Where ``B`` goes after ``A`` by the motion the clips themselves make across such a gap.
 
     The stretch of ``A`` or ``B`` (time-warped) whose first frame best matches ``A``'s last (pose and
@@ -247,13 +247,15 @@ def graph_placement(A, B, gap: int, up, scale: float, warps=WARPS):
     up : array-like, shape (3,)
     scale : float
         Scale of B relative to A.
+    extra : sequence of ndarray, optional
+        More clips (f, n_points, 3, any frame, A's units) searched besides ``A`` and ``B``.
 
     Returns
     -------
     transform : SimilarityTransform or None
         ``x -> s R x + t`` (yaw-only); None when no stretch fits.
     record : dict
-        ``source`` (0: A, 1: B), ``start``, ``warp``, ``cost``.
+        ``source`` (0: A, 1: B, 2 on: ``extra``), ``start``, ``warp``, ``cost``.
     """
     from ..transforms import SimilarityTransform
 
@@ -264,7 +266,7 @@ def graph_placement(A, B, gap: int, up, scale: float, warps=WARPS):
     va, vb, cols = _seam_targets(A, Bs)
     if cols.size < 3:
         return None, {}
-    got = StretchIndex((A, Bs), gap - 1, warps).candidates(cols)
+    got = StretchIndex((A, Bs, *extra), gap - 1, warps).candidates(cols)
     if got is None:
         return None, {}
     meta, p0, v0, p1, v1 = got

@@ -311,8 +311,9 @@ def _travel_yaw(labels, A, B, up, k):
     return None if ta is None or tb is None else ta - tb
 
 
-def _candidates(T_fit, A, B, gap, up, labels, rate):
-    """The yaw-only placements of ``B`` after ``A`` by name (see :func:`choose_upright`)."""
+def _candidates(T_fit, A, B, gap, up, labels, rate, extra=()):
+    """The yaw-only placements of ``B`` after ``A`` by name (see :func:`choose_upright`); ``extra``:
+    more clips (A's units) the graph placement may borrow from."""
     from .graph import graph_placement
     from .minjerk import least_jerk_placement
 
@@ -322,7 +323,7 @@ def _candidates(T_fit, A, B, gap, up, labels, rate):
     T_lj, lj = least_jerk_placement(A, B, gap, up, T_fit.scale, w)
     if T_lj is not None:
         cands["least-jerk"] = T_lj
-    T_g = graph_placement(A[-300:], B[:300], gap, up, T_fit.scale)[0] if gap >= GRAPH_MIN_GAP_S * rate else None
+    T_g = graph_placement(A[-300:], B[:300], gap, up, T_fit.scale, extra=extra)[0] if gap >= GRAPH_MIN_GAP_S * rate else None
     if T_g is not None:
         cands["graph"] = T_g
     cands["boundary-yaw"] = upright_of(T_fit, B[:k], up)
@@ -333,19 +334,25 @@ def _candidates(T_fit, A, B, gap, up, labels, rate):
     return cands, lj
 
 
-def _held_out_errors(A, B, gap, up, labels, rate, refit, min_frames=30):
+def _held_out_errors(A, B, gap, up, labels, rate, refit, scale=1.0, min_frames=30):
     """Per candidate, the median point error of placing a clip's own later part after its earlier
     part across ``gap`` frames (the truth is where it was), averaged over the cuts
-    :data:`HELD_OUT_CUTS` (fractions of each clip's length)."""
+    :data:`HELD_OUT_CUTS` (fractions of each clip's length).
+
+    The borrowed (graph) placement may search the other clip too (``scale``: B's scale relative to
+    A's): the two parts of one cut clip are too short to hold a repeated cycle (a third of 2.5 s is
+    less than a gait cycle), so without it the test failed the candidate that wins at the seam itself,
+    where the search sees both whole clips (held-out Bandai walk and c3d.org gait, 0.5 s gaps)."""
     errs = {}
-    for P, m in [(P, int(len(P) * f)) for P in (A, B) for f in HELD_OUT_CUTS]:
+    pairs = ((A, B[:300] * scale), (B, A[-300:] / scale))  # (clip cut, the other clip in its units)
+    for P, other, m in [(P, o, int(len(P) * f)) for P, o in pairs for f in HELD_OUT_CUTS]:
         L, R = P[:m], P[m - 1 + gap:]
         if len(L) < min_frames or len(R) < min_frames:
             continue
         fit = refit(L, R)
         if fit is None:
             continue
-        cands, _ = _candidates(fit, L, R, gap, up, labels, rate)
+        cands, _ = _candidates(fit, L, R, gap, up, labels, rate, extra=(other,))
         for name, T in cands.items():
             e = np.nanmedian(np.linalg.norm(T(R) - R, axis=-1))
             errs.setdefault(name, []).append(float(e) if np.isfinite(e) else np.inf)
@@ -380,7 +387,7 @@ def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate:
     k = max(3, int(round(0.25 * rate)))
     cands, lj = _candidates(T_fit, A, B, gap, up, labels, rate)
     checks = {name: heading_check(labels, A, T(B), up, k, gap) for name, T in cands.items()}
-    held = _held_out_errors(A, B, gap, up, labels, rate, refit) if refit is not None else {}
+    held = _held_out_errors(A, B, gap, up, labels, rate, refit, T_fit.scale) if refit is not None else {}
     held = {name: e for name, e in held.items() if name in cands}
     agree = {name for name, c in checks.items() if c["agree"] or not c["checked"]}
     if agree and held.keys() & agree:  # a candidate facing or travelling against A only if all do
