@@ -32,14 +32,17 @@ The factorization (paper section 2) is exact only for distant cameras. Here its 
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 
 import numpy as np
 
 from ...errors import FactorcapError
+from ...markersets import side_pairs
 from .affine_start import pinhole_from_affine
 from .starts import candidate_starts, focal_limits
 from .bundle import bundle_adjust
 from .columns import affine_residual, select_columns
+from .swaps import find_swaps, undo_swaps
 from ..affine.measurement import measurement_matrix
 from ..affine.orient import camera_up, world_frame
 from ..recovery import Recovery
@@ -241,12 +244,38 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                             robust_affine=robust and not recovery.report.get("robust", False),
                             residual=None if res is None else res[sub], extra=extra, budget=budget)
     cams = fit["cameras"]
+    tr, xy, w, fit["swaps"] = _undo_side_swaps(cams, tr, mm, xy, w, robust)
     pts, err, rej = _triangulate_all(cams, tr, mm, xy, w, robust, rejection)
     base = recovery.to_up_axis("+Y")
     motion, out_cams, heading_from = _place(cams, pts, list(tracks.point_labels), base.motion)
     report = _report(tracks, base, mm, out_cams, err, rej, w, motion, handed, fit, heading_from,
                      sub.size, options, rejection)
     return Recovery(motion, out_cams, report).to_up_axis(recovery.motion.up_axis)
+
+
+def _undo_side_swaps(cams, tr, mm, xy, w, robust):
+    """Tracks, observations (F, Q, 2) and weights (F, Q) with the left/right swaps that the cameras
+    show undone (:func:`factorcap.capture.selfcal.swaps.find_swaps`), and the swaps found per camera
+    (F,) int (zeros without ``robust`` or side pairs). ``xy`` and ``w`` are changed in place."""
+    pairs = np.asarray(side_pairs(tr.point_labels), dtype=int).reshape(-1, 2)
+    counts = np.zeros(tr.n_cameras, dtype=int)
+    if not robust or len(pairs) == 0:
+        return tr, xy, w, counts
+    conf = tr.confidence
+    swapped = find_swaps(cams, tr.xy, None if conf is None else np.nan_to_num(conf), pairs)
+    if not swapped.any():
+        return tr, xy, w, counts
+    new_xy, new_conf = undo_swaps(tr.xy, np.ones(tr.xy.shape[:3]) if conf is None else conf, pairs,
+                                  swapped)
+    tr = replace(tr, xy=new_xy, confidence=None if conf is None else new_conf,
+                 metadata=dict(tr.metadata))
+    column = np.full((mm.n_frames, mm.n_points), -1)
+    column[mm.frame, mm.point] = np.arange(mm.frame.size)
+    c, t, k = np.nonzero(swapped)
+    qa, qb = column[t, pairs[k, 0]], column[t, pairs[k, 1]]  # both seen by >= 3 cameras: columns
+    xy[c, qa], xy[c, qb] = xy[c, qb].copy(), xy[c, qa].copy()
+    w[c, qa], w[c, qb] = w[c, qb].copy(), w[c, qa].copy()
+    return tr, xy, w, swapped.sum(axis=(1, 2))
 
 
 def _triangulate_all(cams, tr, mm, xy, w, robust, rejection):
@@ -334,6 +363,7 @@ def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, headin
         "reprojection_rms_px_before": old.get("reprojection_rms_px"),
         "reprojection_rms_px_after": report["reprojection_rms_px"],
         "rejected_per_camera": {c.name: int(rej[f].sum()) for f, c in enumerate(cams)},
+        "swaps_undone_per_camera": {c.name: int(fit["swaps"][f]) for f, c in enumerate(cams)},
         "bundle_columns": int(n_sub),
         "extra_bundle_columns": fit["n_extra"],
         "rejection": rejection,

@@ -1,0 +1,195 @@
+"""Left/right swaps: a detector that exchanged a side pair's two keypoints in one camera at one frame.
+
+Such a swap is consistent with the other cameras when the two points are close in that image, so the
+per-column rejection keeps it and biases both points; when they are far apart the rejection drops
+both observations, and the information they carry is lost. Either way the swap is better undone.
+
+For every side pair (:func:`factorcap.markersets.side_pairs`), frame and camera ``c`` both points
+are triangulated from the OTHER cameras (robustly) and projected into ``c``. With the residuals
+``r`` of the observations as labelled and ``s`` of the observations exchanged, the log-likelihood
+ratio of "swapped" against "as labelled" under Gaussian noise of ``sigma_c`` px per coordinate is
+``(|r_L|^2 + |r_R|^2 - |s_L|^2 - |s_R|^2) / (2 sigma_c^2)``; a swap is undone where it exceeds
+``log_odds`` and both exchanged observations then fit (within ``k`` sigma). ``sigma_c`` is the
+robust (MAD) spread of camera ``c``'s residuals against these predictions, so the test scales with
+the noise, not with a pixel number. A second round re-tests the frames where swaps were undone (a
+second swapped camera at the same frame spoils the first round's prediction).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from ..calibrated.triangulate import triangulate_columns
+
+__all__ = ["find_swaps", "undo_swaps"]
+
+# log-odds a swap must win by (about ln 100: a prior of one swap in a hundred pair observations);
+# chosen on the first 9 motions of factorcap.testing.MOTION_FILES (benchmarks/pinhole_accuracy.py)
+LOG_ODDS = 4.6
+# the exchanged observations must both fit within this many sigma (norm of a 2-D residual)
+FIT_SIGMA = 4.0
+# ... or be this fraction of the labelled residuals (a prediction from two cameras, off by more
+# than fit_sigma, still tells a swap of two points far apart; a single wrong observation does
+# not pass: its partner's labelled residual is small)
+RELATIVE = 0.25
+# a slot whose points (swaps undone) lie nearer each other's tracks than this fraction of the
+# distance from their own (as temporal_repair's exchange) had the OTHER cameras swapped
+TRACK_RATIO = 0.5
+
+
+def _predict_without(cameras, c, cols, w):
+    """Pixels (N, 2) in camera ``c`` of the columns ``cols`` (F, N, 2) triangulated without it."""
+    wc = w.copy()
+    wc[c] = 0.0
+    X, _, _ = triangulate_columns(cameras, cols, wc, robust=True)
+    return cameras[c].project(X)
+
+
+def _round(cameras, xy, w, pairs, frames, log_odds, fit_sigma, sigmas):
+    """One test of every camera at ``frames`` (n,) and pairs (k, 2): swapped (F, n, k) bool.
+
+    ``sigmas`` (F,) px: NaN where still to be measured from this round's residuals (filled in).
+    """
+    F = xy.shape[0]
+    left, right = pairs[:, 0], pairs[:, 1]
+    xl, xr = xy[:, frames][:, :, left], xy[:, frames][:, :, right]  # (F, n, k, 2)
+    wl, wr = w[:, frames][:, :, left], w[:, frames][:, :, right]
+    n, k = xl.shape[1], xl.shape[2]
+    cols = np.concatenate([xl.reshape(F, -1, 2), xr.reshape(F, -1, 2)], axis=1)
+    wcols = np.concatenate([wl.reshape(F, -1), wr.reshape(F, -1)], axis=1)
+    swapped = np.zeros((F, n, k), dtype=bool)
+    for c in range(F):
+        both = (wl[c] > 0) & (wr[c] > 0)  # (n, k)
+        others = ((np.delete(wl, c, axis=0) > 0).sum(axis=0) >= 2) & \
+                 ((np.delete(wr, c, axis=0) > 0).sum(axis=0) >= 2)
+        test = both & others
+        if not test.any():
+            continue
+        sel = np.flatnonzero(test.ravel())
+        p = _predict_without(cameras, c, cols[:, np.concatenate([sel, sel + n * k])],
+                             wcols[:, np.concatenate([sel, sel + n * k])])
+        pl, pr = p[:sel.size], p[sel.size:]
+        ol, orr = xl[c].reshape(-1, 2)[sel], xr[c].reshape(-1, 2)[sel]
+        if not np.isfinite(sigmas[c]):
+            r = np.concatenate([ol - pl, orr - pr])
+            r = r[np.isfinite(r).all(axis=1)]
+            if r.size < 20:
+                continue
+            sigmas[c] = max(1.4826 * float(np.median(np.abs(r))), 1e-6)
+        sigma = sigmas[c]
+        as_is = np.sum((ol - pl) ** 2, axis=1) + np.sum((orr - pr) ** 2, axis=1)
+        sl, sr = np.sum((orr - pl) ** 2, axis=1), np.sum((ol - pr) ** 2, axis=1)
+        with np.errstate(invalid="ignore"):
+            win = (as_is - sl - sr) / (2 * sigma ** 2) > log_odds
+            # each exchanged observation fits (within fit_sigma), or lies at least 1 / RELATIVE
+            # times nearer its prediction than either labelled one did (a far prediction)
+            fits = np.maximum(sl, sr) < np.maximum(
+                (fit_sigma * sigma) ** 2, RELATIVE ** 2 * np.minimum(np.sum((ol - pl) ** 2, axis=1),
+                                                                     np.sum((orr - pr) ** 2, axis=1)))
+        hit = np.zeros(n * k, dtype=bool)
+        hit[sel] = np.nan_to_num(win & fits, nan=False).astype(bool)
+        swapped[c] = hit.reshape(n, k)
+    return swapped
+
+
+def undo_swaps(xy, weights, pairs, swapped):
+    """Copies of ``xy`` (F, T, P, 2) and ``weights`` (F, T, P) with the ``swapped`` (F, T, K)
+    observations of the pairs (K, 2) exchanged back."""
+    xy, w = xy.copy(), weights.copy()
+    c, t, k = np.nonzero(swapped)
+    left, right = pairs[k, 0], pairs[k, 1]
+    xy[c, t, left], xy[c, t, right] = xy[c, t, right].copy(), xy[c, t, left].copy()
+    w[c, t, left], w[c, t, right] = w[c, t, right].copy(), w[c, t, left].copy()
+    return xy, w
+
+
+def find_swaps(cameras, xy, weights, pairs, *, log_odds: float = LOG_ODDS,
+               fit_sigma: float = FIT_SIGMA, rounds: int = 2):
+    """Observations of side pairs that one camera exchanged, found against the other cameras.
+
+    Parameters
+    ----------
+    cameras : list of PinholeCamera, length F
+    xy : ndarray, shape (F, T, P, 2)
+        Observed pixels, NaN = unobserved.
+    weights : ndarray, shape (F, T, P) or None
+        0 = unused; default 1 where observed.
+    pairs : sequence of (int, int), length K
+        Point indices (left, right), e.g. :func:`factorcap.markersets.side_pairs`.
+    log_odds : float
+        How much likelier (natural log) the exchanged observations must be than the labelled ones.
+    fit_sigma : float
+        The exchanged observations must each fit within this many sigma of the prediction.
+    rounds : int
+        Rounds of tests; each after the first re-tests only the frames where a swap was found.
+
+    Returns
+    -------
+    swapped : ndarray of bool, shape (F, T, K)
+        Where camera ``f`` at frame ``t`` saw pair ``k`` exchanged (undo with :func:`undo_swaps`).
+    """
+    xy = np.asarray(xy, dtype=np.float64)
+    F, T = xy.shape[:2]
+    pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+    seen = np.isfinite(xy).all(axis=-1)
+    w = seen.astype(float) if weights is None else np.where(seen, np.nan_to_num(weights), 0.0)
+    swapped = np.zeros((F, T, len(pairs)), dtype=bool)
+    if F < 3 or len(pairs) == 0:
+        return swapped
+    frames = np.arange(T)
+    cur_xy, cur_w = xy, w
+    sigmas = np.full(F, np.nan)  # measured in the first round (on every frame)
+    for _ in range(rounds):
+        found = _round(cameras, cur_xy, cur_w, pairs, frames, log_odds, fit_sigma, sigmas)
+        if not found.any():
+            break
+        full = np.zeros_like(swapped)
+        full[:, frames] = found
+        swapped ^= full
+        cur_xy, cur_w = undo_swaps(xy, w, pairs, swapped)
+        frames = frames[found.any(axis=(0, 2))]
+    t, k = np.nonzero(swapped.any(axis=0))
+    if t.size:
+        own, cross = _track_distances(cameras, cur_xy, cur_w, pairs, t, k)
+        # clearly on each other's tracks: the other cameras swapped (undo theirs instead)
+        other = cross < TRACK_RATIO * own
+        both = (w[:, t, pairs[k, 0]] > 0) & (w[:, t, pairs[k, 1]] > 0)  # (F, n)
+        swapped[:, t[other], k[other]] = both[:, other] & ~swapped[:, t[other], k[other]]
+        # nearer each other's tracks, but not clearly: left as labelled
+        veto = (cross < own) & ~other
+        swapped[:, t[veto], k[veto]] = False
+    return swapped
+
+
+def _track_distances(cameras, xy, w, pairs, t, k):
+    """Distances (n,) of the two points of each slot (frame ``t``, pair ``k``) from their own tracks
+    and from each other's (sums over the two points), the swaps undone.
+
+    The cameras alone cannot tell one camera's swap from the other cameras' swaps with the labels
+    exchanged: where most cameras swapped, undoing the one that did not would exchange the points
+    for good (all cameras then agree, so nothing later undoes it). The track (the median of the
+    frames t-2..t+2) tells them apart.
+    """
+    F, T = xy.shape[:2]
+    offsets = np.array([-2, -1, 0, 1, 2])
+    tt = t[:, None] + offsets[None]  # (n, 5)
+    inside = (tt >= 0) & (tt < T)
+    tt = np.clip(tt, 0, T - 1)
+    cols, wcols = [], []
+    for side in (0, 1):
+        p = pairs[k, side][:, None]
+        cols.append(xy[:, tt, p])  # (F, n, 5, 2)
+        wcols.append(np.where(inside[None], w[:, tt, p], 0.0))
+    cols = np.stack(cols, axis=3)  # (F, n, 5, 2 sides, 2)
+    wcols = np.stack(wcols, axis=3)
+    X, _, _ = triangulate_columns(cameras, cols.reshape(F, -1, 2), wcols.reshape(F, -1), robust=True)
+    X = X.reshape(t.size, 5, 2, 3)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a slot with no neighbour
+        pred = np.nanmedian(X[:, [0, 1, 3, 4]], axis=1)  # (n, 2, 3)
+    now = X[:, 2]
+    own = np.linalg.norm(now - pred, axis=-1).sum(axis=1)
+    cross = np.linalg.norm(now - pred[:, ::-1], axis=-1).sum(axis=1)
+    return np.nan_to_num(own, nan=np.inf), np.nan_to_num(cross, nan=np.inf)
