@@ -152,15 +152,68 @@ def find_swaps(cameras, xy, weights, pairs, *, log_odds: float = LOG_ODDS,
         frames = frames[found.any(axis=(0, 2))]
     t, k = np.nonzero(swapped.any(axis=0))
     if t.size:
-        own, cross = _track_distances(cameras, cur_xy, cur_w, pairs, t, k)
-        # clearly on each other's tracks: the other cameras swapped (undo theirs instead)
-        other = cross < TRACK_RATIO * own
-        both = (w[:, t, pairs[k, 0]] > 0) & (w[:, t, pairs[k, 1]] > 0)  # (F, n)
-        swapped[:, t[other], k[other]] = both[:, other] & ~swapped[:, t[other], k[other]]
-        # nearer each other's tracks, but not clearly: left as labelled
-        veto = (cross < own) & ~other
-        swapped[:, t[veto], k[veto]] = False
+        _settle_by_track(cameras, xy, w, pairs, swapped, t, k)
+    swapped |= _two_camera_slots(cameras, xy, w, pairs, sigmas, log_odds)
     return swapped
+
+
+def _settle_by_track(cameras, xy, w, pairs, swapped, t, k):
+    """Decide from the track which cameras swapped at the slots (``t``, ``k``) (n,); ``swapped``
+    (F, T, K) is updated in place. The other cameras are taken to have swapped where the points sit
+    clearly on each other's tracks; a slot nearer each other's tracks but not clearly is left as
+    labelled."""
+    cur_xy, cur_w = undo_swaps(xy, w, pairs, swapped)
+    own, cross = _track_distances(cameras, cur_xy, cur_w, pairs, t, k)
+    other = cross < TRACK_RATIO * own
+    both = (w[:, t, pairs[k, 0]] > 0) & (w[:, t, pairs[k, 1]] > 0)  # (F, n)
+    swapped[:, t[other], k[other]] = both[:, other] & ~swapped[:, t[other], k[other]]
+    veto = (cross < own) & ~other
+    swapped[:, t[veto], k[veto]] = False
+
+
+def _two_camera_slots(cameras, xy, w, pairs, sigmas, log_odds):
+    """Swaps (F, T, K) bool at the slots (frame, pair) that only two cameras see.
+
+    The points fitted with the second camera's observations exchanged (the first camera's
+    exchanged gives the same points, labels exchanged) against the labelled fit: the exchange is
+    taken where its two-camera misfit (the epipolar one) is lower by ``log_odds`` and within
+    :data:`FIT_SIGMA`, and the nearer
+    track says which camera swapped. (A swap along the epipolar line shows only in the track; a
+    decision from the track alone was measured to undo more good observations than swaps.)
+    """
+    F, T = xy.shape[:2]
+    left, right = pairs[:, 0], pairs[:, 1]
+    both = (w[:, :, left] > 0) & (w[:, :, right] > 0)  # (F, T, K)
+    out = np.zeros(both.shape, dtype=bool)
+    t, k = np.nonzero(both.sum(axis=0) == 2)
+    if t.size == 0:
+        return out
+    a, b = np.sort(np.argsort(~both[:, t, k], axis=0, kind="stable")[:2], axis=0)
+    n = np.arange(t.size)
+    xl, xr = xy[:, t, left[k]], xy[:, t, right[k]]  # (F, n, 2)
+    xl_x, xr_x = xl.copy(), xr.copy()
+    xl_x[b, n], xr_x[b, n] = xr[b, n], xl[b, n]
+    mask = np.zeros((F, t.size))
+    mask[a, n], mask[b, n] = 1.0, 1.0
+    _, err, _ = triangulate_columns(cameras, np.concatenate([xl, xr, xl_x, xr_x], axis=1),
+                                    np.tile(mask, 4), robust=False)
+    e2 = np.nan_to_num(np.where(np.tile(mask, 4) > 0, err ** 2, 0.0), nan=np.inf).sum(axis=0)
+    m = t.size
+    labelled, exchanged = e2[:m] + e2[m:2 * m], e2[2 * m:3 * m] + e2[3 * m:]
+    with np.errstate(invalid="ignore"):
+        llr = np.nan_to_num((labelled - exchanged) / (sigmas[a] ** 2 + sigmas[b] ** 2), nan=-np.inf)
+    # the exchanged observations must fit (a wrong observation in one camera fits neither way)
+    take = (llr > log_odds) & (exchanged < FIT_SIGMA ** 2 * 0.5 * (sigmas[a] ** 2 + sigmas[b] ** 2))
+    if not take.any():
+        return out
+    t, k, a, b = t[take], k[take], a[take], b[take]
+    at_b = np.zeros(both.shape, dtype=bool)
+    at_b[b, t, k] = True
+    xy_b, w_b = undo_swaps(xy, w, pairs, at_b)
+    own_b, own_a = _track_distances(cameras, xy_b, w_b, pairs, t, k)
+    pick = np.where(own_a < own_b, a, b)
+    out[pick, t, k] = True
+    return out
 
 
 def _track_distances(cameras, xy, w, pairs, t, k):
