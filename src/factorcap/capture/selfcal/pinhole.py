@@ -74,6 +74,18 @@ def _robust_sigma(cams, xy, w, X):
     return float(1.4826 * np.median(np.abs(r))) if r.size else 1.0
 
 
+def _inliers(cams, xy, w, robust):
+    """Columns triangulated (N, 3) (unsolved ones at the centroid) and the weights (F, N) without the
+    observations the triangulation rejects, nor those of the columns it could not solve (with
+    ``robust``: two cameras left that disagree; kept, their wrong observation would pull the
+    cameras, e.g. a random pixel seen with one other camera drew a focal length 47 % off on a
+    51-frame clip)."""
+    X, _, rej = triangulate_columns(cams, xy, w, robust=robust)
+    lost = ~np.isfinite(X).all(axis=1)
+    X = np.where(lost[:, None], np.nanmean(X, axis=0), X)
+    return X, (np.where(rej | lost[None], 0.0, w) if robust else w)
+
+
 def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, progress,
                       robust_affine=False, residual=None, extra=None, budget=2000):
     """Screen many starts on a small subset, refine the best, then the full subset BA. A dict.
@@ -123,15 +135,13 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
         n_extra = int(pick.size)
         xy = np.concatenate([xy, xe[:, pick]], axis=1)
         w = np.concatenate([w, we[:, pick]], axis=1)
-    Xt, _, _ = triangulate_columns(cams, xy, w, robust=robust)
-    Xt = np.where(np.isfinite(Xt), Xt, np.nanmean(Xt, axis=0))
-    sigma = max(_robust_sigma(cams, xy, w, Xt), 0.3)
-    cams, Xb, _ = bundle_adjust(cams, xy, w, Xt, loss=loss, f_scale=2.0 * sigma, tol=FINAL_TOL,
+    Xt, w1 = _inliers(cams, xy, w, robust)
+    sigma = max(_robust_sigma(cams, xy, w1, Xt), 0.3)
+    cams, Xb, _ = bundle_adjust(cams, xy, w1, Xt, loss=loss, f_scale=2.0 * sigma, tol=FINAL_TOL,
                                 **options)
     if robust:
         # second round without the observations the refined cameras reject
-        _, _, rej = triangulate_columns(cams, xy, w, robust=True)
-        w2 = np.where(rej, 0.0, w)
+        _, w2 = _inliers(cams, xy, w, robust)
         sigma = max(_robust_sigma(cams, xy, w2, Xb), 0.3)
         cams, Xb, _ = bundle_adjust(cams, xy, w2, Xb, loss=loss, f_scale=2.0 * sigma, tol=FINAL_TOL,
                                     **options)
