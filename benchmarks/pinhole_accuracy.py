@@ -23,6 +23,11 @@ to the median detection), with the final triangulation's rejection by camera sub
 the shipped calibration through the same triangulation (the floor that the cameras alone cannot
 beat).
 
+``--floor`` adds, for the outlier cases, the floors that no self-calibration can beat: the TRUE
+cameras with the same robust triangulation on the corrupted tracks (``robust``) and with exactly
+the corrupted observations dropped (``drop``; a random pixel carries nothing, so the 3 % of
+``4c rand`` cost about 3 % even then; a swap can be undone, so ``4c swap`` can reach 1.00).
+
 The targets of issue 5 are ratio <= 1.2 (clean) and <= 1.3 (outliers), and no mirrored result (a
 mirror shows as ``M``). Run: ``python benchmarks/pinhole_accuracy.py [--max-frames 600] [--cases ..]``.
 
@@ -102,6 +107,24 @@ def load_motion(rel: str, max_frames: int | None, first_frames: int | None):
     return m.frames(0, min(first_frames, m.n_frames))
 
 
+def floor_ratios(motion, case, seed):
+    """(robust, drop): the true cameras on the corrupted tracks with the robust triangulation, and
+    with exactly the corrupted observations dropped, each over the clean DLT (None when clean)."""
+    opts = dict(CASES[case])
+    n_cameras = opts.pop("n_cameras")
+    outliers = opts.pop("outliers", None)
+    if outliers is None:
+        return None
+    sc = make_scene(motion, n_cameras, "perspective", noise_px=1.0, seed=seed, **opts)
+    clean = aligned_error(triangulate(sc.tracks, sc.rig, robust=False)[0], sc.truth).rmse
+    bad = with_outliers(sc.tracks, outliers, seed=seed)
+    wrong = np.isfinite(bad.xy).all(axis=-1) & ~np.isclose(bad.xy, sc.tracks.xy).all(axis=-1)
+    dropped = Tracks(np.where(wrong[..., None], np.nan, bad.xy), bad.camera_names, bad.point_labels,
+                     bad.rate, bad.image_sizes)
+    return (aligned_error(triangulate(bad, sc.rig)[0], sc.truth).rmse / clean,
+            aligned_error(triangulate(dropped, sc.rig, robust=False)[0], sc.truth).rmse / clean)
+
+
 def run(motion, case, seed):
     opts = dict(CASES[case])
     n_cameras = opts.pop("n_cameras")
@@ -130,6 +153,8 @@ def main():
     ap.add_argument("--motions", nargs="*", default=None, help="substrings of motion file names")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--no-multicam", action="store_true", help="skip the real 4-camera recording")
+    ap.add_argument("--floor", action="store_true",
+                    help="also the true cameras' floors on the outlier cases (see the docstring)")
     args = ap.parse_args()
     files = [f for f in MOTION_FILES if not args.motions or any(s in f for s in args.motions)]
     head = f"{'motion':30s} {'T':>5s} {'Hz':>5s} {'P':>3s} | "
@@ -151,6 +176,10 @@ def main():
             cells.append(f"{1000 * r['self']:6.1f}/{1000 * r['true']:4.1f} {ratio:4.2f}{flag}")
         row = f"{Path(rel).stem[:30]:30s} {m.n_frames:5d} {m.rate:5.1f} {m.n_points:3d} | "
         print(row + " | ".join(cells), flush=True)
+        if args.floor:
+            fl = [floor_ratios(m, case, args.seed) for case in args.cases]
+            print(f"{'  floor: true cameras robust/drop':46s} | " + " | ".join(
+                f"{'':17s}" if f is None else f"{f[0]:8.2f} /{f[1]:5.2f}   " for f in fl), flush=True)
     print(f"{'worst ratio':46s} | " + " | ".join(f"{worst[c]:17.2f}" for c in args.cases))
     print(f"{'median ratio':46s} | " + " | ".join(f"{np.median(ratios[c]):17.2f}" for c in args.cases))
     print(f"self-calibration time per run: median {np.median(seconds):.2f} s, max {max(seconds):.2f} s")

@@ -23,7 +23,10 @@ The factorization (paper section 2) is exact only for distant cameras. Here its 
    finite pinhole fits (near and far are swapped). When the body did not decide the mirror, both are
    adjusted and the better fit is kept.
 4. **Every column** is then triangulated with the refined cameras
-   (:func:`factorcap.capture.calibrated.triangulate.triangulate_columns`), so the cost stays linear in Q.
+   (:func:`factorcap.capture.calibrated.triangulate.triangulate_columns`), so the cost stays linear in Q,
+   after the left/right swaps that the cameras show (a side pair's two points exchanged in one camera
+   at one frame) are undone (:func:`factorcap.capture.selfcal.swaps.find_swaps`): rejected, a swap's
+   observations are lost; kept (two close points), they bias both points.
 5. **Gauge.** Perspective fixes the shape only up to a similarity: the result is placed as the
    recovery was (upright +Y, facing +X, floor at 0; :func:`factorcap.capture.affine.orient.world_frame`) and
    scaled to the recovery's scale (units stay those of the recovery).
@@ -201,7 +204,8 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     distortion : bool
         Refine radial distortion k1, k2 per camera.
     robust : bool
-        Robust (soft L1) loss and rejection of observations inconsistent with the other cameras.
+        Robust (soft L1) loss, rejection of observations inconsistent with the other cameras, and
+        left/right swaps of the labels' side pairs undone before the final triangulation.
     confidence_threshold : float
         As in :func:`factorcap.capture.affine.recover`.
     budget : int
@@ -224,8 +228,8 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
         ``cameras``: PinholeCamera list in that frame (``project(motion.points)`` reproduces the
         tracks); ``report`` in the schema of :mod:`factorcap.capture.report` with ``model`` =
         ``"pinhole"``, per camera ``focal_px`` and ``reprojection_rms_px_before``, and a ``pinhole``
-        section (focal lengths, reprojection before/after, rejected observations per camera, mirror
-        test, bundle-adjustment subset).
+        section (focal lengths, reprojection before/after, rejected observations and undone
+        left/right swaps per camera, mirror test, bundle-adjustment subset).
     """
     if tracks.n_cameras != len(recovery.cameras):
         raise FactorcapError(f"tracks have {tracks.n_cameras} cameras but the recovery has "
