@@ -24,9 +24,10 @@ the shipped calibration through the same triangulation (the floor that the camer
 beat).
 
 ``--floor`` adds, for the outlier cases, the floors that no self-calibration can beat: the TRUE
-cameras with the same robust triangulation on the corrupted tracks (``robust``) and with exactly
-the corrupted observations dropped (``drop``; a random pixel carries nothing, so the 3 % of
-``4c rand`` cost about 3 % even then; a swap can be undone, so ``4c swap`` can reach 1.00).
+cameras with the same robust triangulation on the corrupted tracks (``robust``) and on the tracks
+with exactly the corrupted observations removed beforehand (``drop``; a random pixel carries
+nothing, so the 3 % of ``4c rand`` cost 3-5 % even then; a swap can be undone, so ``4c swap``
+can reach 1.00).
 
 The targets of issue 5 are ratio <= 1.2 (clean) and <= 1.3 (outliers), and no mirrored result (a
 mirror shows as ``M``). Run: ``python benchmarks/pinhole_accuracy.py [--max-frames 600] [--cases ..]``.
@@ -108,8 +109,8 @@ def load_motion(rel: str, max_frames: int | None, first_frames: int | None):
 
 
 def floor_ratios(motion, case, seed):
-    """(robust, drop): the true cameras on the corrupted tracks with the robust triangulation, and
-    with exactly the corrupted observations dropped, each over the clean DLT (None when clean)."""
+    """(robust, drop): the true cameras' robust triangulation of the corrupted tracks, and of the
+    tracks without exactly the corrupted observations, each over the clean DLT (None when clean)."""
     opts = dict(CASES[case])
     n_cameras = opts.pop("n_cameras")
     outliers = opts.pop("outliers", None)
@@ -122,7 +123,7 @@ def floor_ratios(motion, case, seed):
     dropped = Tracks(np.where(wrong[..., None], np.nan, bad.xy), bad.camera_names, bad.point_labels,
                      bad.rate, bad.image_sizes)
     return (aligned_error(triangulate(bad, sc.rig)[0], sc.truth).rmse / clean,
-            aligned_error(triangulate(dropped, sc.rig, robust=False)[0], sc.truth).rmse / clean)
+            aligned_error(triangulate(dropped, sc.rig)[0], sc.truth).rmse / clean)
 
 
 def run(motion, case, seed):

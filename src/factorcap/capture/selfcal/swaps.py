@@ -141,30 +141,89 @@ def find_swaps(cameras, xy, weights, pairs, *, log_odds: float = LOG_ODDS,
     frames = np.arange(T)
     cur_xy, cur_w = xy, w
     sigmas = np.full(F, np.nan)  # measured in the first round (on every frame)
+    several = np.zeros((T, len(pairs)), dtype=bool)  # slots where one round flagged >= 2 cameras
     for _ in range(rounds):
         found = _round(cameras, cur_xy, cur_w, pairs, frames, log_odds, fit_sigma, sigmas)
         if not found.any():
             break
+        several[frames] |= found.sum(axis=0) >= 2
         full = np.zeros_like(swapped)
         full[:, frames] = found
         swapped ^= full
         cur_xy, cur_w = undo_swaps(xy, w, pairs, swapped)
         frames = frames[found.any(axis=(0, 2))]
+    tie = np.zeros(several.shape, dtype=bool)
+    t, k = np.nonzero(several)
+    if t.size:
+        choice, fits, tied = _best_assignments(cameras, xy, w, pairs, t, k, sigmas, log_odds,
+                                                 fit_sigma)
+        swapped[:, t[fits], k[fits]] = choice[:, fits]
+        tie[t[fits], k[fits]] = tied[fits]
     t, k = np.nonzero(swapped.any(axis=0))
     if t.size:
-        _settle_by_track(cameras, xy, w, pairs, swapped, t, k)
+        _settle_by_track(cameras, xy, w, pairs, swapped, t, k, np.where(tie[t, k], 1.0, TRACK_RATIO),
+                         tie)
     swapped |= _two_camera_slots(cameras, xy, w, pairs, sigmas, log_odds)
     return swapped
 
 
-def _settle_by_track(cameras, xy, w, pairs, swapped, t, k):
+def _best_assignments(cameras, xy, w, pairs, t, k, sigmas, log_odds, fit_sigma):
+    """The exchange sets of least misfit at the slots (``t``, ``k``) (n,) where one camera's test
+    flagged several: with two of four cameras swapped, each camera's prediction from the other
+    three is spoilt (the two swapped ones agree), so the tests flag all four.
+
+    Every set of cameras exchanged (of those that see both points; the first of them as labelled,
+    the label exchange being the track's to decide), the empty one included, is fitted with all the
+    cameras; the set of the least misfit, with ``log_odds`` added per camera exchanged, is kept, or
+    its complement where that exchanges fewer cameras. Returns the sets
+    (F, n) bool, where every residual of the best fit is within ``fit_sigma`` sigma (n,), and the
+    ties (as many cameras exchanged as not, n,).
+    """
+    F = xy.shape[0]
+    a, b = pairs[k, 0], pairs[k, 1]
+    xl, xr, wl, wr = xy[:, t, a], xy[:, t, b], w[:, t, a], w[:, t, b]
+    both = (wl > 0) & (wr > 0)  # (F, n)
+    n = t.size
+    first = np.argmax(both, axis=0)
+    best = np.full(n, np.inf)
+    choice = np.zeros((F, n), dtype=bool)
+    fits = np.zeros(n, dtype=bool)
+    sigma2 = np.nanmean(sigmas ** 2)
+    for code in range(2 ** F):
+        s = ((code >> np.arange(F)) & 1).astype(bool)
+        valid = np.all(~s[:, None] | both, axis=0) & ~s[first]
+        if not valid.any():
+            continue
+        m = s[:, None] & both
+        yl = np.where(m[..., None], xr, xl)
+        yr = np.where(m[..., None], xl, xr)
+        v = np.concatenate([np.where(m, wr, wl), np.where(m, wl, wr)], axis=1)
+        _, err, _ = triangulate_columns(cameras, np.concatenate([yl, yr], axis=1), v, robust=False)
+        err = np.where(v > 0, np.nan_to_num(err, nan=np.inf), 0.0)
+        rss = (err[:, :n] ** 2).sum(axis=0) + (err[:, n:] ** 2).sum(axis=0)
+        # minus the log-likelihood, with the prior's log_odds for every camera exchanged (of the
+        # set or of its complement, whichever exchanges fewer)
+        count = m.sum(axis=0)
+        score = rss / (2 * sigma2) + log_odds * np.minimum(count, both.sum(axis=0) - count)
+        worst = np.maximum(err[:, :n], err[:, n:]) / sigmas[:, None]
+        better = valid & (score < best)
+        best[better], choice[:, better] = score[better], m[:, better]
+        fits[better] = np.nan_to_num(worst[:, better].max(axis=0), nan=np.inf) < fit_sigma
+    count, seen = choice.sum(axis=0), both.sum(axis=0)
+    flip = 2 * count > seen
+    choice[:, flip] = both[:, flip] & ~choice[:, flip]
+    return choice, fits, 2 * count == seen
+
+
+def _settle_by_track(cameras, xy, w, pairs, swapped, t, k, ratio, unsure):
     """Decide from the track which cameras swapped at the slots (``t``, ``k``) (n,); ``swapped``
     (F, T, K) is updated in place. The other cameras are taken to have swapped where the points sit
-    clearly on each other's tracks; a slot nearer each other's tracks but not clearly is left as
-    labelled."""
+    nearer each other's tracks than ``ratio`` (n,) times their own; a slot nearer each other's
+    tracks but not by that much is left as labelled. The tracks leave out the ``unsure`` slots
+    (T, K) bool (ties still to be decided)."""
     cur_xy, cur_w = undo_swaps(xy, w, pairs, swapped)
-    own, cross = _track_distances(cameras, cur_xy, cur_w, pairs, t, k)
-    other = cross < TRACK_RATIO * own
+    own, cross = _track_distances(cameras, cur_xy, cur_w, pairs, t, k, unsure)
+    other = cross < ratio * own
     both = (w[:, t, pairs[k, 0]] > 0) & (w[:, t, pairs[k, 1]] > 0)  # (F, n)
     swapped[:, t[other], k[other]] = both[:, other] & ~swapped[:, t[other], k[other]]
     veto = (cross < own) & ~other
@@ -216,20 +275,22 @@ def _two_camera_slots(cameras, xy, w, pairs, sigmas, log_odds):
     return out
 
 
-def _track_distances(cameras, xy, w, pairs, t, k):
+def _track_distances(cameras, xy, w, pairs, t, k, unsure=None):
     """Distances (n,) of the two points of each slot (frame ``t``, pair ``k``) from their own tracks
     and from each other's (sums over the two points), the swaps undone.
 
     The cameras alone cannot tell one camera's swap from the other cameras' swaps with the labels
     exchanged: where most cameras swapped, undoing the one that did not would exchange the points
     for good (all cameras then agree, so nothing later undoes it). The track (the median of the
-    frames t-2..t+2) tells them apart.
+    frames t-2..t+2, without the neighbours at ``unsure`` slots (T, K) bool) tells them apart.
     """
     F, T = xy.shape[:2]
     offsets = np.array([-2, -1, 0, 1, 2])
     tt = t[:, None] + offsets[None]  # (n, 5)
     inside = (tt >= 0) & (tt < T)
     tt = np.clip(tt, 0, T - 1)
+    if unsure is not None:
+        inside &= (offsets[None] == 0) | ~unsure[tt, k[:, None]]
     cols, wcols = [], []
     for side in (0, 1):
         p = pairs[k, side][:, None]
