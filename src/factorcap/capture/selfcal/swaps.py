@@ -141,12 +141,16 @@ def find_swaps(cameras, xy, weights, pairs, *, log_odds: float = LOG_ODDS,
     frames = np.arange(T)
     cur_xy, cur_w = xy, w
     sigmas = np.full(F, np.nan)  # measured in the first round (on every frame)
-    several = np.zeros((T, len(pairs)), dtype=bool)  # slots where one round flagged >= 2 cameras
+    # slots to settle by the fit of every exchange set: where one round flagged >= 2 cameras, or
+    # any where three cameras see the pair (each prediction then comes from two cameras, with no
+    # rejection: measured 0.2 % false swaps on clean tracks of 3 cameras without this)
+    several = np.zeros((T, len(pairs)), dtype=bool)
+    three = ((w[:, :, pairs[:, 0]] > 0) & (w[:, :, pairs[:, 1]] > 0)).sum(axis=0) == 3
     for _ in range(rounds):
         found = _round(cameras, cur_xy, cur_w, pairs, frames, log_odds, fit_sigma, sigmas)
         if not found.any():
             break
-        several[frames] |= found.sum(axis=0) >= 2
+        several[frames] |= (found.sum(axis=0) >= 2) | (found.any(axis=0) & three[frames])
         full = np.zeros_like(swapped)
         full[:, frames] = found
         swapped ^= full
@@ -157,7 +161,7 @@ def find_swaps(cameras, xy, weights, pairs, *, log_odds: float = LOG_ODDS,
     if t.size:
         choice, fits, tied = _best_assignments(cameras, xy, w, pairs, t, k, sigmas, log_odds,
                                                  fit_sigma)
-        swapped[:, t[fits], k[fits]] = choice[:, fits]
+        swapped[:, t, k] = choice & fits
         tie[t[fits], k[fits]] = tied[fits]
     t, k = np.nonzero(swapped.any(axis=0))
     if t.size:
