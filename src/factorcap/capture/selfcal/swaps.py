@@ -8,11 +8,24 @@ For every side pair (:func:`factorcap.markersets.side_pairs`), frame and camera 
 are triangulated from the OTHER cameras (robustly) and projected into ``c``. With the residuals
 ``r`` of the observations as labelled and ``s`` of the observations exchanged, the log-likelihood
 ratio of "swapped" against "as labelled" under Gaussian noise of ``sigma_c`` px per coordinate is
-``(|r_L|^2 + |r_R|^2 - |s_L|^2 - |s_R|^2) / (2 sigma_c^2)``; a swap is undone where it exceeds
-``log_odds`` and both exchanged observations then fit (within ``k`` sigma). ``sigma_c`` is the
-robust (MAD) spread of camera ``c``'s residuals against these predictions, so the test scales with
-the noise, not with a pixel number. A second round re-tests the frames where swaps were undone (a
-second swapped camera at the same frame spoils the first round's prediction).
+``(|r_L|^2 + |r_R|^2 - |s_L|^2 - |s_R|^2) / (2 sigma_c^2)``; a swap is taken where it exceeds
+``log_odds`` and both exchanged observations then fit (within ``fit_sigma`` sigma). ``sigma_c`` is
+the robust (MAD) spread of camera ``c``'s residuals against these predictions, so the test scales
+with the noise, not with a pixel number. A second round re-tests the frames where swaps were found.
+
+Then, per slot (a pair at a frame):
+
+- where a round flagged several cameras (two of four swapped spoil every prediction) or three
+  cameras see the pair (predictions from two cameras, unchecked), every set of cameras exchanged
+  is fitted with all the cameras and the likeliest kept (:func:`_best_assignments`);
+- the cameras cannot tell "camera c swapped" from "the others swapped, the labels exchanged": the
+  points' tracks decide (:func:`_settle_by_track`);
+- slots seen by two cameras only: the epipolar misfit, and the track for which camera
+  (:func:`_two_camera_slots`).
+
+Measured (``benchmarks/pinhole_accuracy.py``, case ``4c swap``, the TRUE cameras): 3 % swaps cost
+1.03-1.24x the clean error through the rejection alone, 1.00-1.03x undone (except a 10 m walk,
+1.20x: two-camera slots whose swap lies along the epipolar line).
 """
 
 from __future__ import annotations
