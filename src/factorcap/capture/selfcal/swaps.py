@@ -23,9 +23,10 @@ Then, per slot (a pair at a frame):
 - slots seen by two cameras only: the epipolar misfit, and the track for which camera
   (:func:`_two_camera_slots`).
 
-Measured (``benchmarks/pinhole_accuracy.py``, case ``4c swap``, the TRUE cameras): 3 % swaps cost
-1.03-1.24x the clean error through the rejection alone, 1.00-1.03x undone (except a 10 m walk,
-1.20x: two-camera slots whose swap lies along the epipolar line).
+Measured (``benchmarks/pinhole_accuracy.py --floor``, case ``4c swap``, 17 motions, seeds 7 and 11):
+3 % swaps cost the TRUE cameras' robust triangulation 1.03-1.33x the clean error; self-calibrated
+with the swaps undone, 1.00-1.03x, except a 10 m walk (1.20-1.25x: slots seen by two cameras whose
+swap lies along the epipolar line).
 """
 
 from __future__ import annotations
