@@ -23,7 +23,10 @@ The factorization (paper section 2) is exact only for distant cameras. Here its 
    finite pinhole fits (near and far are swapped). When the body did not decide the mirror, both are
    adjusted and the better fit is kept.
 4. **Every column** is then triangulated with the refined cameras
-   (:func:`factorcap.capture.calibrated.triangulate.triangulate_columns`), so the cost stays linear in Q.
+   (:func:`factorcap.capture.calibrated.triangulate.triangulate_columns`), so the cost stays linear in Q,
+   after the left/right swaps that the cameras show (a side pair's two points exchanged in one camera
+   at one frame) are undone (:func:`factorcap.capture.selfcal.swaps.find_swaps`): rejected, a swap's
+   observations are lost; kept (two close points), they bias both points.
 5. **Gauge.** Perspective fixes the shape only up to a similarity: the result is placed as the
    recovery was (upright +Y, facing +X, floor at 0; :func:`factorcap.capture.affine.orient.world_frame`) and
    scaled to the recovery's scale (units stay those of the recovery).
@@ -32,14 +35,17 @@ The factorization (paper section 2) is exact only for distant cameras. Here its 
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 
 import numpy as np
 
 from ...errors import FactorcapError
+from ...markersets import side_pairs
 from .affine_start import pinhole_from_affine
 from .starts import candidate_starts, focal_limits
 from .bundle import bundle_adjust
 from .columns import affine_residual, select_columns
+from .swaps import find_swaps, undo_swaps
 from ..affine.measurement import measurement_matrix
 from ..affine.orient import camera_up, world_frame
 from ..recovery import Recovery
@@ -69,6 +75,18 @@ def _robust_sigma(cams, xy, w, X):
     r = np.concatenate([(np.stack([c.project(X) for c in cams]) - xy)[w > 0].ravel()])
     r = r[np.isfinite(r)]
     return float(1.4826 * np.median(np.abs(r))) if r.size else 1.0
+
+
+def _inliers(cams, xy, w, robust):
+    """Columns triangulated (N, 3) (unsolved ones at the centroid) and the weights (F, N) without the
+    observations the triangulation rejects, nor those of the columns it could not solve (with
+    ``robust``: two cameras left that disagree; kept, their wrong observation would pull the
+    cameras, e.g. a random pixel seen with one other camera drew a focal length 47 % off on a
+    51-frame clip)."""
+    X, _, rej = triangulate_columns(cams, xy, w, robust=robust)
+    lost = ~np.isfinite(X).all(axis=1)
+    X = np.where(lost[:, None], np.nanmean(X, axis=0), X)
+    return X, (np.where(rej | lost[None], 0.0, w) if robust else w)
 
 
 def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, progress,
@@ -120,15 +138,13 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
         n_extra = int(pick.size)
         xy = np.concatenate([xy, xe[:, pick]], axis=1)
         w = np.concatenate([w, we[:, pick]], axis=1)
-    Xt, _, _ = triangulate_columns(cams, xy, w, robust=robust)
-    Xt = np.where(np.isfinite(Xt), Xt, np.nanmean(Xt, axis=0))
-    sigma = max(_robust_sigma(cams, xy, w, Xt), 0.3)
-    cams, Xb, _ = bundle_adjust(cams, xy, w, Xt, loss=loss, f_scale=2.0 * sigma, tol=FINAL_TOL,
+    Xt, w1 = _inliers(cams, xy, w, robust)
+    sigma = max(_robust_sigma(cams, xy, w1, Xt), 0.3)
+    cams, Xb, _ = bundle_adjust(cams, xy, w1, Xt, loss=loss, f_scale=2.0 * sigma, tol=FINAL_TOL,
                                 **options)
     if robust:
         # second round without the observations the refined cameras reject
-        _, _, rej = triangulate_columns(cams, xy, w, robust=True)
-        w2 = np.where(rej, 0.0, w)
+        _, w2 = _inliers(cams, xy, w, robust)
         sigma = max(_robust_sigma(cams, xy, w2, Xb), 0.3)
         cams, Xb, _ = bundle_adjust(cams, xy, w2, Xb, loss=loss, f_scale=2.0 * sigma, tol=FINAL_TOL,
                                     **options)
@@ -188,7 +204,8 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     distortion : bool
         Refine radial distortion k1, k2 per camera.
     robust : bool
-        Robust (soft L1) loss and rejection of observations inconsistent with the other cameras.
+        Robust (soft L1) loss, rejection of observations inconsistent with the other cameras, and
+        left/right swaps of the labels' side pairs undone before the final triangulation.
     confidence_threshold : float
         As in :func:`factorcap.capture.affine.recover`.
     budget : int
@@ -211,8 +228,8 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
         ``cameras``: PinholeCamera list in that frame (``project(motion.points)`` reproduces the
         tracks); ``report`` in the schema of :mod:`factorcap.capture.report` with ``model`` =
         ``"pinhole"``, per camera ``focal_px`` and ``reprojection_rms_px_before``, and a ``pinhole``
-        section (focal lengths, reprojection before/after, rejected observations per camera, mirror
-        test, bundle-adjustment subset).
+        section (focal lengths, reprojection before/after, rejected observations and undone
+        left/right swaps per camera, mirror test, bundle-adjustment subset).
     """
     if tracks.n_cameras != len(recovery.cameras):
         raise FactorcapError(f"tracks have {tracks.n_cameras} cameras but the recovery has "
@@ -241,12 +258,38 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                             robust_affine=robust and not recovery.report.get("robust", False),
                             residual=None if res is None else res[sub], extra=extra, budget=budget)
     cams = fit["cameras"]
+    tr, xy, w, fit["swaps"] = _undo_side_swaps(cams, tr, mm, xy, w, robust)
     pts, err, rej = _triangulate_all(cams, tr, mm, xy, w, robust, rejection)
     base = recovery.to_up_axis("+Y")
     motion, out_cams, heading_from = _place(cams, pts, list(tracks.point_labels), base.motion)
     report = _report(tracks, base, mm, out_cams, err, rej, w, motion, handed, fit, heading_from,
                      sub.size, options, rejection)
     return Recovery(motion, out_cams, report).to_up_axis(recovery.motion.up_axis)
+
+
+def _undo_side_swaps(cams, tr, mm, xy, w, robust):
+    """Tracks, observations (F, Q, 2) and weights (F, Q) with the left/right swaps that the cameras
+    show undone (:func:`factorcap.capture.selfcal.swaps.find_swaps`), and the swaps found per camera
+    (F,) int (zeros without ``robust`` or side pairs). ``xy`` and ``w`` are changed in place."""
+    pairs = np.asarray(side_pairs(tr.point_labels), dtype=int).reshape(-1, 2)
+    counts = np.zeros(tr.n_cameras, dtype=int)
+    if not robust or len(pairs) == 0:
+        return tr, xy, w, counts
+    conf = tr.confidence
+    swapped = find_swaps(cams, tr.xy, None if conf is None else np.nan_to_num(conf), pairs)
+    if not swapped.any():
+        return tr, xy, w, counts
+    new_xy, new_conf = undo_swaps(tr.xy, np.ones(tr.xy.shape[:3]) if conf is None else conf, pairs,
+                                  swapped)
+    tr = replace(tr, xy=new_xy, confidence=None if conf is None else new_conf,
+                 metadata=dict(tr.metadata))
+    column = np.full((mm.n_frames, mm.n_points), -1)
+    column[mm.frame, mm.point] = np.arange(mm.frame.size)
+    c, t, k = np.nonzero(swapped)
+    qa, qb = column[t, pairs[k, 0]], column[t, pairs[k, 1]]  # both seen by >= 3 cameras: columns
+    xy[c, qa], xy[c, qb] = xy[c, qb].copy(), xy[c, qa].copy()
+    w[c, qa], w[c, qb] = w[c, qb].copy(), w[c, qa].copy()
+    return tr, xy, w, swapped.sum(axis=(1, 2))
 
 
 def _triangulate_all(cams, tr, mm, xy, w, robust, rejection):
@@ -334,6 +377,7 @@ def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, headin
         "reprojection_rms_px_before": old.get("reprojection_rms_px"),
         "reprojection_rms_px_after": report["reprojection_rms_px"],
         "rejected_per_camera": {c.name: int(rej[f].sum()) for f, c in enumerate(cams)},
+        "swaps_undone_per_camera": {c.name: int(fit["swaps"][f]) for f, c in enumerate(cams)},
         "bundle_columns": int(n_sub),
         "extra_bundle_columns": fit["n_extra"],
         "rejection": rejection,
