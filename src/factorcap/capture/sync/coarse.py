@@ -8,7 +8,14 @@ Two signals are compared for every lag up to ``max_offset``:
 - the two-camera rank-3 test: the 4 rows (x, y of both cameras) of the measurement matrix of two
   affine cameras that saw the same instants have rank 3 (paper Eq. 6), and lose it when one camera
   is shifted in time. Its smallest eigenvalue over the trace is scored at the lags around the best
-  speed peaks and on a coarse grid of all lags.
+  speed peaks and on a coarse grid of all lags;
+- the two-camera epipolar test, its pinhole counterpart: the image points of two pinhole (or affine)
+  cameras that saw the same instants satisfy ``x_f^T E x_0 = 0`` for one fundamental matrix ``E``
+  (Hartley and Zisserman, eq. 9.3), so the 9-column matrix of the products of their (normalised)
+  coordinates has a null vector, which a time shift takes away. It has no model misfit under
+  perspective, where the rank-3 test is biased (5 frames on a camera of the real 4-camera
+  recording); it decides among the candidate lags, and the parabola through its residuals at the
+  best lag and its neighbours gives a fractional lag read from whole frames only (no resampling).
 """
 
 from __future__ import annotations
@@ -17,7 +24,8 @@ import warnings
 
 import numpy as np
 
-__all__ = ["keypoint_speeds", "speed_correlation", "pair_residual", "coarse_lag", "far_lags"]
+__all__ = ["keypoint_speeds", "speed_correlation", "pair_residual", "epipolar_residual", "coarse_lag",
+           "far_lags"]
 
 PROMINENCE = 0.1  # a minimum of the coarse curve counts when it is this deep (of median - minimum)
 
@@ -104,22 +112,94 @@ def pair_residual(x0: np.ndarray, xf: np.ndarray, lag: int, min_overlap: int, fr
     return (ev[0] / tr, ev[1] / tr) if tr > 0 else (np.nan, np.nan)
 
 
+def _normalised(x: np.ndarray) -> np.ndarray:
+    """Points (N, 2) centred, at mean distance sqrt(2) from the origin (Hartley's normalisation)."""
+    c = x - x.mean(axis=0)
+    d = np.mean(np.hypot(c[:, 0], c[:, 1]))
+    return c * (np.sqrt(2.0) / d) if d > 0 else c
+
+
+def epipolar_residual(x0: np.ndarray, xf: np.ndarray, lag: int, min_overlap: int, w0=None, wf=None,
+                      frames=None) -> float:
+    """The two-camera epipolar residual at an integer lag (see the module docstring).
+
+    Parameters
+    ----------
+    x0, xf : ndarray, shape (T, P, 2)
+        Reference and other camera's tracks (px); ``xf[t - lag]`` is paired with ``x0[t]``.
+    w0, wf : ndarray, shape (T, P), optional
+        Detection confidences (weights; default 1).
+    frames : ndarray of int, optional
+        Reference frames to use; default all that pair.
+
+    Returns
+    -------
+    float
+        Smallest eigenvalue of the weighted 9 x 9 moment matrix of the products of the normalised
+        coordinates, per unit weight (0 for exact pinhole cameras); NaN when fewer than
+        ``min_overlap`` frames or 16 point pairs pair.
+    """
+    T0, Tf = x0.shape[0], xf.shape[0]
+    a0, a1 = max(0, lag), min(T0, Tf + lag)
+    if a1 - a0 < min_overlap:
+        return np.nan
+    t = np.arange(a0, a1) if frames is None else frames[(frames >= a0) & (frames < a1)]
+    a, b = x0[t].reshape(-1, 2), xf[t - lag].reshape(-1, 2)
+    w = np.ones(a.shape[0])
+    if w0 is not None and wf is not None:
+        w = np.nan_to_num(w0[t].ravel()) * np.nan_to_num(wf[t - lag].ravel())
+    ok = np.isfinite(a).all(axis=1) & np.isfinite(b).all(axis=1) & (w > 0)
+    if ok.sum() < 16:
+        return np.nan
+    a, b, w = _normalised(a[ok]), _normalised(b[ok]), w[ok]
+    one = np.ones(a.shape[0])
+    M = np.stack([b[:, 0] * a[:, 0], b[:, 0] * a[:, 1], b[:, 0], b[:, 1] * a[:, 0],
+                  b[:, 1] * a[:, 1], b[:, 1], a[:, 0], a[:, 1], one], axis=1)
+    ev = np.linalg.eigvalsh((M * w[:, None]).T @ M)
+    return float(ev[0] / w.sum())
+
+
+def _epipolar_pick(x0, xf, lags, min_overlap, w0, wf):
+    """The lag of ``lags`` with the lowest epipolar residual, and the fractional lag of the
+    parabola through it and its two neighbours (None when the residual is not finite there)."""
+    e = {int(k): epipolar_residual(x0, xf, int(k), min_overlap, w0, wf) for k in lags}
+    e = {k: v for k, v in e.items() if np.isfinite(v)}
+    if not e:
+        return None, np.nan, e
+    best = min(e, key=e.get)
+    for k in (best - 1, best + 1):
+        if k not in e:
+            v = epipolar_residual(x0, xf, k, min_overlap, w0, wf)
+            if np.isfinite(v):
+                e[k] = v
+    frac = float(best)
+    if best - 1 in e and best + 1 in e:
+        lo, mid, hi = e[best - 1], e[best], e[best + 1]
+        den = lo - 2 * mid + hi
+        if den > 0:
+            frac = best + float(np.clip(0.5 * (lo - hi) / den, -0.5, 0.5))
+    return best, frac, e
+
+
 def coarse_lag(x0: np.ndarray, xf: np.ndarray, max_lag: int, min_overlap: int,
-               n_peaks: int = 5, grid_columns: int = 3000, seed: int = 0):
+               n_peaks: int = 5, grid_columns: int = 3000, seed: int = 0, w0=None, wf=None):
     """The integer lag of one camera against the reference, and how distinct it is.
 
     Candidates: the ``n_peaks`` best speed-correlation peaks and the ``n_peaks`` best lags of the
-    rank-3 residual on a subsample of frames; the rank-3 residual on every frame then decides among
-    each candidate and its neighbours (+-2).
+    rank-3 and of the epipolar residual on a subsample of frames, each with its neighbours (+-2);
+    the epipolar residual on every frame (confidence-weighted with ``w0``, ``wf``) decides among
+    them, the rank-3 residual where it cannot be computed.
 
     Returns
     -------
     dict
-        ``lag`` (int), ``score`` (residual at it), ``second`` (best residual more than 3 frames
+        ``lag`` (int), ``fraction`` (the fractional lag of the epipolar parabola at ``lag``),
+        ``score`` (rank-3 residual at it), ``second`` (best residual more than 3 frames
         away, NaN if none), ``distinct`` (the residual at ``lag`` over that of the other basins,
-        the largest, each pair on the frames both lags pair; NaN if none), ``ratio3`` (see :func:`pair_residual`), ``speed_lag`` (the speed
-        correlation's own best), ``lags`` / ``scores`` (the coarse curve), ``edge`` (the best lag is
-        at the end of the searched range).
+        the largest, each pair on the frames both lags pair; NaN if none), ``ratio3`` (see
+        :func:`pair_residual`), ``speed_lag`` (the speed correlation's own best), ``lags`` /
+        ``scores`` (the coarse curve), ``epipolar`` (lag -> epipolar residual of the candidates),
+        ``edge`` (the best lag is at the end of the searched range).
     """
     lags = np.arange(-max_lag, max_lag + 1)
     corr = speed_correlation(keypoint_speeds(x0), keypoint_speeds(xf), lags, min_overlap)
@@ -130,11 +210,11 @@ def coarse_lag(x0: np.ndarray, xf: np.ndarray, max_lag: int, min_overlap: int,
     step = max(1, (2 * max_lag + 1) // 120)
     grid = lags[::step]
     coarse = np.array([pair_residual(x0, xf, int(g), min_overlap, sub)[0] for g in grid])
+    epi = np.array([epipolar_residual(x0, xf, int(g), min_overlap, w0, wf, sub) for g in grid])
     cands = set()
-    if np.isfinite(corr).any():
-        cands |= {int(lags[i]) for i in _peaks(corr, n_peaks, largest=True)}
-    if np.isfinite(coarse).any():
-        cands |= {int(grid[i]) for i in _peaks(coarse, n_peaks, largest=False)}
+    for curve, at, largest in ((corr, lags, True), (coarse, grid, False), (epi, grid, False)):
+        if np.isfinite(curve).any():
+            cands |= {int(at[i]) for i in _peaks(curve, n_peaks, largest=largest)}
     scores = {}
     for c in cands:
         for lag in range(c - max(2, step), c + max(2, step) + 1):
@@ -143,30 +223,42 @@ def coarse_lag(x0: np.ndarray, xf: np.ndarray, max_lag: int, min_overlap: int,
     scores = {k: v for k, v in scores.items() if np.isfinite(v[0])}
     if not scores:
         return None
-    best = min(scores, key=lambda k: scores[k][0])
-    basins = far_lags(grid, coarse, best)
-    far = _other_basins(grid, coarse, best)
+    best, fraction, epis = _epipolar_pick(x0, xf, sorted(scores), min_overlap, w0, wf)
+    if best is None or best not in scores or not np.isfinite(epi).any():
+        best = min(scores, key=lambda k: scores[k][0])
+        fraction, curve = float(best), coarse
+
+        def residual(lag, frames):
+            return pair_residual(x0, xf, lag, min(min_overlap, frames.size), frames)[0]
+    else:
+        curve = epi
+
+        def residual(lag, frames):
+            return epipolar_residual(x0, xf, lag, min(min_overlap, frames.size), w0, wf, frames)
+    basins = far_lags(grid, curve, best)
+    far = _other_basins(grid, curve, best)
     near_basin = [k for k in scores
                   if abs(k - best) > 3 and any(abs(k - g) <= max(2, step) for g in basins)]
     far += [scores[k][0] for k in near_basin]
     speed_lag = int(lags[np.nanargmax(corr)]) if np.isfinite(corr).any() else None
-    return {"lag": int(best), "score": scores[best][0], "ratio3": scores[best][1],
-            "second": min(far) if far else np.nan, "speed_lag": speed_lag, "lags": grid,
-            "scores": coarse, "edge": abs(best) >= max_lag - 1 and max_lag > 3,
-            "distinct": _distinct(x0, xf, best, list(basins) + near_basin, min_overlap)}
+    return {"lag": int(best), "fraction": fraction, "score": scores[best][0],
+            "ratio3": scores[best][1], "second": min(far) if far else np.nan,
+            "speed_lag": speed_lag, "lags": grid, "scores": coarse, "epipolar": epis,
+            "edge": abs(best) >= max_lag - 1 and max_lag > 3,
+            "distinct": _distinct(x0, xf, best, list(basins) + near_basin, residual)}
 
 
-def _distinct(x0, xf, best, others, min_overlap):
+def _distinct(x0, xf, best, others, residual):
     """The best lag's residual over another basin's, the largest over the basins, each pair scored
     on the reference frames BOTH lags pair (a lag that pairs fewer frames, e.g. one gait cycle
     away at the end of the overlap, has a lower residual for that alone); NaN without other basins.
+    ``residual(lag, frames)`` is the two-camera test that chose ``best``.
     """
     T0, Tf = x0.shape[0], xf.shape[0]
     worst = np.nan
     for lag in others:
         frames = np.arange(max(0, best, lag), min(T0, Tf + best, Tf + lag))
-        a = pair_residual(x0, xf, best, min(min_overlap, frames.size), frames)[0]
-        b = pair_residual(x0, xf, int(lag), min(min_overlap, frames.size), frames)[0]
+        a, b = residual(best, frames), residual(int(lag), frames)
         if np.isfinite(a) and np.isfinite(b) and b > 0:
             worst = a / b if not np.isfinite(worst) else max(worst, a / b)
     return worst

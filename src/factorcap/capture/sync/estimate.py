@@ -68,6 +68,7 @@ class SyncEstimate:
     warnings: list = field(default_factory=list)
     rms_px: float = float("nan")
     measured_frames: np.ndarray | None = None  # the offsets before not-significant ones were set to 0
+    coarse_frames: np.ndarray | None = None  # the two-camera epipolar (pinhole) offsets, (F,)
 
     @property
     def offsets_s(self) -> np.ndarray:
@@ -130,15 +131,18 @@ def check_sync_input(tracks: Tracks) -> np.ndarray:
 
 
 def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
-    """Integer lags of cameras 2..F against the first, and which could be told (F,)."""
+    """Integer lags of cameras 2..F against the first (F - 1,), which could be told (F,), and the
+    fractional lags of the two-camera epipolar test (F,)."""
     xy, names = tracks.xy, tracks.camera_names
     F, T = xy.shape[:2]
     min_overlap = max(8, T // 2)
     max_lag = int(np.ceil(max_offset * tracks.rate))
     max_lag = max(1, min(max_lag, T - min_overlap))
-    lags, told = np.zeros(F - 1), np.ones(F, dtype=bool)
+    lags, told, fractions = np.zeros(F - 1), np.ones(F, dtype=bool), np.zeros(F)
+    conf = tracks.confidence
     for f in range(1, F):
-        c = _checked_lag(xy, names, f, max_lag, min_overlap, max_offset)
+        c = _checked_lag(xy, names, f, max_lag, min_overlap, max_offset,
+                         None if conf is None else (conf[0], conf[f]))
         if np.isfinite(c["distinct"]) and c["distinct"] > DISTINCT:
             told[f] = False
             warnings.append(
@@ -147,12 +151,14 @@ def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
                 "movement such as a gait cycle); left at 0 -- record a clear movement, lower "
                 "--max-offset or give the offset")
         lags[f - 1] = c["lag"] if told[f] else 0.0
-    return lags, told
+        fractions[f] = c["fraction"] if told[f] else 0.0
+    return lags, told, fractions
 
 
-def _checked_lag(xy, names, f, max_lag, min_overlap, max_offset):
+def _checked_lag(xy, names, f, max_lag, min_overlap, max_offset, weights=None):
     """:func:`~.coarse.coarse_lag` of camera f against the first, refusing what cannot be told."""
-    c = coarse_lag(xy[0], xy[f], max_lag, min_overlap)
+    w0, wf = (None, None) if weights is None else weights
+    c = coarse_lag(xy[0], xy[f], max_lag, min_overlap, w0=w0, wf=wf)
     if c is None:
         raise FactorcapError(
             f"camera {names[f]!r}: no lag within +-{max_offset:g} s leaves {min_overlap} frames "
@@ -201,7 +207,7 @@ def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float =
         return SyncEstimate(list(tracks.camera_names), tracks.rate, z, np.full(F, np.nan),
                             np.ones(F), z.copy(), np.zeros(F, dtype=bool),
                             "drift" if drift else "auto", warnings)
-    lags, told = _coarse_all(tracks, max_offset, warnings)
+    lags, told, fractions = _coarse_all(tracks, max_offset, warnings)
     window = max(MIN_WINDOW_FRAMES, int(round(WINDOW_S * tracks.rate)))
     r = refine_offsets(tracks.xy, lags, drift=drift, window_frames=window)
     offsets, sd = r["offsets"], r["sigma_offsets"]
@@ -212,7 +218,8 @@ def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float =
     ratios = np.where(told, r["ratios"], 1.0)
     return SyncEstimate(list(tracks.camera_names), tracks.rate, np.where(told, offsets, 0.0),
                         np.where(told, sd, np.nan), ratios, np.where(told, r["sigma_ratios"], np.nan),
-                        told, "drift" if drift else "auto", warnings, r["rms_px"])
+                        told, "drift" if drift else "auto", warnings, r["rms_px"],
+                        coarse_frames=fractions)
 
 
 def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstimate:
@@ -299,6 +306,7 @@ def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, cal
     seen = tracks.with_confidence_threshold(confidence_threshold)
     est = estimate_offsets(seen, drift=sync == "drift", max_offset=max_offset)
     if calibrate is not None and est.determined[1:].any():
+        est = _pinhole_start(est)
         cameras = calibrate(resample_tracks(tracks, est.offsets_frames, est.rate_ratios))
         est = refine_with_cameras(seen, est, cameras)
         est = adjust_with_cameras(seen, est, cameras)
@@ -316,6 +324,21 @@ def sync_report(est: SyncEstimate | None, synced: Tracks) -> dict | None:
     start = float(synced.metadata.get("sync_start_frame", 0.0))
     rep.update(start_frame=start, start_s=start / est.rate)
     return rep
+
+
+def _pinhole_start(est: SyncEstimate) -> SyncEstimate:
+    """Where the pinhole stages start: the coarse stage's epipolar offsets (no perspective misfit)
+    for the cameras whose affine offset is uncertain (beyond ``MAX_SIGMA_FRAMES``) or more than a
+    frame from them; the pinhole search moves about a frame, so a worse start is not recovered."""
+    from dataclasses import replace
+
+    if est.coarse_frames is None:
+        return est
+    o, c, sd = est.offsets_frames, est.coarse_frames, est.uncertainty_frames
+    with np.errstate(invalid="ignore"):
+        use = est.determined & ~((sd <= MAX_SIGMA_FRAMES) & (np.abs(o - c) <= 1.0))
+    use[0] = False
+    return replace(est, offsets_frames=np.where(use, c, o))
 
 
 def _snap(est: SyncEstimate) -> SyncEstimate:
