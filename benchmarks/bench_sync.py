@@ -252,6 +252,57 @@ def multicam():
               + (" W" if est.warnings else ""), flush=True)
     print(f"multicam: worst offset error {max(errs):.3f} frame (target 0.25), worst 3-D ratio "
           f"{max(ratios):.3f} (target 1.1)")
+    calibrated_offsets(tracks)
+
+
+def calibrated_offsets(tracks):
+    """Is the recording itself offset? Each camera's offset by the SHIPPED calibration: the joint
+    adjustment of offsets and points with the cameras held (``bundle_offsets(free_cameras=False)``,
+    soft-L1 scales 3/8/20 px), and the vertex of the parabola through the 4-camera triangulation's
+    reprojection error at whole-frame shifts of one camera (no resampling); beside them the
+    tracks-only estimates (the coarse stage's epipolar offsets and the full ``auto`` chain)."""
+    from factorcap.capture.calibrated.dlt import (projection_matrices, reprojection_errors,
+                                                  solve_columns, undistort_pixels)
+    from factorcap.capture.sync.bundle import bundle_offsets
+    from factorcap.io.calibration import read_calibration
+    from factorcap.testing import CALIBRATION
+
+    cams = read_calibration(CALIBRATION)
+    seen = tracks.with_confidence_threshold(0.0)
+    F, T, P = seen.xy.shape[:3]
+    print("\n-- the unshifted recording's own offsets (frames, cameras 2-4 against camera 1) --")
+    from factorcap.capture.sync import bundle
+
+    limit, bundle.MAX_SHIFT = bundle.MAX_SHIFT, 3.0  # the calibrated optimum lies 2 frames out
+    for scale in (3.0, 8.0, 20.0):
+        b = bundle_offsets(seen.xy, np.zeros(F), np.ones(F), cams, weights=seen.confidence,
+                           free_cameras=False, sigma_px=scale)
+        print(f"calibrated joint adjustment (soft L1 {scale:g} px): "
+              + " ".join(f"{v:+.2f}" for v in b["offsets"][1:])
+              + ("" if b["ok"] else f" (moved {b['moved']:.2f} frames: beyond the step limit)"))
+    bundle.MAX_SHIFT = limit
+    und = np.stack([undistort_pixels(seen.xy[f], cams[f]) for f in range(F)])
+    w = np.nan_to_num(seen.confidence)
+    Pm, t = projection_matrices(cams), np.arange(4, T - 4)
+    vertices = []
+    for f in range(1, F):
+        e = []
+        for lag in range(-3, 4):
+            rows = np.array([t - lag if g == f else t for g in range(F)])
+            o = np.stack([und[g][rows[g]].reshape(-1, 2) for g in range(F)])
+            wg = np.stack([w[g][rows[g]].ravel() for g in range(F)]) * np.isfinite(o).all(axis=2)
+            X = solve_columns(Pm, np.nan_to_num(o), wg, 3)
+            err = reprojection_errors(Pm, o, X)[:, (wg > 0).all(axis=0)]
+            e.append(np.nanmean(err ** 2))
+        i = int(np.argmin(e))
+        a, m, c = e[max(i - 1, 0)], e[i], e[min(i + 1, 6)]
+        vertices.append(i - 3 + (0.5 * (a - c) / (a - 2 * m + c) if 0 < i < 6 else 0.0))
+    print("calibrated, whole-frame shifts of one camera (parabola vertex): "
+          + " ".join(f"{v:+.2f}" for v in vertices))
+    est = estimate_offsets(seen, max_offset=0.5)
+    _, full = synchronise(tracks, "auto", 0.5, calibrate)
+    print("tracks only: coarse epipolar " + " ".join(f"{v:+.2f}" for v in est.coarse_frames[1:])
+          + "; auto with the pinhole stages " + " ".join(f"{v:+.2f}" for v in full.measured_frames[1:]))
 
 
 def _recount(tracks, shifts):
