@@ -19,6 +19,7 @@ from .tracks import Tracks
 __all__ = [
     "DEMO_LABELS",
     "demo_motion",
+    "walk_motion",
     "virtual_rig",
     "project_motion",
     "Scene",
@@ -128,6 +129,48 @@ def demo_motion(rate: float = 24.0, duration: float = 10.0) -> Motion:
 
 def _add(offset, x, y):
     return offset[0] + x, offset[1] + y
+
+
+def _swing(base, length, angle):
+    """Points ``length`` from ``base`` (T, 3) along ``angle`` from straight down, in the X-Y plane."""
+    return base + length * np.stack([np.sin(angle), -np.cos(angle), np.zeros_like(angle)], axis=1)
+
+
+def walk_motion(rate: float = 60.0, duration: float = 4.0, cycle: float = 1.1, speed: float = 1.3,
+                start: float = 0.0, phase: float = 0.0) -> Motion:
+    """A straight walk along +X: legs and arms swinging with a gait cycle of ``cycle`` s.
+
+    With ``start`` 0 the walk is exactly periodic (one cycle later is the same pose one stride on);
+    ``start`` > 0 begins from standing, the speed and the swing rising smoothly over ``start`` s.
+
+    Returns
+    -------
+    Motion
+        ``points`` of shape (round(rate * duration), 16, 3) in m, +Y up, walking along +X, left +Z.
+    """
+    t = np.arange(int(round(duration * rate))) / rate
+    u = np.clip(t / start, 0.0, 1.0) if start > 0 else np.ones_like(t)
+    ramp = u * u * (3 - 2 * u)
+    travelled = np.cumsum(ramp) / rate  # s walked at full speed
+    ph = 2 * np.pi * travelled / cycle + phase
+    pelvis = np.stack([speed * (travelled - travelled[-1] / 2), 0.95 + 0.02 * ramp * np.cos(2 * ph),
+                       np.zeros_like(t)], axis=1)
+    pts = {"Neck": pelvis + [0.0, 0.55, 0.0], "Head": pelvis + [0.0, 0.72, 0.0]}
+    for side, s in (("L", 1.0), ("R", -1.0)):
+        p = ph + (0.0 if s > 0 else np.pi)
+        thigh, knee = 0.45 * ramp * np.sin(p), 0.35 * ramp * np.clip(np.sin(p + 0.6), 0, None)
+        hip = pelvis + [0.0, 0.0, 0.1 * s]
+        pts[side + "Hip"] = hip
+        pts[side + "Knee"] = _swing(hip, 0.45, thigh)
+        pts[side + "Ankle"] = _swing(pts[side + "Knee"], 0.43, thigh - knee)
+        pts[side + "Toe"] = pts[side + "Ankle"] + [0.15, -0.05, 0.0]
+        pts[side + "Shoulder"] = pelvis + [0.0, 0.5, 0.18 * s]
+        arm = -0.35 * ramp * np.sin(p)
+        pts[side + "Elbow"] = _swing(pts[side + "Shoulder"], 0.3, arm)
+        pts[side + "Wrist"] = _swing(pts[side + "Elbow"], 0.27, arm + 0.3)
+    labels = list(pts)
+    return Motion(np.stack([pts[k] for k in labels], axis=1), labels, rate=rate, units="m",
+                  up_axis="+Y", metadata={"source": "factorcap.synth.walk_motion"})
 
 
 # --- virtual cameras ----------------------------------------------------------------------------

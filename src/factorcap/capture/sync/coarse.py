@@ -199,7 +199,7 @@ def coarse_lag(x0: np.ndarray, xf: np.ndarray, max_lag: int, min_overlap: int,
         the largest, each pair on the frames both lags pair; NaN if none), ``ratio3`` (see
         :func:`pair_residual`), ``speed_lag`` (the speed correlation's own best), ``lags`` /
         ``scores`` (the coarse curve), ``epipolar`` (lag -> epipolar residual of the candidates),
-        ``edge`` (the best lag is at the end of the searched range).
+        ``rival`` (the lag of the basin that set ``distinct``, None if none), ``edge`` (the best lag is at the end of the searched range).
     """
     lags = np.arange(-max_lag, max_lag + 1)
     corr = speed_correlation(keypoint_speeds(x0), keypoint_speeds(xf), lags, min_overlap)
@@ -241,27 +241,29 @@ def coarse_lag(x0: np.ndarray, xf: np.ndarray, max_lag: int, min_overlap: int,
                   if abs(k - best) > 3 and any(abs(k - g) <= max(2, step) for g in basins)]
     far += [scores[k][0] for k in near_basin]
     speed_lag = int(lags[np.nanargmax(corr)]) if np.isfinite(corr).any() else None
+    distinct, rival = _distinct(x0, xf, best, list(basins) + near_basin, residual)
     return {"lag": int(best), "fraction": fraction, "score": scores[best][0],
             "ratio3": scores[best][1], "second": min(far) if far else np.nan,
             "speed_lag": speed_lag, "lags": grid, "scores": coarse, "epipolar": epis,
             "edge": abs(best) >= max_lag - 1 and max_lag > 3,
-            "distinct": _distinct(x0, xf, best, list(basins) + near_basin, residual)}
+            "distinct": distinct, "rival": rival}
 
 
 def _distinct(x0, xf, best, others, residual):
     """The best lag's residual over another basin's, the largest over the basins, each pair scored
     on the reference frames BOTH lags pair (a lag that pairs fewer frames, e.g. one gait cycle
-    away at the end of the overlap, has a lower residual for that alone); NaN without other basins.
-    ``residual(lag, frames)`` is the two-camera test that chose ``best``.
+    away at the end of the overlap, has a lower residual for that alone), and that basin's lag;
+    (NaN, None) without other basins. ``residual(lag, frames)`` is the two-camera test that chose
+    ``best``.
     """
     T0, Tf = x0.shape[0], xf.shape[0]
-    worst = np.nan
+    worst, rival = np.nan, None
     for lag in others:
         frames = np.arange(max(0, best, lag), min(T0, Tf + best, Tf + lag))
         a, b = residual(best, frames), residual(int(lag), frames)
-        if np.isfinite(a) and np.isfinite(b) and b > 0:
-            worst = a / b if not np.isfinite(worst) else max(worst, a / b)
-    return worst
+        if np.isfinite(a) and np.isfinite(b) and b > 0 and not a / b <= worst:
+            worst, rival = a / b, int(lag)
+    return worst, rival
 
 
 def far_lags(grid, curve, best):

@@ -145,11 +145,14 @@ def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
                          None if conf is None else (conf[0], conf[f]))
         if np.isfinite(c["distinct"]) and c["distinct"] > DISTINCT:
             told[f] = False
+            rate = tracks.rate
+            pair = ("" if c["rival"] is None else
+                    f": {c['lag']:+d} or {c['rival']:+d} frames ({c['lag'] / rate:+.2f} or "
+                    f"{c['rival'] / rate:+.2f} s) fit nearly as well")
             warnings.append(
-                f"camera {names[f]!r}: too little motion to tell its time offset (the rank-3 "
-                "residual is nearly as low at another lag, e.g. a static pose or a repeated "
-                "movement such as a gait cycle); left at 0 -- record a clear movement, lower "
-                "--max-offset or give the offset")
+                f"camera {names[f]!r}: too little motion to tell its time offset{pair} (a static "
+                "pose, or a repeated movement such as a gait cycle); left at 0 -- record a clear "
+                "movement, lower --max-offset below the repeat or give the offset")
         lags[f - 1] = c["lag"] if told[f] else 0.0
         fractions[f] = c["fraction"] if told[f] else 0.0
     return lags, told, fractions
@@ -208,9 +211,16 @@ def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float =
                             np.ones(F), z.copy(), np.zeros(F, dtype=bool),
                             "drift" if drift else "auto", warnings)
     lags, told, fractions = _coarse_all(tracks, max_offset, warnings)
+    # the rank-3 refinement starts from the integer lags; where it ends uncertain or more than a
+    # frame from the epipolar offsets (no perspective misfit), those are kept: the pinhole stages
+    # that follow move about a frame, so a worse start is not recovered
     window = max(MIN_WINDOW_FRAMES, int(round(WINDOW_S * tracks.rate)))
     r = refine_offsets(tracks.xy, lags, drift=drift, window_frames=window)
     offsets, sd = r["offsets"], r["sigma_offsets"]
+    with np.errstate(invalid="ignore"):  # the affine fit uncertain or a frame from the epipolar one
+        far = told & ~((sd <= MAX_SIGMA_FRAMES) & (np.abs(offsets - fractions) <= 1.0))
+    far[0] = False
+    offsets = np.where(far, fractions, offsets)
     for f in range(1, F):
         if told[f] and not sd[f] <= MAX_SIGMA_FRAMES:
             warnings.append(f"camera {tracks.camera_names[f]!r}: little motion to tell its time "
@@ -306,7 +316,6 @@ def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, cal
     seen = tracks.with_confidence_threshold(confidence_threshold)
     est = estimate_offsets(seen, drift=sync == "drift", max_offset=max_offset)
     if calibrate is not None and est.determined[1:].any():
-        est = _pinhole_start(est)
         cameras = calibrate(resample_tracks(tracks, est.offsets_frames, est.rate_ratios))
         est = refine_with_cameras(seen, est, cameras)
         est = adjust_with_cameras(seen, est, cameras)
@@ -324,21 +333,6 @@ def sync_report(est: SyncEstimate | None, synced: Tracks) -> dict | None:
     start = float(synced.metadata.get("sync_start_frame", 0.0))
     rep.update(start_frame=start, start_s=start / est.rate)
     return rep
-
-
-def _pinhole_start(est: SyncEstimate) -> SyncEstimate:
-    """Where the pinhole stages start: the coarse stage's epipolar offsets (no perspective misfit)
-    for the cameras whose affine offset is uncertain (beyond ``MAX_SIGMA_FRAMES``) or more than a
-    frame from them; the pinhole search moves about a frame, so a worse start is not recovered."""
-    from dataclasses import replace
-
-    if est.coarse_frames is None:
-        return est
-    o, c, sd = est.offsets_frames, est.coarse_frames, est.uncertainty_frames
-    with np.errstate(invalid="ignore"):
-        use = est.determined & ~((sd <= MAX_SIGMA_FRAMES) & (np.abs(o - c) <= 1.0))
-    use[0] = False
-    return replace(est, offsets_frames=np.where(use, c, o))
 
 
 def _snap(est: SyncEstimate) -> SyncEstimate:
