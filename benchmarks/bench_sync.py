@@ -161,7 +161,8 @@ def main():
     ap.add_argument("--no-3d", action="store_true", help="offsets only (no 3-D comparison)")
     ap.add_argument("--affine-only", action="store_true",
                     help="no pinhole stage (the sync of the weak-perspective model); implies --no-3d")
-    ap.add_argument("--parts", nargs="*", default=["tune", "held", "synced", "multicam", "speed"])
+    ap.add_argument("--parts", nargs="*",
+                    default=["tune", "held", "synced", "multicam", "noisy", "speed"])
     args = ap.parse_args()
     args.no_3d = args.no_3d or args.affine_only
     pick = (lambda fs: [f for f in fs if not args.motions or any(s in f for s in args.motions)])
@@ -173,6 +174,8 @@ def main():
         synced_input(pick(MOTION_FILES), args)
     if "multicam" in args.parts:
         multicam()
+    if "noisy" in args.parts:
+        noisy_control()
     if "speed" in args.parts:
         speed()
 
@@ -303,6 +306,24 @@ def calibrated_offsets(tracks):
     _, full = synchronise(tracks, "auto", 0.5, calibrate)
     print("tracks only: coarse epipolar " + " ".join(f"{v:+.2f}" for v in est.coarse_frames[1:])
           + "; auto with the pinhole stages " + " ".join(f"{v:+.2f}" for v in full.measured_frames[1:]))
+
+
+def noisy_control():
+    """Synchronised synthetic takes as short and noisy as the real recording (100 frames at 60 Hz,
+    4 pinhole cameras, 8-px noise) through ``auto``: the offsets it finds (truth 0)."""
+    print("\n== control: synchronised, 100 frames, 4 pinhole cameras, 8-px noise (frames) ==")
+    worst = 0.0
+    for rel, a in ((TUNE[0], 200), (TUNE[4], 300), (TUNE[6], 100)):
+        m = motion_at_60(rel, 900).frames(a, a + 100)
+        for seed in (1, 2):
+            sc = make_scene(m, 4, "perspective", seed=seed, noise_px=8.0)
+            est = estimate_offsets(sc.tracks, max_offset=0.5)
+            _, full = synchronise(sc.tracks, "auto", 0.5, calibrate)
+            worst = max(worst, float(np.abs(full.measured_frames).max()))
+            print(f"{Path(rel).stem[:28]:28s} seed {seed}: epipolar "
+                  + " ".join(f"{v:+.2f}" for v in est.coarse_frames[1:]) + ", auto "
+                  + " ".join(f"{v:+.2f}" for v in full.measured_frames[1:]), flush=True)
+    print(f"control: largest |offset| {worst:.2f} frame")
 
 
 def _recount(tracks, shifts):

@@ -159,17 +159,17 @@ def epipolar_residual(x0: np.ndarray, xf: np.ndarray, lag: int, min_overlap: int
     return float(ev[0] / w.sum())
 
 
-def _epipolar_pick(x0, xf, lags, min_overlap, w0, wf):
-    """The lag of ``lags`` with the lowest epipolar residual, and the fractional lag of the
-    parabola through it and its two neighbours (None when the residual is not finite there)."""
-    e = {int(k): epipolar_residual(x0, xf, int(k), min_overlap, w0, wf) for k in lags}
+def _epipolar_pick(x0, xf, lags, min_overlap, w0, wf, frames=None):
+    """The lag of ``lags`` with the lowest epipolar residual (on ``frames``, default all), and the
+    fractional lag of the parabola through it and its two neighbours (None when not finite)."""
+    e = {int(k): epipolar_residual(x0, xf, int(k), min_overlap, w0, wf, frames) for k in lags}
     e = {k: v for k, v in e.items() if np.isfinite(v)}
     if not e:
         return None, np.nan, e
     best = min(e, key=e.get)
     for k in (best - 1, best + 1):
         if k not in e:
-            v = epipolar_residual(x0, xf, k, min_overlap, w0, wf)
+            v = epipolar_residual(x0, xf, k, min_overlap, w0, wf, frames)
             if np.isfinite(v):
                 e[k] = v
     frac = float(best)
@@ -223,7 +223,11 @@ def coarse_lag(x0: np.ndarray, xf: np.ndarray, max_lag: int, min_overlap: int,
     scores = {k: v for k, v in scores.items() if np.isfinite(v[0])}
     if not scores:
         return None
-    best, fraction, epis = _epipolar_pick(x0, xf, sorted(scores), min_overlap, w0, wf)
+    # the epipolar decision on at most 4 x grid_columns columns (a fixed subsample of frames)
+    T = x0.shape[0]
+    full = np.arange(T) if T * P <= 4 * grid_columns else np.sort(
+        rng.choice(T, 4 * grid_columns // max(P, 1), replace=False))
+    best, fraction, epis = _epipolar_pick(x0, xf, sorted(scores), min_overlap, w0, wf, full)
     if best is None or best not in scores or not np.isfinite(epi).any():
         best = min(scores, key=lambda k: scores[k][0])
         fraction, curve = float(best), coarse
@@ -234,6 +238,7 @@ def coarse_lag(x0: np.ndarray, xf: np.ndarray, max_lag: int, min_overlap: int,
         curve = epi
 
         def residual(lag, frames):
+            frames = np.intersect1d(frames, full)
             return epipolar_residual(x0, xf, lag, min(min_overlap, frames.size), w0, wf, frames)
     basins = far_lags(grid, curve, best)
     far = _other_basins(grid, curve, best)

@@ -341,10 +341,10 @@ def _snap(est: SyncEstimate) -> SyncEstimate:
     from dataclasses import replace
 
     o, sd = est.offsets_frames, est.uncertainty_frames
-    with np.errstate(invalid="ignore"):
-        small = np.abs(o) <= np.minimum(SNAP_SIGMAS * np.nan_to_num(sd, nan=np.inf), SNAP_MAX)
-        small &= (np.abs(est.rate_ratios - 1)
-                  <= SNAP_SIGMAS * np.nan_to_num(est.rate_uncertainty, nan=np.inf))
+    sd = np.where(np.isnan(sd), np.inf, sd)
+    sd_rate = np.where(np.isnan(est.rate_uncertainty), np.inf, est.rate_uncertainty)
+    small = np.abs(o) <= np.minimum(SNAP_SIGMAS * sd, SNAP_MAX)
+    small &= np.abs(est.rate_ratios - 1) <= SNAP_SIGMAS * sd_rate
     return replace(est, offsets_frames=np.where(small, 0.0, o), measured_frames=o.copy(),
                    rate_ratios=np.where(small, 1.0, est.rate_ratios))
 
