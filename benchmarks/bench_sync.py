@@ -162,7 +162,7 @@ def main():
     ap.add_argument("--affine-only", action="store_true",
                     help="no pinhole stage (the sync of the weak-perspective model); implies --no-3d")
     ap.add_argument("--parts", nargs="*",
-                    default=["tune", "held", "synced", "multicam", "noisy", "speed"])
+                    default=["tune", "held", "walks", "synced", "multicam", "noisy", "speed"])
     args = ap.parse_args()
     args.no_3d = args.no_3d or args.affine_only
     pick = (lambda fs: [f for f in fs if not args.motions or any(s in f for s in args.motions)])
@@ -174,6 +174,8 @@ def main():
         synced_input(pick(MOTION_FILES), args)
     if "multicam" in args.parts:
         multicam()
+    if "walks" in args.parts:
+        synthetic_walks()
     if "noisy" in args.parts:
         noisy_control()
     if "speed" in args.parts:
@@ -306,6 +308,45 @@ def calibrated_offsets(tracks):
     _, full = synchronise(tracks, "auto", 0.5, calibrate)
     print("tracks only: coarse epipolar " + " ".join(f"{v:+.2f}" for v in est.coarse_frames[1:])
           + "; auto with the pinhole stages " + " ".join(f"{v:+.2f}" for v in full.measured_frames[1:]))
+
+
+def synthetic_walks(draws: int = 6):
+    """Straight walks of ``factorcap.synth.walk_motion`` (60 Hz, 4-6 s, gait cycle 1.1 s), 3 and 4
+    pinhole cameras, offsets uniform in +-0.6 s, searched over +-1.5 s (longer than a cycle), with
+    and without 0.1 % drift: exactly periodic (the lag a cycle away fits as well: a warning naming
+    both is the right answer) and from standing (the start breaks the period)."""
+    from factorcap.synth import walk_motion
+
+    print("\n== synthetic walks: offsets searched over +-1.5 s (gait cycle 1.1 s) ==")
+    for start in (0.0, 1.0):
+        errs, warned, named, wrong, refused = [], 0, 0, 0, 0
+        for k in range(draws):
+            rng = np.random.default_rng(100 + k)
+            m = walk_motion(duration=4.0 + k % 3, start=start, phase=rng.uniform(0, 2 * np.pi))
+            n, drift = 3 + k % 2, k % 4 >= 2
+            off = np.concatenate([[0.0], rng.uniform(-0.6, 0.6, n - 1)])
+            rates = np.concatenate([[1.0], 1 + rng.choice([-1e-3, 1e-3], n - 1)]) if drift else None
+            sc = make_scene(m, n, "perspective", seed=k, offsets=off, rates=rates)
+            try:
+                out, est = synchronise(sc.tracks, "drift" if drift else "auto", 1.5,
+                                       calibrate if start else None)
+            except FactorcapError:
+                refused += 1
+                continue
+            for f in range(1, n):
+                true = off[f] * m.rate
+                if est.determined[f]:
+                    errs.append(abs(est.measured_frames[f] - true))
+                    wrong += errs[-1] > 3
+                    continue
+                warned += 1
+                text = " ".join(w for w in est.warnings if f"'cam{f + 1}'" in w)
+                named += f"{int(round(true)):+d} or" in text or f"or {int(round(true)):+d} " in text
+        e = np.array(errs) if errs else np.array([np.nan])
+        print(f"{'from standing' if start else 'periodic':13s}: {len(errs)} offsets told, median "
+              f"error {np.nanmedian(e):.3f} frame, worst {np.nanmax(e):.3f}, {wrong} more than 3 "
+              f"frames off; {warned} left undetermined with a warning ({named} naming the true lag "
+              f"+-0.5); {refused} case(s) refused", flush=True)
 
 
 def noisy_control():
