@@ -115,7 +115,7 @@ def pair_residual(x0: np.ndarray, xf: np.ndarray, lag: int, min_overlap: int, fr
 def _normalised(x: np.ndarray) -> np.ndarray:
     """Points (N, 2) centred, at mean distance sqrt(2) from the origin (Hartley's normalisation)."""
     c = x - x.mean(axis=0)
-    d = np.mean(np.hypot(c[:, 0], c[:, 1]))
+    d = np.sqrt((c * c).sum(axis=1)).mean()
     return c * (np.sqrt(2.0) / d) if d > 0 else c
 
 
@@ -151,10 +151,10 @@ def epipolar_residual(x0: np.ndarray, xf: np.ndarray, lag: int, min_overlap: int
     ok = np.isfinite(a).all(axis=1) & np.isfinite(b).all(axis=1) & (w > 0)
     if ok.sum() < 16:
         return np.nan
-    a, b, w = _normalised(a[ok]), _normalised(b[ok]), w[ok]
-    one = np.ones(a.shape[0])
-    M = np.stack([b[:, 0] * a[:, 0], b[:, 0] * a[:, 1], b[:, 0], b[:, 1] * a[:, 0],
-                  b[:, 1] * a[:, 1], b[:, 1], a[:, 0], a[:, 1], one], axis=1)
+    n = int(ok.sum())
+    ah, bh = np.ones((n, 3)), np.ones((n, 3))  # homogeneous normalised points
+    ah[:, :2], bh[:, :2], w = _normalised(a[ok]), _normalised(b[ok]), w[ok]
+    M = (bh[:, :, None] * ah[:, None, :]).reshape(n, 9)  # rows of x_f^T E x_0 = M vec(E)
     ev = np.linalg.eigvalsh((M * w[:, None]).T @ M)
     return float(ev[0] / w.sum())
 
