@@ -161,7 +161,8 @@ def main():
     ap.add_argument("--no-3d", action="store_true", help="offsets only (no 3-D comparison)")
     ap.add_argument("--affine-only", action="store_true",
                     help="no pinhole stage (the sync of the weak-perspective model); implies --no-3d")
-    ap.add_argument("--parts", nargs="*", default=["tune", "held", "synced", "multicam", "speed"])
+    ap.add_argument("--parts", nargs="*",
+                    default=["tune", "held", "walks", "synced", "multicam", "noisy", "speed"])
     args = ap.parse_args()
     args.no_3d = args.no_3d or args.affine_only
     pick = (lambda fs: [f for f in fs if not args.motions or any(s in f for s in args.motions)])
@@ -173,6 +174,10 @@ def main():
         synced_input(pick(MOTION_FILES), args)
     if "multicam" in args.parts:
         multicam()
+    if "walks" in args.parts:
+        synthetic_walks()
+    if "noisy" in args.parts:
+        noisy_control()
     if "speed" in args.parts:
         speed()
 
@@ -252,6 +257,114 @@ def multicam():
               + (" W" if est.warnings else ""), flush=True)
     print(f"multicam: worst offset error {max(errs):.3f} frame (target 0.25), worst 3-D ratio "
           f"{max(ratios):.3f} (target 1.1)")
+    calibrated_offsets(tracks)
+
+
+def calibrated_offsets(tracks):
+    """Is the recording itself offset? Each camera's offset by the SHIPPED calibration: the joint
+    adjustment of offsets and points with the cameras held (``bundle_offsets(free_cameras=False)``,
+    soft-L1 scales 3/8/20 px), and the vertex of the parabola through the 4-camera triangulation's
+    reprojection error at whole-frame shifts of one camera (no resampling); beside them the
+    tracks-only estimates (the coarse stage's epipolar offsets and the full ``auto`` chain)."""
+    from factorcap.capture.calibrated.dlt import (projection_matrices, reprojection_errors,
+                                                  solve_columns, undistort_pixels)
+    from factorcap.capture.sync.bundle import bundle_offsets
+    from factorcap.io.calibration import read_calibration
+    from factorcap.testing import CALIBRATION
+
+    cams = read_calibration(CALIBRATION)
+    seen = tracks.with_confidence_threshold(0.0)
+    F, T, P = seen.xy.shape[:3]
+    print("\n-- the unshifted recording's own offsets (frames, cameras 2-4 against camera 1) --")
+    from factorcap.capture.sync import bundle
+
+    limit, bundle.MAX_SHIFT = bundle.MAX_SHIFT, 3.0  # the calibrated optimum lies 2 frames out
+    for scale in (3.0, 8.0, 20.0):
+        b = bundle_offsets(seen.xy, np.zeros(F), np.ones(F), cams, weights=seen.confidence,
+                           free_cameras=False, sigma_px=scale)
+        print(f"calibrated joint adjustment (soft L1 {scale:g} px): "
+              + " ".join(f"{v:+.2f}" for v in b["offsets"][1:])
+              + ("" if b["ok"] else f" (moved {b['moved']:.2f} frames: beyond the step limit)"))
+    bundle.MAX_SHIFT = limit
+    und = np.stack([undistort_pixels(seen.xy[f], cams[f]) for f in range(F)])
+    w = np.nan_to_num(seen.confidence)
+    Pm, t = projection_matrices(cams), np.arange(4, T - 4)
+    vertices = []
+    for f in range(1, F):
+        e = []
+        for lag in range(-3, 4):
+            rows = np.array([t - lag if g == f else t for g in range(F)])
+            o = np.stack([und[g][rows[g]].reshape(-1, 2) for g in range(F)])
+            wg = np.stack([w[g][rows[g]].ravel() for g in range(F)]) * np.isfinite(o).all(axis=2)
+            X = solve_columns(Pm, np.nan_to_num(o), wg, 3)
+            err = reprojection_errors(Pm, o, X)[:, (wg > 0).all(axis=0)]
+            e.append(np.nanmean(err ** 2))
+        i = int(np.argmin(e))
+        a, m, c = e[max(i - 1, 0)], e[i], e[min(i + 1, 6)]
+        vertices.append(i - 3 + (0.5 * (a - c) / (a - 2 * m + c) if 0 < i < 6 else 0.0))
+    print("calibrated, whole-frame shifts of one camera (parabola vertex): "
+          + " ".join(f"{v:+.2f}" for v in vertices))
+    est = estimate_offsets(seen, max_offset=0.5)
+    _, full = synchronise(tracks, "auto", 0.5, calibrate)
+    print("tracks only: coarse epipolar " + " ".join(f"{v:+.2f}" for v in est.coarse_frames[1:])
+          + "; auto with the pinhole stages " + " ".join(f"{v:+.2f}" for v in full.measured_frames[1:]))
+
+
+def synthetic_walks(draws: int = 6):
+    """Straight walks of ``factorcap.synth.walk_motion`` (60 Hz, 4-6 s, gait cycle 1.1 s), 3 and 4
+    pinhole cameras, offsets uniform in +-0.6 s, searched over +-1.5 s (longer than a cycle), with
+    and without 0.1 % drift: exactly periodic (the lag a cycle away fits as well: a warning naming
+    both is the right answer) and from standing (the start breaks the period)."""
+    from factorcap.synth import walk_motion
+
+    print("\n== synthetic walks: offsets searched over +-1.5 s (gait cycle 1.1 s) ==")
+    for start in (0.0, 1.0):
+        errs, warned, named, wrong, refused = [], 0, 0, 0, 0
+        for k in range(draws):
+            rng = np.random.default_rng(100 + k)
+            m = walk_motion(duration=4.0 + k % 3, start=start, phase=rng.uniform(0, 2 * np.pi))
+            n, drift = 3 + k % 2, k % 4 >= 2
+            off = np.concatenate([[0.0], rng.uniform(-0.6, 0.6, n - 1)])
+            rates = np.concatenate([[1.0], 1 + rng.choice([-1e-3, 1e-3], n - 1)]) if drift else None
+            sc = make_scene(m, n, "perspective", seed=k, offsets=off, rates=rates)
+            try:
+                out, est = synchronise(sc.tracks, "drift" if drift else "auto", 1.5,
+                                       calibrate if start else None)
+            except FactorcapError:
+                refused += 1
+                continue
+            for f in range(1, n):
+                true = off[f] * m.rate
+                if est.determined[f]:
+                    errs.append(abs(est.measured_frames[f] - true))
+                    wrong += errs[-1] > 3
+                    continue
+                warned += 1
+                text = " ".join(w for w in est.warnings if f"'cam{f + 1}'" in w)
+                named += f"{int(round(true)):+d} or" in text or f"or {int(round(true)):+d} " in text
+        e = np.array(errs) if errs else np.array([np.nan])
+        print(f"{'from standing' if start else 'periodic':13s}: {len(errs)} offsets told, median "
+              f"error {np.nanmedian(e):.3f} frame, worst {np.nanmax(e):.3f}, {wrong} more than 3 "
+              f"frames off; {warned} left undetermined with a warning ({named} naming the true lag "
+              f"+-0.5); {refused} case(s) refused", flush=True)
+
+
+def noisy_control():
+    """Synchronised synthetic takes as short and noisy as the real recording (100 frames at 60 Hz,
+    4 pinhole cameras, 8-px noise) through ``auto``: the offsets it finds (truth 0)."""
+    print("\n== control: synchronised, 100 frames, 4 pinhole cameras, 8-px noise (frames) ==")
+    worst = 0.0
+    for rel, a in ((TUNE[0], 200), (TUNE[4], 300), (TUNE[6], 100)):
+        m = motion_at_60(rel, 900).frames(a, a + 100)
+        for seed in (1, 2):
+            sc = make_scene(m, 4, "perspective", seed=seed, noise_px=8.0)
+            est = estimate_offsets(sc.tracks, max_offset=0.5)
+            _, full = synchronise(sc.tracks, "auto", 0.5, calibrate)
+            worst = max(worst, float(np.abs(full.measured_frames).max()))
+            print(f"{Path(rel).stem[:28]:28s} seed {seed}: epipolar "
+                  + " ".join(f"{v:+.2f}" for v in est.coarse_frames[1:]) + ", auto "
+                  + " ".join(f"{v:+.2f}" for v in full.measured_frames[1:]), flush=True)
+    print(f"control: largest |offset| {worst:.2f} frame")
 
 
 def _recount(tracks, shifts):

@@ -68,6 +68,7 @@ class SyncEstimate:
     warnings: list = field(default_factory=list)
     rms_px: float = float("nan")
     measured_frames: np.ndarray | None = None  # the offsets before not-significant ones were set to 0
+    coarse_frames: np.ndarray | None = None  # the two-camera epipolar (pinhole) offsets, (F,)
 
     @property
     def offsets_s(self) -> np.ndarray:
@@ -130,29 +131,37 @@ def check_sync_input(tracks: Tracks) -> np.ndarray:
 
 
 def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
-    """Integer lags of cameras 2..F against the first, and which could be told (F,)."""
+    """Integer lags of cameras 2..F against the first (F - 1,), which could be told (F,), and the
+    fractional lags of the two-camera epipolar test (F,)."""
     xy, names = tracks.xy, tracks.camera_names
     F, T = xy.shape[:2]
     min_overlap = max(8, T // 2)
     max_lag = int(np.ceil(max_offset * tracks.rate))
     max_lag = max(1, min(max_lag, T - min_overlap))
-    lags, told = np.zeros(F - 1), np.ones(F, dtype=bool)
+    lags, told, fractions = np.zeros(F - 1), np.ones(F, dtype=bool), np.zeros(F)
+    conf = tracks.confidence
     for f in range(1, F):
-        c = _checked_lag(xy, names, f, max_lag, min_overlap, max_offset)
+        c = _checked_lag(xy, names, f, max_lag, min_overlap, max_offset,
+                         None if conf is None else (conf[0], conf[f]))
         if np.isfinite(c["distinct"]) and c["distinct"] > DISTINCT:
             told[f] = False
+            rate = tracks.rate
+            pair = ("" if c["rival"] is None else
+                    f": {c['lag']:+d} or {c['rival']:+d} frames ({c['lag'] / rate:+.2f} or "
+                    f"{c['rival'] / rate:+.2f} s) fit nearly as well")
             warnings.append(
-                f"camera {names[f]!r}: too little motion to tell its time offset (the rank-3 "
-                "residual is nearly as low at another lag, e.g. a static pose or a repeated "
-                "movement such as a gait cycle); left at 0 -- record a clear movement, lower "
-                "--max-offset or give the offset")
+                f"camera {names[f]!r}: too little motion to tell its time offset{pair} (a static "
+                "pose, or a repeated movement such as a gait cycle); left at 0 -- record a clear "
+                "movement, lower --max-offset below the repeat or give the offset")
         lags[f - 1] = c["lag"] if told[f] else 0.0
-    return lags, told
+        fractions[f] = c["fraction"] if told[f] else 0.0
+    return lags, told, fractions
 
 
-def _checked_lag(xy, names, f, max_lag, min_overlap, max_offset):
+def _checked_lag(xy, names, f, max_lag, min_overlap, max_offset, weights=None):
     """:func:`~.coarse.coarse_lag` of camera f against the first, refusing what cannot be told."""
-    c = coarse_lag(xy[0], xy[f], max_lag, min_overlap)
+    w0, wf = (None, None) if weights is None else weights
+    c = coarse_lag(xy[0], xy[f], max_lag, min_overlap, w0=w0, wf=wf)
     if c is None:
         raise FactorcapError(
             f"camera {names[f]!r}: no lag within +-{max_offset:g} s leaves {min_overlap} frames "
@@ -201,10 +210,17 @@ def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float =
         return SyncEstimate(list(tracks.camera_names), tracks.rate, z, np.full(F, np.nan),
                             np.ones(F), z.copy(), np.zeros(F, dtype=bool),
                             "drift" if drift else "auto", warnings)
-    lags, told = _coarse_all(tracks, max_offset, warnings)
+    lags, told, fractions = _coarse_all(tracks, max_offset, warnings)
+    # the rank-3 refinement starts from the integer lags; where it ends uncertain or more than a
+    # frame from the epipolar offsets (no perspective misfit), those are kept: the pinhole stages
+    # that follow move about a frame, so a worse start is not recovered
     window = max(MIN_WINDOW_FRAMES, int(round(WINDOW_S * tracks.rate)))
     r = refine_offsets(tracks.xy, lags, drift=drift, window_frames=window)
     offsets, sd = r["offsets"], r["sigma_offsets"]
+    with np.errstate(invalid="ignore"):  # the affine fit uncertain or a frame from the epipolar one
+        far = told & ~((sd <= MAX_SIGMA_FRAMES) & (np.abs(offsets - fractions) <= 1.0))
+    far[0] = False
+    offsets = np.where(far, fractions, offsets)
     for f in range(1, F):
         if told[f] and not sd[f] <= MAX_SIGMA_FRAMES:
             warnings.append(f"camera {tracks.camera_names[f]!r}: little motion to tell its time "
@@ -212,7 +228,8 @@ def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float =
     ratios = np.where(told, r["ratios"], 1.0)
     return SyncEstimate(list(tracks.camera_names), tracks.rate, np.where(told, offsets, 0.0),
                         np.where(told, sd, np.nan), ratios, np.where(told, r["sigma_ratios"], np.nan),
-                        told, "drift" if drift else "auto", warnings, r["rms_px"])
+                        told, "drift" if drift else "auto", warnings, r["rms_px"],
+                        coarse_frames=fractions)
 
 
 def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstimate:
@@ -324,10 +341,10 @@ def _snap(est: SyncEstimate) -> SyncEstimate:
     from dataclasses import replace
 
     o, sd = est.offsets_frames, est.uncertainty_frames
-    with np.errstate(invalid="ignore"):
-        small = np.abs(o) <= np.minimum(SNAP_SIGMAS * np.nan_to_num(sd, nan=np.inf), SNAP_MAX)
-        small &= (np.abs(est.rate_ratios - 1)
-                  <= SNAP_SIGMAS * np.nan_to_num(est.rate_uncertainty, nan=np.inf))
+    sd = np.where(np.isnan(sd), np.inf, sd)
+    sd_rate = np.where(np.isnan(est.rate_uncertainty), np.inf, est.rate_uncertainty)
+    small = np.abs(o) <= np.minimum(SNAP_SIGMAS * sd, SNAP_MAX)
+    small &= np.abs(est.rate_ratios - 1) <= SNAP_SIGMAS * sd_rate
     return replace(est, offsets_frames=np.where(small, 0.0, o), measured_frames=o.copy(),
                    rate_ratios=np.where(small, 1.0, est.rate_ratios))
 
