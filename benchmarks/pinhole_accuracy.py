@@ -4,7 +4,10 @@ For every motion of ``factorcap.testing.MOTION_FILES`` seen by virtual pinhole r
 1 px noise) the table gives the RMSE after similarity alignment of
 
 - ``affine``: the weak-perspective factorization (:func:`factorcap.capture.affine.recover`);
-- ``self``: pinhole self-calibration (:func:`factorcap.capture.selfcal.pinhole.self_calibrate`);
+- ``self``: what ``factorcap recover`` gives with no model flag: :func:`factorcap.capture.capture`
+  with ``model="auto"`` (the affine fit, the pinhole self-calibration, the choice between them; an
+  ``a`` after the ratio marks a case where auto kept the affine model); ``--direct`` calls
+  :func:`factorcap.capture.selfcal.pinhole.self_calibrate` on the affine recovery instead;
 - ``true``: the DLT (+ Gauss-Newton, no rejection) with the TRUE cameras on the CLEAN observations,
 
 and the ratio self / true, for these cases (one column each):
@@ -47,9 +50,10 @@ from pathlib import Path
 import numpy as np
 
 
+from factorcap.errors import FactorcapError
 from factorcap.testing import MOTION_FILES, load
 
-from factorcap.capture import recover
+from factorcap.capture import capture, recover
 from factorcap.capture.selfcal.pinhole import self_calibrate
 from factorcap.capture.calibrated.triangulate import triangulate
 from factorcap.evaluate import aligned_error, is_mirrored
@@ -126,7 +130,7 @@ def floor_ratios(motion, case, seed):
             aligned_error(triangulate(dropped, sc.rig)[0], sc.truth).rmse / clean)
 
 
-def run(motion, case, seed):
+def run(motion, case, seed, direct=False):
     opts = dict(CASES[case])
     n_cameras = opts.pop("n_cameras")
     outliers = opts.pop("outliers", None)
@@ -134,14 +138,17 @@ def run(motion, case, seed):
     true, _ = triangulate(sc.tracks, sc.rig, robust=False)
     tracks = sc.tracks if outliers is None else with_outliers(sc.tracks, outliers, seed=seed)
     t0 = time.perf_counter()
-    rec = recover(tracks)
-    cal = self_calibrate(tracks, rec)
+    if direct:
+        cal = self_calibrate(tracks, recover(tracks))
+    else:
+        cal = capture(tracks)  # the default of `factorcap recover`: model "auto"
     dt = time.perf_counter() - t0
+    chosen = cal.report.get("model_choice", {}).get("chosen", "pinhole")
     true_e = aligned_error(true, sc.truth).rmse
-    return {"affine": aligned_error(rec.motion, sc.truth).rmse,
+    return {"affine": aligned_error(recover(tracks).motion, sc.truth).rmse,
             "self": aligned_error(cal.motion, sc.truth).rmse, "true": true_e,
             "mirrored": is_mirrored(cal.motion, sc.truth), "seconds": dt,
-            "start": cal.report["pinhole"]["start"]}
+            "start": cal.report.get("pinhole", {}).get("start", ""), "chosen": chosen}
 
 
 def main():
@@ -153,6 +160,8 @@ def main():
     ap.add_argument("--cases", nargs="*", default=list(CASES))
     ap.add_argument("--motions", nargs="*", default=None, help="substrings of motion file names")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--direct", action="store_true",
+                    help="self_calibrate on the affine recovery instead of the default capture()")
     ap.add_argument("--no-multicam", action="store_true", help="skip the real 4-camera recording")
     ap.add_argument("--floor", action="store_true",
                     help="also the true cameras' floors on the outlier cases (see the docstring)")
@@ -168,12 +177,19 @@ def main():
         m = load_motion(rel, args.max_frames, args.first_frames)
         cells = []
         for case in args.cases:
-            r = run(m, case, args.seed)
+            try:
+                r = run(m, case, args.seed, args.direct)
+            except FactorcapError as e:  # a refusal of the default recover is a failure: shown
+                worst[case] = np.inf
+                cells.append(f"{'refused':>17s}")
+                print(f"  {Path(rel).stem} {case}: refused: {str(e)[:120]}")
+                continue
             ratio = r["self"] / r["true"]
             worst[case] = max(worst[case], ratio)
             ratios[case].append(ratio)
             seconds.append(r["seconds"])
-            flag = "M" if r["mirrored"] else {"two": "*", "pro": "p"}.get(r["start"][:3], " ")
+            flag = ("M" if r["mirrored"] else "a" if r["chosen"] != "pinhole" else
+                    {"two": "*", "pro": "p"}.get(r["start"][:3], " "))
             cells.append(f"{1000 * r['self']:6.1f}/{1000 * r['true']:4.1f} {ratio:4.2f}{flag}")
         row = f"{Path(rel).stem[:30]:30s} {m.n_frames:5d} {m.rate:5.1f} {m.n_points:3d} | "
         print(row + " | ".join(cells), flush=True)
@@ -184,8 +200,9 @@ def main():
     print(f"{'worst ratio':46s} | " + " | ".join(f"{worst[c]:17.2f}" for c in args.cases))
     print(f"{'median ratio':46s} | " + " | ".join(f"{np.median(ratios[c]):17.2f}" for c in args.cases))
     print(f"self-calibration time per run: median {np.median(seconds):.2f} s, max {max(seconds):.2f} s")
-    print("true = DLT with the TRUE cameras on the clean observations; M = mirrored; * = two-view start, "
-          "p = projective factorization start (else the weak-perspective factorization)")
+    print("true = DLT with the TRUE cameras on the clean observations; M = mirrored; a = auto kept the "
+          "affine model; * = two-view start, p = projective factorization start (else the "
+          "weak-perspective factorization)")
     if not args.no_multicam:
         multicam_rows()
 
