@@ -147,7 +147,8 @@ def _robust(e2, loss, s):
 
 def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal_point=False,
                   distortion=False, loss: str = "soft_l1", f_scale: float = 2.0,
-                  max_iterations: int = 50, tol: float = 1e-9, focal_range=None):
+                  max_iterations: int = 50, tol: float = 1e-9, focal_range=None,
+                  damping: float = 1e-3):
     """Refine pinhole cameras and 3-D points to minimise the robust reprojection error.
 
     Parameters
@@ -172,6 +173,9 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
     focal_range : array-like, shape (2,) or (F, 2), optional
         Bounds (px) the focal lengths are kept in (a guard against a focal length collapsing
         towards 0 or running off to infinity in a poorly determined scene).
+    damping : float
+        Initial Levenberg-Marquardt damping (relative to the diagonal); a start already near the
+        minimum (a converged subset's cameras) takes Gauss-Newton steps with a small one.
 
     Returns
     -------
@@ -198,7 +202,7 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
         return float(np.sum(wc * rho))
 
     cost = cost_of(par, X)
-    lam = 1e-3
+    lam = float(damping)
     for _ in range(max_iterations):
         u, z, Jc, Jp = _project(par, cam, X[pt], jac=True, by_cam=by_cam)
         e = u - obs

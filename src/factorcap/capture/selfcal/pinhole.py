@@ -61,6 +61,15 @@ __all__ = ["self_calibrate", "pinhole_from_affine", "select_columns"]
 # takes 40 % fewer iterations than 1e-9 and moves the points by 1e-7 of the subject's size
 # (0.0001 mm; measured on two real motions of 194 and 173 frames, 3 cameras at 3-6 m)
 FINAL_TOL = 1e-7
+# the subset's cameras refined on every column (at most REFINE_COLUMNS): a subject crossing a large
+# volume (a walk, the cameras pushed back to 7 m) leaves the cameras weakly determined, and the
+# 2,000-column subset's optimum is 1.02-1.06x the true-camera DLT where all columns give 1.00-1.01x
+# (benchmarks/pinhole_accuracy.py, walks, 4 cameras, seeds 7-9; the same optimum from the true
+# cameras). Started at the subset's optimum, one Gauss-Newton step (damping 1e-8) gets there, where
+# the usual damping (1e-3) takes 50 iterations; it costs about 5 % of the self-calibration.
+REFINE_COLUMNS = 20_000
+REFINE_ITERATIONS = 1
+REFINE_DAMPING = 1e-8
 
 
 def _spread(X, at_most: int = 200_000):
@@ -259,6 +268,9 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                             residual=None if res is None else res[sub], extra=extra, budget=budget)
     cams = fit["cameras"]
     tr, xy, w, fit["swaps"] = _undo_side_swaps(cams, tr, mm, xy, w, robust)
+    if sub.size < w.shape[1] and extra is None:
+        cams = _refine_all_columns(cams, xy, w, X_rec, {**options, "focal_range": focal_limits(tr, F)},
+                                   robust)
     pts, err, rej = _triangulate_all(cams, tr, mm, xy, w, robust, rejection)
     base = recovery.to_up_axis("+Y")
     motion, out_cams, heading_from = _place(cams, pts, list(tracks.point_labels), base.motion)
@@ -290,6 +302,23 @@ def _undo_side_swaps(cams, tr, mm, xy, w, robust):
     xy[c, qa], xy[c, qb] = xy[c, qb].copy(), xy[c, qa].copy()
     w[c, qa], w[c, qb] = w[c, qb].copy(), w[c, qa].copy()
     return tr, xy, w, swapped.sum(axis=(1, 2))
+
+
+def _refine_all_columns(cams, xy, w, X_rec, options, robust):
+    """The subset's cameras refined by one bundle-adjustment step on every column (list of cameras).
+
+    The columns (at most ``REFINE_COLUMNS``, well spread) are triangulated with ``cams``; with
+    ``robust`` the observations the triangulation rejects are left out. Least squares on the rest.
+    """
+    cols = (np.arange(w.shape[1]) if w.shape[1] <= REFINE_COLUMNS else
+            select_columns(w > 0, X_rec, budget=REFINE_COLUMNS, seed=3))
+    X, _, rej = triangulate_columns(cams, xy[:, cols], w[:, cols], robust=robust)
+    ok = np.isfinite(X).all(axis=1)
+    wc = np.where(rej, 0.0, w[:, cols])[:, ok]
+    out, _, _ = bundle_adjust(cams, xy[:, cols[ok]], wc, X[ok], loss="linear",
+                              max_iterations=REFINE_ITERATIONS, tol=FINAL_TOL,
+                              damping=REFINE_DAMPING, **options)
+    return out
 
 
 def _triangulate_all(cams, tr, mm, xy, w, robust, rejection):
