@@ -19,6 +19,9 @@ The factorization (paper section 2) is exact only for distant cameras. Here its 
    equations are solved through the Schur complement of the point blocks
    (:func:`factorcap.capture.selfcal.bundle.bundle_adjust`), so the cost is that of the few camera
    parameters plus 3 x 3 blocks.
+   The subset's cameras then take one Gauss-Newton step on every column (at most 20,000; without
+   ``extra_tracks``), the observations the triangulation rejects left out: a subset leaves the
+   cameras of a subject crossing a large volume (a walk) weakly determined.
 3. **Mirror.** ``(M, S)`` and ``(-M, -S)`` fit an affine camera equally, but from the wrong mirror no
    finite pinhole fits (near and far are swapped). When the body did not decide the mirror, both are
    adjusted and the better fit is kept.
@@ -63,10 +66,12 @@ __all__ = ["self_calibrate", "pinhole_from_affine", "select_columns"]
 FINAL_TOL = 1e-7
 # the subset's cameras refined on every column (at most REFINE_COLUMNS): a subject crossing a large
 # volume (a walk, the cameras pushed back to 7 m) leaves the cameras weakly determined, and the
-# 2,000-column subset's optimum is 1.02-1.06x the true-camera DLT where all columns give 1.00-1.01x
-# (benchmarks/pinhole_accuracy.py, walks, 4 cameras, seeds 7-9; the same optimum from the true
-# cameras). Started at the subset's optimum, one Gauss-Newton step (damping 1e-8) gets there, where
-# the usual damping (1e-3) takes 50 iterations; it costs about 5 % of the self-calibration.
+# 2,000-column subset's optimum is 1.02-1.14x the true-camera DLT (the bundle adjustment started
+# from the TRUE cameras reaches the same one; benchmarks/pinhole_accuracy.py, bandai walk). Started
+# at the subset's optimum, one Gauss-Newton step (damping 1e-8; the usual 1e-3 takes 50 iterations)
+# on the observations the triangulation keeps, least squares (the maximum likelihood of the kept
+# observations; soft L1 gives 1.095x where this gives 1.047x on 3 cameras, seed 7, and the
+# least-squares optimum started from the true cameras 1.045x). About 5 % of the self-calibration.
 REFINE_COLUMNS = 20_000
 REFINE_ITERATIONS = 1
 REFINE_DAMPING = 1e-8
