@@ -97,3 +97,27 @@ def test_cli_refusals_exit_2(tmp_path, short_motion, capsys):
     assert not (tmp_path / "o.c3d").exists()
     err = capsys.readouterr().err
     assert "height must be a positive number" in err and "must be a positive number" in err
+
+
+@pytest.mark.parametrize("n_cameras, n_columns", [(3, 200), (3, 40_000), (4, 5_000), (8, 2_000)])
+def test_pure_noise_beyond_two_dimensions_reads_as_planar(n_cameras, n_columns, rng):
+    """A rank-2 scene plus white noise (any size): its third singular value is noise, refused."""
+    from factorcap.capture.affine.recover import _check_depth
+
+    W = rng.normal(size=(2 * n_cameras, 2)) @ rng.normal(size=(2, n_columns)) * 50.0
+    W += rng.normal(size=W.shape)
+    W -= W.mean(axis=1, keepdims=True)
+    with pytest.raises(FactorcapError, match="one plane"):
+        _check_depth(np.linalg.svd(W, compute_uv=False), n_columns)
+
+
+def test_a_distant_walk_seen_by_three_cameras_is_not_planar(data_dir):
+    """The BTS walk through 3 pinhole cameras 7 m away (seed 7): its later singular values are
+    perspective misfit, 1.5x below the third; the old fixed ratio refused it as a plane."""
+    from factorcap.capture.affine import recover
+    from factorcap.testing import load
+
+    motion = load("walking/bts_walk_heavy_gaps.c3d", 600)
+    scene = make_scene(motion, 3, "perspective", noise_px=1.0, seed=7)
+    rec = recover(scene.tracks)
+    assert np.isfinite(rec.motion.points).any()

@@ -232,21 +232,31 @@ def triangulate_affine(tracks: Tracks, cameras: list, template: Motion | None = 
     return Motion(pts, tracks.point_labels, rate=tracks.rate)
 
 
-PLANAR_RATIO = 1.5  # third singular value within this factor of the noise floor: no depth seen
+PLANAR_MARGIN = 1.15  # third singular value within this factor of the noise's spread: no depth seen
 
 
-def _check_depth(sv) -> None:
+def _check_depth(sv, n_columns: int) -> None:
     """Refuse a (near-)planar scene: the third singular value of W~ at the level of the noise.
 
-    The noise floor is the median of the singular values beyond the third (rank 3 leaves only
+    The noise level is the median of the singular values beyond the third (rank 3 leaves only
     noise and model misfit there). A body has depth; points in a plane give a rank-2 W~, and the
-    factorization would make up a depth from the noise (a shape thousands of units deep).
+    factorization would make up a depth from the noise (a shape thousands of units deep). Pure noise
+    in a (2F, Q) matrix spreads its singular values between sigma (sqrt(Q) -+ sqrt(2F))
+    (Marchenko-Pastur), so the largest of them, the third of a planar scene, may lie up to
+    (sqrt(Q) + sqrt(2F)) / (sqrt(Q) - sqrt(2F)) above their median; the scene is refused when the
+    third singular value is within ``PLANAR_MARGIN`` times that. Measured on the 17 real motions
+    made planar, seen by 3, 4 and 8 affine cameras with 1 px noise: at most 0.99 of the spread; the
+    real motions through 3, 4 and 8 perspective cameras (seeds 7, 9, 11): at least 1.38 of it (a walk
+    7 m from 3 cameras, where perspective misfit, not noise, fills the later values; the earlier
+    rule, a fixed 1.5 x the median, refused it).
     """
     sv = np.asarray(sv, dtype=np.float64)
-    if sv.size < 5:
+    n_rows = sv.size
+    if n_rows < 5 or n_columns <= 4 * n_rows:  # too few columns to tell depth from noise
         return
     floor = float(np.median(sv[3:]))
-    if floor > 0 and sv[2] < PLANAR_RATIO * floor:
+    spread = (np.sqrt(n_columns) + np.sqrt(n_rows)) / (np.sqrt(n_columns) - np.sqrt(n_rows))
+    if floor > 0 and sv[2] < PLANAR_MARGIN * spread * floor:
         raise FactorcapError(
             f"the points seen lie (nearly) in one plane: the third singular value of the measurement "
             f"matrix ({sv[2]:.4g}) is at the level of the noise ({floor:.4g}, the median of the "
@@ -297,7 +307,7 @@ def recover(tracks: Tracks, model: str = "weak-perspective", *, robust: bool | N
         robust = tracks.confidence is not None
     mm = measurement_matrix(tr, min_cameras=2)
     M, t, S, info = factorize(mm, model, robust=robust, progress=progress)
-    _check_depth(info["singular_values"])
+    _check_depth(info["singular_values"], info["n_complete_columns"])
     F = mm.n_cameras
     pts = _to_grid(mm, S)
     labels = list(tracks.point_labels)
