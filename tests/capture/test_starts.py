@@ -205,3 +205,47 @@ def test_temporal_prediction_is_the_median_of_the_present_neighbours(rng):
     got = _temporal_prediction(X)
     assert np.array_equal(np.isnan(got), np.isnan(want))
     assert np.allclose(got[np.isfinite(want)], want[np.isfinite(want)])
+
+
+def test_essential_refinement_reaches_scipys_robust_optimum(rng):
+    """The batched Levenberg-Marquardt of the essential refinement against scipy's least_squares
+    (Cauchy loss, the same Sampson residuals and parametrisation), from perturbed starts, with 1 px
+    noise and 10 % gross errors: the same optimum (cost within 1e-6, unit matrices within 2e-4)."""
+    from scipy.optimize import least_squares
+
+    from factorcap.capture.selfcal.two_view import _manifold, _refine_essential, _sampson
+    from factorcap.transforms import rotvec_matrices
+
+    sc = _scene()
+    c0, c1 = sc.rig[0], sc.rig[1]
+    X = sc.truth.points.reshape(-1, 3)[::5]
+    a = (c0.project(X) - c0.K[:2, 2] + rng.normal(0, 1.0, (len(X), 2))) / c0.K[0, 0]
+    b = (c1.project(X) - c1.K[:2, 2] + rng.normal(0, 1.0, (len(X), 2))) / c1.K[0, 0]
+    bad = rng.choice(len(a), len(a) // 10, replace=False)
+    b[bad] += rng.uniform(-0.1, 0.1, (bad.size, 2))
+    R_true = c1.R @ c0.R.T
+    t_true = c1.t - R_true @ c0.t
+    tx = np.array([[0, -t_true[2], t_true[1]], [t_true[2], 0, -t_true[0]], [-t_true[1], t_true[0], 0]])
+    starts = np.stack([rotvec_matrices(rng.normal(0, 0.03, (1, 3)))[0] @ tx @ R_true for _ in range(3)])
+    scale = 10.0 / c0.K[0, 0]
+
+    def cost(E):
+        d2 = _sampson(E[None], a, b)[0]
+        return float(np.sum(scale**2 * np.log1p(d2 / scale**2)))
+
+    ours = _refine_essential(starts, a, b, scale)
+    for E0, E in zip(starts, ours):
+        R0, t0 = (v[0] for v in _manifold(E0[None]))
+
+        def build(p):
+            t = t0 + p[3:]
+            t = t / np.linalg.norm(t)
+            return np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]]) @ (
+                rotvec_matrices(p[None, :3])[0] @ R0)
+
+        ref = least_squares(lambda p: np.sqrt(_sampson(build(p)[None], a, b)[0] + 1e-30), np.zeros(6),
+                            loss="cauchy", f_scale=scale, xtol=1e-12, ftol=1e-12, gtol=1e-12)
+        E_ref = build(ref.x)
+        assert cost(E) <= cost(E_ref) * (1 + 1e-6)
+        np.testing.assert_allclose(E / np.linalg.norm(E), E_ref / np.linalg.norm(E_ref) * np.sign(
+            np.sum(E * E_ref)), atol=2e-4)

@@ -20,7 +20,7 @@ similarity, so these starts carry no mirror ambiguity.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import least_squares
+
 from ...transforms import rotvec_matrices
 
 from ...cameras import PinholeCamera
@@ -87,47 +87,81 @@ def essential_ransac(a, b, threshold: float, hypotheses: int = 128, seed: int = 
     # refine over the essential manifold (R, t): the linear 8-point solution of a small, distant
     # body is far from an essential matrix, and projecting it onto one costs many pixels (the
     # best few hypotheses, as one may fall into a local minimum)
-    refined = [_refine_essential(E[h], a, b, 10.0 * threshold) for h in np.argsort(score)[:refine]]
+    refined = _refine_essential(E[np.argsort(score)[:refine]], a, b, 10.0 * threshold)
     E = min(refined, key=lambda e: float(np.sum(np.minimum(_sampson(e[None], a, b)[0], t2))))
     for scale in (3.0, 1.0):
-        E = _refine_essential(E, a, b, scale * threshold)
+        E = _refine_essential(E[None], a, b, scale * threshold)[0]
     d = _sampson(E[None], a, b)[0]
     return E, d < t2
 
 
-_STEP = float(np.sqrt(np.finfo(np.float64).eps))  # forward-difference step of scipy's "2-point"
+_STEP = float(np.sqrt(np.finfo(np.float64).eps))  # forward-difference step
+_LM_ITERATIONS = 30  # at most, per refinement (scipy's least_squares had max_nfev=30)
+
+
+def _manifold(E):
+    """Rotations R0 (H, 3, 3) and unit translations t0 (H, 3) with ``E ~ [t0]_x R0``."""
+    U, _, Vt = np.linalg.svd(E)
+    U = U * np.sign(np.linalg.det(U))[:, None, None]
+    Vt = Vt * np.sign(np.linalg.det(Vt))[:, None, None]
+    W = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
+    return U @ W @ Vt, U[:, :, 2]
 
 
 def _refine_essential(E, a, b, scale):
-    """Essential matrix ``[t]_x R`` nearest ``E`` minimising the Cauchy-weighted Sampson distance."""
-    U, _, Vt = np.linalg.svd(E)
-    U = U * np.sign(np.linalg.det(U))
-    Vt = Vt * np.sign(np.linalg.det(Vt))
-    R0 = U @ np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]]) @ Vt
-    t0 = U[:, 2]
+    """Essential matrices ``[t]_x R`` near each of ``E`` (H, 3, 3) minimising the Cauchy loss of
+    the Sampson distances, ``sum rho(d^2)`` with ``rho(z) = s^2 log(1 + z / s^2)``.
 
-    def build(p):
-        """Essential matrices (H, 3, 3) of parameter rows p (H, 6)."""
-        R = rotvec_matrices(p[:, :3]) @ R0
-        t = t0 + p[:, 3:]
+    Levenberg-Marquardt on the 6 local parameters (rotation vector, translation step) of every
+    hypothesis at once: iteratively reweighted Gauss-Newton (Cauchy weights ``1 / (1 + d^2/s^2)``),
+    the Jacobian by forward differences of all 6 H perturbed matrices in one batch, a step kept
+    only where it lowers that hypothesis's cost.
+    """
+    R0, t0 = _manifold(np.asarray(E, dtype=np.float64))
+    H = len(R0)
+    s2 = scale * scale
+
+    def build(p, rep=1):
+        """Essential matrices of parameter rows p (H * rep, 6) about hypotheses repeated rep times."""
+        R = rotvec_matrices(p[:, :3]) @ np.repeat(R0, rep, axis=0)
+        t = np.repeat(t0, rep, axis=0) + p[:, 3:]
         t = t / np.sqrt(np.einsum("ij,ij->i", t, t))[:, None]
         tx = np.zeros((len(p), 3, 3))
         tx[:, 0, 1], tx[:, 0, 2], tx[:, 1, 2] = -t[:, 2], t[:, 1], -t[:, 0]
         tx[:, 1, 0], tx[:, 2, 0], tx[:, 2, 1] = t[:, 2], -t[:, 1], t[:, 0]
         return tx @ R
 
-    def resid(p):
-        return np.sqrt(_sampson(build(p[None]), a, b)[0] + 1e-30)
+    def residuals(p, rep=1):
+        return np.sqrt(_sampson(build(p, rep), a, b) + 1e-30)
 
-    def jac(p):
-        # forward differences (scipy's "2-point" step), the 6 perturbed matrices in one batch
-        h = _STEP * np.maximum(1.0, np.abs(p))
-        d = np.sqrt(_sampson(build(p + np.diag(h)), a, b) + 1e-30)  # (6, n)
-        return ((d - resid(p)) / h[:, None]).T
-
-    sol = least_squares(resid, np.zeros(6), jac=jac, loss="cauchy", f_scale=scale, max_nfev=30,
-                        x_scale=1.0)
-    return build(sol.x[None])[0]
+    p = np.zeros((H, 6))
+    r = residuals(p)
+    cost = s2 * np.log1p(r * r / s2).sum(axis=1)
+    lam = np.full(H, 1e-3)
+    eye = np.eye(6)
+    better = np.ones(H, dtype=bool)
+    converged = np.zeros(H, dtype=bool)
+    for _ in range(_LM_ITERATIONS):
+        if better.any():  # the normal equations change only where a step was taken
+            h = _STEP * np.maximum(1.0, np.abs(p))  # (H, 6)
+            probe = (p[:, None, :] + h[:, :, None] * eye).reshape(6 * H, 6)
+            J = (residuals(probe, 6).reshape(H, 6, -1) - r[:, None, :]) / h[:, :, None]  # (H, 6, n)
+            w = 1.0 / (1.0 + r * r / s2)
+            A = np.einsum("hkn,hn,hln->hkl", J, w, J)
+            g = np.einsum("hkn,hn->hk", J, w * r)
+        step = -np.linalg.solve(A + lam[:, None, None] * (np.diagonal(A, axis1=1, axis2=2)[:, :, None]
+                                                           * eye + 1e-12 * eye), g[..., None])[..., 0]
+        r_new = residuals(p + step)
+        cost_new = s2 * np.log1p(r_new * r_new / s2).sum(axis=1)
+        better = (cost_new < cost) & ~converged
+        small = np.linalg.norm(step, axis=1) <= 1e-10 * (1.0 + np.linalg.norm(p, axis=1))
+        converged |= (better & (cost - cost_new <= 1e-10 * cost)) | small | (lam > 1e8)
+        p[better], r[better] = p[better] + step[better], r_new[better]
+        cost = np.where(better, cost_new, cost)
+        lam = np.where(better, lam * 0.3, lam * 10.0)
+        if converged.all():
+            break
+    return build(p)
 
 
 def _pose_from_essential(E, a, b):
