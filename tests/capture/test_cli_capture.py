@@ -310,7 +310,6 @@ def test_detector_tracks_get_model_and_image_size_hints(tmp_path, capsys):
 
 def test_rate_and_image_sizes_from_the_cameras_videos(tmp_path, capsys):
 
-    pytest.importorskip("imageio_ffmpeg")
     from factorcap.testing import REFERENCE, TRIAL
 
     if not REFERENCE.exists():
@@ -339,7 +338,6 @@ def test_rate_and_image_sizes_from_the_cameras_videos(tmp_path, capsys):
 def test_image_sizes_from_the_videos_beside_pose2sim_folders(tmp_path, capsys):
     """Pose2Sim's trial layout (TRIAL/pose/camXX_json beside TRIAL/videos/camXX.mp4): the sizes
     and rate come from the videos without a flag, and the command says so."""
-    pytest.importorskip("imageio_ffmpeg")
     from factorcap.testing import REFERENCE, TRIAL
 
     if not REFERENCE.exists():
