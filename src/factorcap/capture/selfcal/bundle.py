@@ -110,22 +110,27 @@ def _project(par, cam, X, jac=False, by_cam=None):
     if not jac:
         return u, z
     n = X.shape[0]
-    # du/dxn = f (d I + (2 k1 + 4 k2 r2) xn xn^T); dxn/dc = [I | -xn] / z
+    # du/dxn = f (d I + g xn xn^T), g = 2 k1 + 4 k2 r2; dxn/dc = [I | -xn] / z; their product
+    # du/dc = f / z [d I + g xn xn^T | -(d + g r2) xn], written out (no batched 2 x 2 products)
     g = 2 * k1 + 4 * k2 * r2
-    Du = f[:, None, None] * (d[:, None, None] * np.eye(2) + g[:, None, None] * xn[:, :, None] * xn[:, None, :])
-    Dc = np.concatenate([np.broadcast_to(np.eye(2), (n, 2, 2)), -xn[:, :, None]], axis=2) / zs[:, None, None]
-    Juc = Du @ Dc  # (n, 2, 3)
+    a = f / zs
+    Juc = np.empty((n, 2, 3))
+    Juc[:, :, :2] = (a * g)[:, None, None] * (xn[:, :, None] * xn[:, None, :])
+    Juc[:, 0, 0] += a * d
+    Juc[:, 1, 1] += a * d
+    Juc[:, :, 2] = (-a * (d + g * r2))[:, None] * xn
     if by_cam is None:
         Jp = Juc @ par.R[cam]  # d u / d X
     else:
         Jp = np.empty((n, 2, 3))
         for i, s in enumerate(by_cam):
             Jp[s] = Juc[s] @ par.R[i]
-    skew = np.zeros((n, 3, 3))
-    skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = -RX[:, 2], RX[:, 1], -RX[:, 0]
-    skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = RX[:, 2], -RX[:, 1], RX[:, 0]
     Jc = np.empty((n, 2, 11))
-    Jc[:, :, 0:3] = -Juc @ skew  # d c / d rot = -[R X]_x
+    # d c / d rot = -[R X]_x, so each row j of du/dc times it is RX x j (a row times [v]_x is j x v)
+    v = RX[:, None, :]
+    Jc[:, :, 0] = v[..., 1] * Juc[..., 2] - v[..., 2] * Juc[..., 1]
+    Jc[:, :, 1] = v[..., 2] * Juc[..., 0] - v[..., 0] * Juc[..., 2]
+    Jc[:, :, 2] = v[..., 0] * Juc[..., 1] - v[..., 1] * Juc[..., 0]
     Jc[:, :, 3:6] = Juc
     Jc[:, :, 6] = d[:, None] * xn
     Jc[:, :, 7:9] = np.eye(2)
