@@ -32,13 +32,15 @@ def main() -> None:
     ap.add_argument("cameras", type=int)
     ap.add_argument("seed", type=int)
     ap.add_argument("--max-frames", type=int, default=300)
+    ap.add_argument("--gaps", type=float, default=0.0, help="occlusion gaps, as pinhole_accuracy's gaps cases (0.1)")
     a = ap.parse_args()
     rel = next(f for f in MOTION_FILES if a.motion in f)
-    sc = make_scene(load(rel, a.max_frames), a.cameras, "perspective", noise_px=1.0, seed=a.seed)
+    sc = make_scene(load(rel, a.max_frames), a.cameras, "perspective", noise_px=1.0, seed=a.seed,
+                    gaps=a.gaps)
     true, _ = triangulate(sc.tracks, sc.rig, robust=False)
     floor = aligned_error(true, sc.truth).rmse
     auto = aligned_error(capture(sc.tracks).motion, sc.truth).rmse
-    print(f"{rel}, {a.cameras} cameras, seed {a.seed}: true-camera DLT {floor * 1000:.2f} mm")
+    print(f"{rel}, {a.cameras} cameras, gaps {a.gaps}, seed {a.seed}: true-camera DLT {floor * 1000:.2f} mm")
     print(f"  recover (auto)                         {auto / floor:.3f}x")
     F, T, P, _ = sc.tracks.xy.shape
     xy = sc.tracks.xy.reshape(F, T * P, 2)
