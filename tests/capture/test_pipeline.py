@@ -28,7 +28,7 @@ def test_auto_keeps_pinhole_on_a_perspective_rig(short_motion):
     assert choice["chosen"] == "pinhole" and rec.report["model"] == "pinhole"
     assert choice["ratio"] > choice["threshold"]
     known = scene.tracks.image_sizes is not None
-    assert all(c["principal_point_from"].startswith("image size" if known else "assumed")
+    assert all(c["principal_point_from"].startswith("image size" if known else ("assumed", "estimated"))
                for c in rec.report["cameras"])
     assert not is_mirrored(rec.motion, scene.truth)
     ours = aligned_error(rec.motion, scene.truth).rmse

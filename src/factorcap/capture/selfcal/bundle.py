@@ -5,7 +5,9 @@ dense camera block ``U`` (a dozen parameters per camera), one 3 x 3 block ``V_q`
 coupling ``W_q``. Eliminating the points (the Schur complement ``U - sum W_q V_q^-1 W_q^T``) leaves a
 system the size of the camera parameters; every point block is solved batched. The robust loss (soft
 L1, ``rho(e^2) = 2 s^2 (sqrt(1 + e^2 / s^2) - 1)`` per observation) is minimised by iteratively
-re-weighted least squares inside the Levenberg-Marquardt loop.
+re-weighted least squares inside the Levenberg-Marquardt loop. An optional penalty on the points
+(the rigid lengths of :mod:`factorcap.capture.selfcal.rigid_pp`) enters the camera system with the
+points following the cameras through their elimination.
 
 Projection model (OpenCV, k1 and k2 only): ``c = R X + t``, ``x_n = c_xy / c_z``,
 ``u = f x_n (1 + k1 r^2 + k2 r^4) + (c_x, c_y)``. Rotations are updated on the left,
@@ -153,7 +155,7 @@ def _robust(e2, loss, s):
 def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal_point=False,
                   distortion=False, loss: str = "soft_l1", f_scale: float = 2.0,
                   max_iterations: int = 50, tol: float = 1e-9, focal_range=None,
-                  damping: float = 1e-3):
+                  damping: float = 1e-3, penalty=None):
     """Refine pinhole cameras and 3-D points to minimise the robust reprojection error.
 
     Parameters
@@ -181,6 +183,12 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
     damping : float
         Initial Levenberg-Marquardt damping (relative to the diagonal); a start already near the
         minimum (a converged subset's cameras) takes Gauss-Newton steps with a small one.
+    penalty : object, optional
+        A term added to the cost (px^2), such as
+        :class:`factorcap.capture.selfcal.rigid_pp.RigidLengthPenalty`: ``penalty.cost(par, X)``
+        and ``penalty.normal(par, X, T, X0)``, the Gauss-Newton matrix (n, n) and gradient (n,) over
+        the camera parameters, with the points following the cameras as ``dX_q = T_q dc + X0_q``
+        (``T`` (N, 3, n), ``X0`` (N, 3): the points' own Gauss-Newton elimination).
 
     Returns
     -------
@@ -204,7 +212,7 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
         u, z = _project(par_, cam, X_[pt], by_cam=by_cam)
         e2 = np.sum((u - obs) ** 2, axis=1)
         rho, _ = _robust(np.where(np.isfinite(e2), e2, 1e30), loss, f_scale)
-        return float(np.sum(wc * rho))
+        return float(np.sum(wc * rho)) + (0.0 if penalty is None else penalty.cost(par_, X_))
 
     cost = cost_of(par, X)
     lam = float(damping)
@@ -238,6 +246,10 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
             Vb[ps] += JpJp[s]
             gp[ps] += Jpe[s]
         Wflat = Wb.transpose(1, 0, 2).reshape(n, -1)
+        if penalty is not None:
+            V0 = np.linalg.inv(Vb + 1e-12 * np.eye(3))
+            Hp, gpen = penalty.normal(par, X, -(V0 @ Wb.transpose(0, 2, 1)), -(V0 @ gp[..., None])[..., 0])
+            U, gc = U + Hp, gc + gpen
         improved = False
         for _ in range(10):
             Ud = U + lam * np.diag(np.diag(U) + 1e-9 * np.trace(U) / n)

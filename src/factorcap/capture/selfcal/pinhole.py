@@ -22,6 +22,9 @@ The factorization (paper section 2) is exact only for distant cameras. Here its 
    The subset's cameras then take one Gauss-Newton step on every column (at most 20,000; without
    ``extra_tracks``), the observations the triangulation rejects left out: a subset leaves the
    cameras of a subject crossing a large volume (a walk) weakly determined.
+   Without an image size, the principal points (at the median detection until then) are refined
+   with the cameras instead, by the reprojection and the constancy of the most rigid point pairs'
+   lengths on whole frames (:func:`factorcap.capture.selfcal.rigid_pp.principal_points_by_lengths`).
 3. **Mirror.** ``(M, S)`` and ``(-M, -S)`` fit an affine camera equally, but from the wrong mirror no
    finite pinhole fits (near and far are swapped). When the body did not decide the mirror, both are
    adjusted and the better fit is kept.
@@ -49,6 +52,7 @@ from .starts import candidate_starts, focal_limits
 from .bundle import bundle_adjust
 from .columns import affine_residual, select_columns
 from .swaps import find_swaps, undo_swaps
+from .rigid_pp import principal_points_by_lengths
 from ..affine.measurement import measurement_matrix
 from ..affine.orient import camera_up, world_frame
 from ..recovery import Recovery
@@ -201,7 +205,8 @@ def _extra_columns(tracks, extra_tracks, confidence_threshold):
 def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                    free_principal_point: bool = False, distortion: bool = False, robust: bool = True,
                    confidence_threshold: float = 0.0, budget: int = 2000, extra_tracks=None,
-                   rejection: str = "leave-one-out", progress=None) -> Recovery:
+                   rejection: str = "leave-one-out", rigid_lengths: bool = True,
+                   progress=None) -> Recovery:
     """Pinhole cameras and a re-triangulated motion from tracks and their affine recovery.
 
     Parameters
@@ -233,6 +238,10 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     rejection : {"leave-one-out", "subsets", "subsets-max"}
         How the final triangulation of every column drops inconsistent cameras (with ``robust``;
         see :func:`factorcap.capture.calibrated.triangulate.triangulate_columns`).
+    rigid_lengths : bool
+        Where a camera's image size is unknown, refine its principal point (from the median
+        detection) by the reprojection and the constancy of the most rigid point pairs' lengths
+        (:func:`factorcap.capture.selfcal.rigid_pp.principal_points_by_lengths`).
     progress : callable(i, n), optional
 
     Returns
@@ -273,7 +282,15 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                             residual=None if res is None else res[sub], extra=extra, budget=budget)
     cams = fit["cameras"]
     tr, xy, w, fit["swaps"] = _undo_side_swaps(cams, tr, mm, xy, w, robust)
-    if sub.size < w.shape[1] and extra is None:
+    known = _known_sizes(tracks)
+    fit["lengths"] = {}
+    if not known.all() and not free_principal_point and rigid_lengths:
+        cams, lengths = principal_points_by_lengths(
+            cams, xy, w, mm.frame, mm.point, robust=robust, known=known,
+            bundle_options={"shared_focal": shared_focal, "distortion": distortion,
+                            "focal_range": focal_limits(tr, F)})
+        fit["lengths"] = lengths if lengths["n_pairs"] else {}
+    if sub.size < w.shape[1] and extra is None and not fit["lengths"]:
         cams = _refine_all_columns(cams, xy, w, X_rec, {**options, "focal_range": focal_limits(tr, F)},
                                    robust)
     pts, err, rej = _triangulate_all(cams, tr, mm, xy, w, robust, rejection)
@@ -282,6 +299,13 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     report = _report(tracks, base, mm, out_cams, err, rej, w, motion, handed, fit, heading_from,
                      sub.size, options, rejection)
     return Recovery(motion, out_cams, report).to_up_axis(recovery.motion.up_axis)
+
+
+def _known_sizes(tracks):
+    """Whether each camera's image size is known (n_cameras,) bool."""
+    if tracks.image_sizes is None:
+        return np.zeros(tracks.n_cameras, bool)
+    return np.isfinite(np.asarray(tracks.image_sizes, float)).all(axis=1)
 
 
 def _undo_side_swaps(cams, tr, mm, xy, w, robust):
@@ -387,20 +411,24 @@ def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, headin
     report = build_report(tracks, mm, rc, info, err, motion, "pinhole", handed, heading_from)
     report["warnings"] = [x for x in report["warnings"] if "handedness unresolved" not in x
                           or not handed.get("resolved")]
+    lengths = fit.get("lengths") or {}
     if tracks.image_sizes is None or not np.isfinite(tracks.image_sizes).all():
+        how = (f"estimated from the constancy of {lengths['n_pairs']} rigid point pairs' lengths "
+               "(benchmarks/pinhole_no_size.py: 1.00-1.17x the error of known cameras)" if lengths
+               else "put at the median detection, which the tracks cannot correct (no rigid point "
+               "pairs; benchmarks/pinhole_no_size.py: up to 3x the error of known cameras)")
         report["warnings"].append(
-            "image size unknown: the principal point was put at the median detection, which the "
-            "tracks cannot correct (benchmarks/pinhole_no_size.py: 1.0-2.1x the error of known "
-            "cameras with the subject centred, up to 4x off-centre); give the image size "
+            f"image size unknown: the principal point was {how}; give the image size "
             "(--image-size W H, --videos DIR, or image_size=WxH in the tracks CSV)")
     before = {c.get("name"): c.get("reprojection_rms_px") for c in old.get("cameras", [])}
     for f_idx, (entry, c) in enumerate(zip(report["cameras"], cams)):
         entry["focal_px"] = round(float(c.K[0, 0]), 3)
         entry["principal_point_px"] = [round(float(c.K[0, 2]), 3), round(float(c.K[1, 2]), 3)]
         known = tracks.image_sizes is not None and np.isfinite(tracks.image_sizes[f_idx]).all()
-        entry["principal_point_from"] = ("refined" if options.get("free_principal_point") else
-                                         "image size (its centre)" if known else
-                                         "assumed: the median detection (image size unknown)")
+        entry["principal_point_from"] = (
+            "refined" if options.get("free_principal_point") else "image size (its centre)" if known
+            else "estimated: rigid-length constancy (image size unknown)" if lengths
+            else "assumed: the median detection (image size unknown)")
         entry["distortion_k1k2"] = [round(float(c.dist[0]), 6), round(float(c.dist[1]), 6)]
         entry["centre"] = [round(float(v), 6) for v in c.center]
         entry["reprojection_rms_px_before"] = before.get(c.name)
@@ -422,4 +450,8 @@ def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, headin
         "start": fit["start"],
         "start_costs": {k: round(v, 6) for k, v in fit["start_costs"].items()},
     }
+    if lengths:
+        report["pinhole"]["principal_point_by_lengths"] = {
+            "rigid_pairs": lengths["n_pairs"], "log_length_sigma": round(float(lengths["length_sigma"]), 6),
+            "shift_px": np.round(lengths["shift_px"], 3).tolist()}
     return report
