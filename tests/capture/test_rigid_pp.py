@@ -37,7 +37,7 @@ def test_rigid_lengths_reach_true_camera_dlt_without_image_size(walk):
     rec = recover(bare)
     cal = self_calibrate(bare, rec)
     ours = aligned_error(cal.motion, scene.truth).rmse
-    # the median detection alone: 1.28x here (0.6 s; this 0.4 s more)
+    # the principal points left at the median detection: 1.28x here (this: 1.01x)
     median = aligned_error(self_calibrate(bare, rec, rigid_lengths=False).motion, scene.truth).rmse
     assert ours <= 1.05 * dlt, (ours, dlt)
     assert ours <= 0.9 * median, (ours, median)

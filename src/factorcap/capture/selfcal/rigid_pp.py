@@ -38,6 +38,7 @@ MAX_SPREAD = 0.05  # a rigid pair's log-length varies by at most this (standard 
 WEIGHT = 1.0  # length term's weight, times (reprojection sigma / length sigma)^2
 BUDGET = 8000  # columns of the first adjustment (whole frames)
 ITERATIONS = 30
+TOL = 1e-7  # the first adjustment stops when a step lowers the cost by less than this fraction
 FINAL_BUDGET = 20_000  # columns of the final Gauss-Newton steps (whole frames)
 FINAL_ITERATIONS = 2  # (4: the same figures)
 
@@ -168,7 +169,7 @@ def _adjust(cams, xy, w, frame, point, cols, pp0, prior, robust, iterations, dam
     sigma_g = max(_robust_std(unit._centred(0.5 * np.log(np.sum(D * D, axis=1)))), 1e-5)
     pen = RigidLengthPenalty(a, b, group, WEIGHT * (sigma_r / sigma_g) ** 2, pp0, (sigma_r / prior) ** 2)
     out, _, _ = bundle_adjust(cams, xy[:, cols], wc, X, free_principal_point=True, loss="linear",
-                              max_iterations=iterations, tol=1e-7, damping=damping, penalty=pen,
+                              max_iterations=iterations, tol=TOL, damping=damping, penalty=pen,
                               **options)
     return out, n_pairs, sigma_g
 
@@ -178,8 +179,9 @@ def principal_points_by_lengths(cams, xy, w, frame, point, *, robust: bool = Tru
                                 bundle_options=None):
     """Cameras with their principal points refined by the reprojection and rigid-length constancy.
 
-    First on the columns of whole frames evenly spread (at most ``BUDGET``) until converged, then
-    ``FINAL_ITERATIONS`` Gauss-Newton steps on every frame (at most ``FINAL_BUDGET`` columns).
+    First on the columns of whole frames evenly spread (at most ``BUDGET``) until converged, then,
+    when there are more, ``FINAL_ITERATIONS`` Gauss-Newton steps on every frame (at most
+    ``FINAL_BUDGET`` columns).
 
     Parameters
     ----------
@@ -215,11 +217,12 @@ def principal_points_by_lengths(cams, xy, w, frame, point, *, robust: bool = Tru
     if known is not None:
         prior = np.where(known, 1e-6, prior)
     opts = bundle_options or {}
-    out, n_pairs, sigma_g = _adjust(cams, xy, w, frame, point, _frames_within(frame, BUDGET), pp0,
-                                    prior, robust, ITERATIONS, 1e-3, opts)
-    if n_pairs:
-        out, _, _ = _adjust(out, xy, w, frame, point, _frames_within(frame, FINAL_BUDGET), pp0, prior,
-                            robust, FINAL_ITERATIONS, 1e-8, opts)
+    first, final = _frames_within(frame, BUDGET), _frames_within(frame, FINAL_BUDGET)
+    out, n_pairs, sigma_g = _adjust(cams, xy, w, frame, point, first, pp0, prior, robust, ITERATIONS,
+                                    1e-3, opts)
+    if n_pairs and final.size > first.size:
+        out, _, _ = _adjust(out, xy, w, frame, point, final, pp0, prior, robust, FINAL_ITERATIONS, 1e-8,
+                            opts)
     return out, {"n_pairs": n_pairs, "length_sigma": sigma_g,
                  "shift_px": np.array([c.K[:2, 2] for c in out]) - pp0}
 
