@@ -4,7 +4,7 @@ Run from the project root: ``python benchmarks/diag_placement_candidates.py [--s
 
 The windows and random moves of ``bench_compose_heldout.py`` (same seeds), at library level and
 placement only: :func:`factorcap.compose.connect` runs until its seam's
-:func:`factorcap.compose.placement.choose_upright` has chosen (wrapped here to record its inputs), then
+:func:`factorcap.compose.choice.choose_upright` has chosen (wrapped here to record its inputs), then
 every candidate of that seam is measured against the truth: the turn left over (yaw, degrees), the
 ground-plane and height offset of B's centre (mm, median over B's frames) and where B lands ("B",
 median point distance, mm), beside the clips-only held-out error that chose. Note: the chosen
@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 
 import bench_compose_heldout as bh  # noqa: E402
 import factorcap.compose.connect  # noqa: E402,F401
-from factorcap.compose import placement  # noqa: E402
+from factorcap.compose import choice  # noqa: E402
 
 _connect = sys.modules["factorcap.compose.connect"]  # the module (the package re-exports the function)
 
@@ -43,7 +43,7 @@ def _wrap(store):
     def wrapper(T_fit, A, B, gap, up, labels, rate, refit=None):
         t0 = time.perf_counter()
         T, rec = chosen(T_fit, A, B, gap, up, labels, rate, refit=refit)
-        cands, _ = placement._candidates(T_fit, A, B, gap, up, labels, rate)
+        cands, _ = choice.candidates(T_fit, A, B, gap, up, labels, rate)
         store.update(T=T, rec=rec, cands=cands, labels=labels, seconds=time.perf_counter() - t0)
         raise _Placed
     return wrapper

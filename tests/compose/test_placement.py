@@ -37,9 +37,11 @@ def test_walk_turned_round_is_put_back_upright(walk, turn):
                                        [150.0, 0.0, -220.0])
     c = connect([a, b.with_points(T(b.points))], "auto", 15)
     place = c.segments[2]["placement"]
-    # chosen by the clips' own held-out test among the candidates that agree with A's heading
+    # chosen by the clips' own held-out test among the candidates that agree with A's heading (the
+    # best one, or the best two blended)
     held = place["held_out_error"]
-    assert place["method"] == min(held, key=held.get)
+    best = place["blend"]["of"][0] if place["method"] == "blend" else place["method"]
+    assert best == min(held, key=held.get)
     assert _recovered_rotation_deg(c, T) < 10.0
     P = c.motion.points
     R = c.segments[2]["transform_paper"]

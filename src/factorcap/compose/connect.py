@@ -22,7 +22,8 @@ from .bodypoints import foot_points, marker_motion
 from .contacts import lock_contacts
 from .labels import expand_to_labels, union_labels
 from .paper import paper_from_params
-from .placement import choose_upright, heading_check, is_upright, tilt_deg
+from .choice import choose_upright
+from .placement import heading_check, is_upright, seam_floor_shift, tilt_deg
 from .points import fill_missing_points
 from .record import ComposedMotion
 from .transitions import (BRIDGES, TRANSITIONS, auto_bridge, best_transition, crossfade, hermite_bridge,
@@ -142,7 +143,7 @@ def connect(motions, transition: str = "auto", length=None, *, names=None, place
     the placement is yaw-only: least-jerk, boundary fit without tilt, trunk heading, travel direction
     or a stretch of the clips themselves, whichever places each clip's own later part best after its
     earlier part across the same gap, among those agreeing with the previous primitive's heading and
-    direction of travel (:func:`factorcap.compose.placement.choose_upright`; recorded in
+    direction of travel (:func:`factorcap.compose.choice.choose_upright`; recorded in
     ``segments[k]["placement"]``).
     Points marked in a primitive's metadata as non-markers are left out; primitives that are
     different skeletons are joined on the labels they share, or refused (``dropped_labels``).
@@ -411,12 +412,10 @@ def _both_upright(labels, A, B, up, T) -> bool:
 def _to_floor(A, Bt, b0, up, info):
     """``Bt`` moved along ``up`` so that its lowest point at the seam (median over 5 frames) is as
     high as ``A``'s at its end; the shift goes to ``info["floor_shift"]``."""
-    with np.errstate(invalid="ignore"):
-        lo_a = np.nanmedian(np.nanmin(A[-5:] @ up, axis=1))
-        lo_b = np.nanmedian(np.nanmin(Bt[b0:b0 + 5] @ up, axis=1))
-    if np.isfinite(lo_a) and np.isfinite(lo_b):
-        info["floor_shift"] = float(lo_a - lo_b)
-        return Bt + (lo_a - lo_b) * up
+    shift = seam_floor_shift(A, Bt[b0:b0 + 5], up)
+    if np.isfinite(shift):
+        info["floor_shift"] = shift
+        return Bt + shift * up
     return Bt
 
 

@@ -8,13 +8,17 @@ needs the least integrated squared jerk is the placement that continues both mot
 ``q`` the best ``t`` is closed-form (the energy is quadratic in ``t``); ``q`` is searched on a grid of
 one degree and refined by a parabola through the three best neighbours. Ballistic flight (constant
 acceleration) and steady travel (constant velocity) have zero jerk, so jumps and walks are placed where
-they would be, including the height (no floor rule needed).
+they would be, the height included.
 
 Points are weighted by how rigidly they keep their horizontal distance to the body centre (trunk
 points count, swinging hands hardly: ``w ** 2`` of
-:func:`factorcap.compose.placement.trunk_weights`); end derivatives from a cubic fit over 8 frames.
-These choices (weights squared, 8 frames, jerk rather than acceleration, the height from the energy
-rather than the floor) were made on the tuning files of ``benchmarks/bench_compose_heldout.py``.
+:func:`factorcap.compose.placement.trunk_weights`); end derivatives from a quadratic fit over 6
+frames. These choices (weights squared, 6 frames and a quadratic, jerk rather than acceleration) were
+made on the tuning files of ``benchmarks/bench_compose_heldout.py``: with the fit over 6 frames (was a
+cubic over 8) and the floor rule setting the height of every placement afterwards
+(:func:`factorcap.compose.connect.connect`; was the height from the energy), the tuning files' rebuild
+went 1.3 / 4.3 / 31.1 -> 1.3 / 4.2 / 20.2 mm median at 15 / 30 / 60 frames (least jerk alone, B's
+first 10 frames from the truth: 2.8 / 6.1 / 37.5 -> 2.4 / 4.6 / 20.0 mm).
 
 Convention: column vectors, ``x -> s R x + t``; arrays ``(n_frames, n_points, 3)``.
 """
@@ -31,7 +35,7 @@ from .bridges import end_derivatives
 
 __all__ = ["least_jerk_placement", "jerk_energy_matrix", "WINDOW", "ORDER"]
 
-WINDOW, ORDER = 8, 3  # end derivatives: cubic fit over 8 frames
+WINDOW, ORDER = 6, 2  # end derivatives: quadratic fit over 6 frames
 # quintic Hermite basis on [0, 1] (increasing powers) for p0, v0, a0, p1, v1, a1
 _QUINTIC = ((1, 0, 0, -10, 15, -6), (0, 1, 0, -6, 8, -3), (0, 0, .5, -1.5, 1.5, -.5),
             (0, 0, 0, 10, -15, 6), (0, 0, 0, -4, 7, -3), (0, 0, 0, .5, -1, .5))

@@ -31,16 +31,10 @@ import numpy as np
 from ..markersets import body_axes
 from ..transforms import SimilarityTransform
 
-__all__ = ["is_upright", "choose_upright", "upright_of", "upright_placement", "yaw_about", "heading_angles", "HEADING_TOLERANCE_DEG", "tilt_deg", "heading_check",
-           "trunk_weights"]
+__all__ = ["is_upright", "upright_of", "upright_placement", "yaw_about", "heading_angles", "HEADING_TOLERANCE_DEG",
+           "tilt_deg", "heading_check", "trunk_weights", "seam_floor_shift"]
 
 HEADING_TOLERANCE_DEG = 60.0
-# where each clip is cut for the held-out test of the placements (fractions of its length)
-HELD_OUT_CUTS = (1 / 3, 1 / 2)
-# the placement borrowed from the clips (compose/graph.py) is a candidate for gaps of at least this
-# many seconds only: on the tuning files it won 3 of 4 large changes at 0.5 s and lost all 3 at 0.125
-# and 0.25 s (a jump or kick with no matching stretch, B put 0.5 m off)
-GRAPH_MIN_GAP_S = 0.4
 
 
 def quiet_nan(fn):
@@ -128,6 +122,17 @@ def _end_velocity(c, at_end, k) -> np.ndarray:
         return np.zeros(3)
     t = np.arange(len(seg), dtype=float) - (len(seg) - 1) / 2
     return (t @ (seg - seg.mean(0))) / (t @ t)
+
+
+def seam_floor_shift(A, Bt, up) -> float:
+    """Shift along ``up`` (motion units) that puts the lowest point of placed ``Bt`` (n_b, n_points, 3)
+    at its start (median over its first 5 frames) as high as ``A``'s at its end (its last 5); NaN when
+    either is unseen."""
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        lo_a = np.nanmedian(np.nanmin(A[-5:] @ up, axis=1))
+        lo_b = np.nanmedian(np.nanmin(Bt[:5] @ up, axis=1))
+    return float(lo_a - lo_b) if np.isfinite(lo_a) and np.isfinite(lo_b) else np.nan
 
 
 def _floor_level(P, up) -> float:
@@ -301,106 +306,3 @@ def upright_of(T: SimilarityTransform, src, up) -> SimilarityTransform:
     c = np.nanmean(src.reshape(-1, 3), axis=0)
     t = T(c[None])[0] - T.scale * Ry @ c
     return SimilarityTransform.from_parts(T.scale, Ry, t)
-
-
-def _travel_yaw(labels, A, B, up, k):
-    """Turn (radians) that makes B's direction of travel at its start A's at its end; None when
-    either hardly moves."""
-    _, ta = heading_angles(labels, A, up, True, k)
-    _, tb = heading_angles(labels, B, up, False, k)
-    return None if ta is None or tb is None else ta - tb
-
-
-def _candidates(T_fit, A, B, gap, up, labels, rate, extra=()):
-    """The yaw-only placements of ``B`` after ``A`` by name (see :func:`choose_upright`); ``extra``:
-    more clips (A's units) the graph placement may borrow from."""
-    from .graph import graph_placement
-    from .minjerk import least_jerk_placement
-
-    k = max(3, int(round(0.25 * rate)))
-    w = trunk_weights(A, up) * trunk_weights(B, up)
-    cands, lj = {}, {}
-    T_lj, lj = least_jerk_placement(A, B, gap, up, T_fit.scale, w)
-    if T_lj is not None:
-        cands["least-jerk"] = T_lj
-    T_g = graph_placement(A[-300:], B[:300], gap, up, T_fit.scale, extra=extra)[0] if gap >= GRAPH_MIN_GAP_S * rate else None
-    if T_g is not None:
-        cands["graph"] = T_g
-    cands["boundary-yaw"] = upright_of(T_fit, B[:k], up)
-    cands["trunk-heading"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False)[0]
-    q = _travel_yaw(labels, A, B, up, k)
-    if q is not None:
-        cands["travel"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False, yaw=q)[0]
-    return cands, lj
-
-
-def _held_out_errors(A, B, gap, up, labels, rate, refit, scale=1.0, min_frames=30):
-    """Per candidate, the median point error of placing a clip's own later part after its earlier
-    part across ``gap`` frames (the truth is where it was), averaged over the cuts
-    :data:`HELD_OUT_CUTS` (fractions of each clip's length).
-
-    The borrowed (graph) placement may search the other clip too (``scale``: B's scale relative to
-    A's): the two parts of one cut clip are too short to hold a repeated cycle (a third of 2.5 s is
-    less than a gait cycle), so without it the test failed the candidate that wins at the seam itself,
-    where the search sees both whole clips (held-out Bandai walk and c3d.org gait, 0.5 s gaps)."""
-    errs = {}
-    pairs = ((A, B[:300] * scale), (B, A[-300:] / scale))  # (clip cut, the other clip in its units)
-    for P, other, m in [(P, o, int(len(P) * f)) for P, o in pairs for f in HELD_OUT_CUTS]:
-        L, R = P[:m], P[m - 1 + gap:]
-        if len(L) < min_frames or len(R) < min_frames:
-            continue
-        fit = refit(L, R)
-        if fit is None:
-            continue
-        cands, _ = _candidates(fit, L, R, gap, up, labels, rate, extra=(other,))
-        for name, T in cands.items():
-            e = np.nanmedian(np.linalg.norm(T(R) - R, axis=-1))
-            errs.setdefault(name, []).append(float(e) if np.isfinite(e) else np.inf)
-    return {name: float(np.mean(v)) for name, v in errs.items()}
-
-
-@quiet_nan
-def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate: float, refit=None):
-    """The yaw-only placement of upright ``B`` after ``A``.
-
-    Candidates: the least-jerk placement (:func:`factorcap.compose.minjerk.least_jerk_placement`,
-    trunk points weighted by ``trunk_weights ** 2``: the turn and shift whose quintic bridge continues
-    both motions with the least jerk, its height included); the boundary fit ``T_fit`` without its
-    tilt; the trunk-heading placement (:func:`upright_placement`); and, when both clips travel, the
-    turn that lines up their directions of travel.
-
-    With ``refit`` (a function ``(L, R) -> SimilarityTransform`` giving the boundary fit of two
-    point arrays), the candidate that best places each clip's own second half after its first half
-    across the same gap (the truth known: where it was) is used: a choice from the clips only.
-    Without it, or without clips long enough for that test, the least-jerk candidate (the boundary one
-    when it cannot be made) is kept unless its heading check fails (B facing or travelling against A
-    by more than :data:`HEADING_TOLERANCE_DEG`, or the clips' own change over the gap plus 30 deg);
-    then the candidate whose check agrees best (travel direction first, then facing) is used.
-
-    Returns ``(transform, record)``; the record holds ``method`` ("least-jerk", "boundary-yaw",
-    "trunk-heading" or "travel"), ``heading_check`` of the chosen one, ``candidates`` (each
-    candidate's check), ``held_out_error`` (per candidate, motion units) and ``least_jerk`` (its
-    yaw, energy and margin). ``sets_height`` is True when the chosen placement set the height
-    itself (least jerk: no floor rule afterwards).
-    """
-    up = np.asarray(up, float) / np.linalg.norm(up)
-    k = max(3, int(round(0.25 * rate)))
-    cands, lj = _candidates(T_fit, A, B, gap, up, labels, rate)
-    checks = {name: heading_check(labels, A, T(B), up, k, gap) for name, T in cands.items()}
-    held = _held_out_errors(A, B, gap, up, labels, rate, refit, T_fit.scale) if refit is not None else {}
-    held = {name: e for name, e in held.items() if name in cands}
-    agree = {name for name, c in checks.items() if c["agree"] or not c["checked"]}
-    if agree and held.keys() & agree:  # a candidate facing or travelling against A only if all do
-        held = {name: e for name, e in held.items() if name in agree}
-    if held:
-        chosen = min(held, key=held.get)
-    else:
-        chosen = next(iter(cands))
-        if checks[chosen]["checked"] and not checks[chosen]["agree"]:
-            def score(name):
-                c = checks[name]
-                return (not c["agree"], c["travel_diff_deg"] if c["travel_diff_deg"] is not None else 0.0,
-                        c["facing_diff_deg"] if c["facing_diff_deg"] is not None else 0.0)
-            chosen = min(checks, key=score)
-    return cands[chosen], {"method": chosen, "heading_check": checks[chosen], "candidates": checks,
-                           "held_out_error": held, "least_jerk": lj, "sets_height": chosen == "least-jerk"}
