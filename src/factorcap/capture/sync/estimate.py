@@ -269,20 +269,23 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
     r = bundle_offsets(tracks.xy, est.offsets_frames, est.rate_ratios, cameras,
                        drift=est.mode == "drift", weights=tracks.confidence,
                        sigma_px=max(sigma, 0.5))
-    if not r["ok"]:
-        return replace(est, warnings=list(est.warnings) + [
+    if not r["ok"]:  # the search is kept, as uncertain as the distance to the adjustment's optimum
+        sd = np.where(told, np.fmax(est.uncertainty_frames, 0.5 * r["moved_by"]), np.nan)
+        return replace(est, uncertainty_frames=sd, warnings=list(est.warnings) + [
             f"the bundle adjustment of the time offsets did not settle (moved {r['moved']:.2f} "
             "frames); the offsets of the reprojection search are kept"])
-    # the larger of the windows' scatter (the search) and the adjustment's own deviation
-    sd = np.where(told, np.fmax(est.uncertainty_frames, r["sigma_offsets"]), np.nan)
+    # the adjustment's own deviation (the windows' scatter of the search is not used: with drift
+    # and fewer than 3 windows it is infinite, and the adjustment's is calibrated, bundle.SD_SCALE)
+    sd = np.where(told, r["sigma_offsets"], np.nan)
     warn = [f"camera {est.camera_names[f]!r}: little motion to tell its time offset: "
             f"{r['offsets'][f]:+.2f} +- {sd[f]:.2f} frames (a camera pose can stand in for part "
             "of the shift)" for f in range(1, len(sd)) if told[f] and sd[f] > MAX_SIGMA_FRAMES]
+    # the affine stage's own "little motion" warnings are replaced by the adjustment's
+    kept = [w for w in est.warnings if "': little motion to tell its time offset: " not in w]
     return replace(est, offsets_frames=np.where(told, r["offsets"], 0.0),
                    rate_ratios=np.where(told, r["ratios"], 1.0), rms_px=r["rms_px"],
-                   uncertainty_frames=sd, warnings=list(est.warnings) + warn,
-                   rate_uncertainty=np.where(told, np.fmax(est.rate_uncertainty, r["sigma_ratios"]),
-                                             np.nan))
+                   uncertainty_frames=sd, warnings=kept + warn,
+                   rate_uncertainty=np.where(told, r["sigma_ratios"], np.nan))
 
 
 @single_blas_thread
