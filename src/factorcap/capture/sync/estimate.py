@@ -245,8 +245,10 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
         return est
     drift = est.mode == "drift"
     window = max(MIN_WINDOW_FRAMES, int(round(WINDOW_S * tracks.rate)))
-    r = refine_offsets(tracks.xy, est.offsets_frames[1:], drift=drift, window=0.75,
-                       window_frames=window, ratios=est.rate_ratios[1:], cameras=cameras)
+    # only the cameras whose offsets were told: one left at 0 far from its own would pull the others
+    r = _told_only(told, refine_offsets(
+        tracks.xy[told], est.offsets_frames[told][1:], drift=drift, window=0.75,
+        window_frames=window, ratios=est.rate_ratios[told][1:], cameras=_pick(cameras, told)))
     sd = np.where(told, r["sigma_offsets"], np.nan)
     return SyncEstimate(est.camera_names, est.rate, np.where(told, r["offsets"], 0.0), sd,
                         np.where(told, r["ratios"], 1.0), np.where(told, r["sigma_ratios"], np.nan),
@@ -266,9 +268,10 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
     if not told[1:].any():
         return est
     sigma = est.rms_px if np.isfinite(est.rms_px) else 1.0
-    r = bundle_offsets(tracks.xy, est.offsets_frames, est.rate_ratios, cameras,
-                       drift=est.mode == "drift", weights=tracks.confidence,
-                       sigma_px=max(sigma, 0.5))
+    weights = None if tracks.confidence is None else tracks.confidence[told]
+    r = _told_only(told, bundle_offsets(
+        tracks.xy[told], est.offsets_frames[told], est.rate_ratios[told], _pick(cameras, told),
+        drift=est.mode == "drift", weights=weights, sigma_px=max(sigma, 0.5)))
     if not r["ok"]:  # the search is kept, as uncertain as the distance to the adjustment's optimum
         sd = np.where(told, np.fmax(est.uncertainty_frames, 0.5 * r["moved_by"]), np.nan)
         return replace(est, uncertainty_frames=sd, warnings=list(est.warnings) + [
@@ -286,6 +289,24 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
                    rate_ratios=np.where(told, r["ratios"], 1.0), rms_px=r["rms_px"],
                    uncertainty_frames=sd, warnings=kept + warn,
                    rate_uncertainty=np.where(told, r["sigma_ratios"], np.nan))
+
+
+def _pick(cameras, told):
+    return [c for c, t in zip(cameras, told) if t]
+
+
+def _told_only(told, r):
+    """The per-camera arrays of a stage run on the told cameras only, back at all cameras (0 for
+    offsets and shifts, 1 for rate ratios, NaN for deviations of the others)."""
+    fill = {"offsets": 0.0, "ratios": 1.0, "sigma_offsets": np.nan, "sigma_ratios": np.nan,
+            "moved_by": 0.0}
+    out = dict(r)
+    for key, value in fill.items():
+        if key in r:
+            full = np.full(told.size, value)
+            full[told] = r[key]
+            out[key] = full
+    return out
 
 
 @single_blas_thread
