@@ -73,3 +73,21 @@ def test_uncertainty_of_a_noisy_take_covers_its_error():
     sd = r["sigma_offsets"][1:]
     assert (np.abs(r["offsets"][1:]) <= 2.5 * sd).all(), (r["offsets"], sd)
     assert (sd < 0.5).all()  # still an answer, not "too little motion to tell"
+
+
+@real
+def test_a_camera_left_undetermined_does_not_pull_the_others():
+    from factorcap.capture.sync.estimate import SyncEstimate, adjust_with_cameras
+
+    m = _at_60("arm_raise/ktk_tennis_serve.c3d", 100, 400)  # 50 Hz
+    off = np.array([0.0, 0.08, -0.13, 0.05])  # s: 4, -6.5, 2.5 frames
+    sc = make_scene(m, 4, "perspective", seed=3, offsets=off)
+    truth = off * m.rate
+    start = truth + np.array([0.0, 0.0, 0.3, -0.3])
+    start[1] = 0.0  # camera 2 told "too little motion": left at 0, 4 frames from its own offset
+    est = SyncEstimate(list(sc.tracks.camera_names), m.rate, start, np.full(4, 0.1), np.ones(4),
+                       np.zeros(4), np.array([True, False, True, True]), rms_px=1.0)
+    out = adjust_with_cameras(sc.tracks, est, sc.rig)
+    assert not any("did not settle" in w for w in out.warnings), out.warnings
+    assert out.offsets_frames[1] == 0.0
+    assert np.abs(out.offsets_frames[2:] - truth[2:]).max() <= 0.1, out.offsets_frames - truth
