@@ -144,7 +144,7 @@ def synthetic(files, args, label):
           f"median error {np.median(errs_aff):.3f} frame, worst {errs_aff.max():.3f} frame")
     print(f"{label}: {errs.size} offsets after the pinhole stage: median error {np.median(errs):.3f} "
           f"frame, worst {errs.max():.3f} frame (targets 0.1 / 0.3); median |error| / sd "
-          f"{np.nanmedian(zs):.2f}")
+          f"{np.nanmedian(zs):.2f}, {np.mean(np.array(zs) <= 2):.0%} within 2 sd (NaN sd: not told)")
     if ratios:
         print(f"{label}: 3-D RMSE after sync / synchronised tracks: median {np.median(ratios):.3f}, "
               f"worst {max(ratios):.3f} (target <= 1.1)")
@@ -353,7 +353,7 @@ def noisy_control():
     """Synchronised synthetic takes as short and noisy as the real recording (100 frames at 60 Hz,
     4 pinhole cameras, 8-px noise) through ``auto``: the offsets it finds (truth 0)."""
     print("\n== control: synchronised, 100 frames, 4 pinhole cameras, 8-px noise (frames) ==")
-    worst = 0.0
+    worst, zs = 0.0, []
     for rel, a in ((TUNE[0], 200), (TUNE[4], 300), (TUNE[6], 100)):
         m = motion_at_60(rel, 900).frames(a, a + 100)
         for seed in (1, 2):
@@ -361,10 +361,13 @@ def noisy_control():
             est = estimate_offsets(sc.tracks, max_offset=0.5)
             _, full = synchronise(sc.tracks, "auto", 0.5, calibrate)
             worst = max(worst, float(np.abs(full.measured_frames).max()))
+            zs.extend(np.abs(full.measured_frames[1:]) / full.uncertainty_frames[1:])
             print(f"{Path(rel).stem[:28]:28s} seed {seed}: epipolar "
                   + " ".join(f"{v:+.2f}" for v in est.coarse_frames[1:]) + ", auto "
-                  + " ".join(f"{v:+.2f}" for v in full.measured_frames[1:]), flush=True)
-    print(f"control: largest |offset| {worst:.2f} frame")
+                  + " ".join(f"{v:+.2f}" for v in full.measured_frames[1:]) + " (sd "
+                  + " ".join(f"{v:.2f}" for v in full.uncertainty_frames[1:]) + ")", flush=True)
+    print(f"control: largest |offset| {worst:.2f} frame; {np.mean(np.array(zs) <= 2):.0%} of the "
+          "offsets within 2 sd of 0")
 
 
 def _recount(tracks, shifts):
