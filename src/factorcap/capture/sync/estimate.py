@@ -245,8 +245,10 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
         return est
     drift = est.mode == "drift"
     window = max(MIN_WINDOW_FRAMES, int(round(WINDOW_S * tracks.rate)))
-    r = refine_offsets(tracks.xy, est.offsets_frames[1:], drift=drift, window=0.75,
-                       window_frames=window, ratios=est.rate_ratios[1:], cameras=cameras)
+    # only the cameras whose offsets were told: one left at 0 far from its own would pull the others
+    r = _told_only(told, refine_offsets(
+        tracks.xy[told], est.offsets_frames[told][1:], drift=drift, window=0.75,
+        window_frames=window, ratios=est.rate_ratios[told][1:], cameras=_pick(cameras, told)))
     sd = np.where(told, r["sigma_offsets"], np.nan)
     return SyncEstimate(est.camera_names, est.rate, np.where(told, r["offsets"], 0.0), sd,
                         np.where(told, r["ratios"], 1.0), np.where(told, r["sigma_ratios"], np.nan),
@@ -266,23 +268,45 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
     if not told[1:].any():
         return est
     sigma = est.rms_px if np.isfinite(est.rms_px) else 1.0
-    r = bundle_offsets(tracks.xy, est.offsets_frames, est.rate_ratios, cameras,
-                       drift=est.mode == "drift", weights=tracks.confidence,
-                       sigma_px=max(sigma, 0.5))
-    if not r["ok"]:
-        return replace(est, warnings=list(est.warnings) + [
+    weights = None if tracks.confidence is None else tracks.confidence[told]
+    r = _told_only(told, bundle_offsets(
+        tracks.xy[told], est.offsets_frames[told], est.rate_ratios[told], _pick(cameras, told),
+        drift=est.mode == "drift", weights=weights, sigma_px=max(sigma, 0.5)))
+    if not r["ok"]:  # the search is kept, as uncertain as the distance to the adjustment's optimum
+        sd = np.where(told, np.fmax(est.uncertainty_frames, 0.5 * r["moved_by"]), np.nan)
+        return replace(est, uncertainty_frames=sd, warnings=list(est.warnings) + [
             f"the bundle adjustment of the time offsets did not settle (moved {r['moved']:.2f} "
             "frames); the offsets of the reprojection search are kept"])
-    # the larger of the windows' scatter (the search) and the adjustment's own deviation
-    sd = np.where(told, np.fmax(est.uncertainty_frames, r["sigma_offsets"]), np.nan)
+    # the adjustment's own deviation (the windows' scatter of the search is not used: with drift
+    # and fewer than 3 windows it is infinite, and the adjustment's is calibrated, bundle.SD_SCALE)
+    sd = np.where(told, r["sigma_offsets"], np.nan)
     warn = [f"camera {est.camera_names[f]!r}: little motion to tell its time offset: "
             f"{r['offsets'][f]:+.2f} +- {sd[f]:.2f} frames (a camera pose can stand in for part "
             "of the shift)" for f in range(1, len(sd)) if told[f] and sd[f] > MAX_SIGMA_FRAMES]
+    # the affine stage's own "little motion" warnings are replaced by the adjustment's
+    kept = [w for w in est.warnings if "': little motion to tell its time offset: " not in w]
     return replace(est, offsets_frames=np.where(told, r["offsets"], 0.0),
                    rate_ratios=np.where(told, r["ratios"], 1.0), rms_px=r["rms_px"],
-                   uncertainty_frames=sd, warnings=list(est.warnings) + warn,
-                   rate_uncertainty=np.where(told, np.fmax(est.rate_uncertainty, r["sigma_ratios"]),
-                                             np.nan))
+                   uncertainty_frames=sd, warnings=kept + warn,
+                   rate_uncertainty=np.where(told, r["sigma_ratios"], np.nan))
+
+
+def _pick(cameras, told):
+    return [c for c, t in zip(cameras, told) if t]
+
+
+def _told_only(told, r):
+    """The per-camera arrays of a stage run on the told cameras only, back at all cameras (0 for
+    offsets and shifts, 1 for rate ratios, NaN for deviations of the others)."""
+    fill = {"offsets": 0.0, "ratios": 1.0, "sigma_offsets": np.nan, "sigma_ratios": np.nan,
+            "moved_by": 0.0}
+    out = dict(r)
+    for key, value in fill.items():
+        if key in r:
+            full = np.full(told.size, value)
+            full[told] = r[key]
+            out[key] = full
+    return out
 
 
 @single_blas_thread
