@@ -29,7 +29,7 @@ import numpy as np
 
 from ..transforms import SimilarityTransform
 from .placement import (heading_angles, heading_check, quiet_nan, seam_floor_shift, trunk_weights, upright_of,
-                        upright_placement, yaw_about, _basis)
+                        upright_placement, yaw_about, yaw_of)
 
 __all__ = ["choose_upright", "candidates", "HELD_OUT_CUTS", "GRAPH_MIN_GAP_S", "GRAPH_COST_RATIO",
            "HEADING_OVERRIDE", "BLEND_POWER", "BLEND_MAX_TURN_DEG"]
@@ -135,16 +135,10 @@ def _angle_deg(q) -> float:
     return float(abs((np.degrees(q) + 180.0) % 360.0 - 180.0))
 
 
-def _yaw_of(T, up) -> float:
-    e1, e2 = _basis(up)
-    r = (T.params[:3, :3] / T.scale) @ e1
-    return float(np.arctan2(r @ e2, r @ e1))
-
-
 def _blend(T1, T2, w1, w2, B, up) -> SimilarityTransform:
     """The yaw-only similarity whose turn is the weighted circular mean of ``T1``'s and ``T2``'s and
     which maps the centre of ``B`` (n, n_points, 3) to the weighted mean of where they map it."""
-    q1, q2 = _yaw_of(T1, up), _yaw_of(T2, up)
+    q1, q2 = yaw_of(T1, up), yaw_of(T2, up)
     q = float(np.arctan2(w1 * np.sin(q1) + w2 * np.sin(q2), w1 * np.cos(q1) + w2 * np.cos(q2)))
     c = np.nanmean(B.reshape(-1, 3), axis=0)
     p = (w1 * T1(c[None])[0] + w2 * T2(c[None])[0]) / (w1 + w2)
@@ -195,8 +189,9 @@ def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate:
         ``weights``) when blended, ``heading_check`` of the result, ``candidates`` (each candidate's
         check), ``held_out_error`` (per candidate scored, motion units), ``graph_guard`` (the seam's
         match cost, the test's median, ``scored``), ``heading_override`` (True when the test overrode
-        the heading check), ``least_jerk`` (its record) and ``sets_height`` (False: the floor rule of
-        :func:`factorcap.compose.connect.connect` sets the height of every placement).
+        the heading check) and ``least_jerk`` (its record). The floor rule of
+        :func:`factorcap.compose.connect.connect` sets the height of every placement (tuning files:
+        see minjerk.py).
     """
     up = np.asarray(up, float) / np.linalg.norm(up)
     k = max(3, int(round(0.25 * rate)))
@@ -225,12 +220,11 @@ def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate:
         ranked = sorted(held, key=held.get)
         chosen, T = ranked[0], cands[ranked[0]]
         if (len(ranked) > 1 and "graph" not in ranked[:2] and np.isfinite(held[ranked[1]])
-                and _angle_deg(_yaw_of(cands[ranked[0]], up) - _yaw_of(cands[ranked[1]], up)) <= BLEND_MAX_TURN_DEG):
+                and _angle_deg(yaw_of(cands[ranked[0]], up) - yaw_of(cands[ranked[1]], up)) <= BLEND_MAX_TURN_DEG):
             w = [1.0 / max(held[n], 1e-12) ** BLEND_POWER for n in ranked[:2]]
             T = _blend(cands[ranked[0]], cands[ranked[1]], w[0], w[1], B[:60], up)
             rec["blend"] = {"of": ranked[:2], "weights": [x / sum(w) for x in w]}
             chosen = "blend"
     rec["method"] = chosen
     rec["heading_check"] = heading_check(labels, A, T(B), up, k, gap)
-    rec["sets_height"] = False  # the floor rule sets every placement's height (tuning files: see minjerk.py)
     return T, rec

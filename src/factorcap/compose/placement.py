@@ -32,7 +32,7 @@ from ..markersets import body_axes
 from ..transforms import SimilarityTransform
 
 __all__ = ["is_upright", "upright_of", "upright_placement", "yaw_about", "heading_angles", "HEADING_TOLERANCE_DEG",
-           "tilt_deg", "heading_check", "trunk_weights", "seam_floor_shift"]
+           "tilt_deg", "heading_check", "trunk_weights", "seam_floor_shift", "yaw_of"]
 
 HEADING_TOLERANCE_DEG = 60.0
 
@@ -295,14 +295,19 @@ def heading_check(labels, A, Bt, up, k, gap: int | None = None) -> dict:
     return out
 
 
+def yaw_of(T: SimilarityTransform, up) -> float:
+    """The turn (radians) of ``T``'s rotation about unit ``up``: the angle of its image of the first
+    horizontal axis of :func:`_basis`, measured in the horizontal plane."""
+    e1, e2 = _basis(up)
+    r = (T.params[:3, :3] / T.scale) @ e1
+    return float(np.arctan2(r @ e2, r @ e1))
+
+
 @quiet_nan
 def upright_of(T: SimilarityTransform, src, up) -> SimilarityTransform:
     """``T`` without its tilt: the same scale, the turn of ``T`` about ``up`` only, and the
     translation that maps the centre of ``src`` (n, 3) where ``T`` maps it."""
-    R = T.params[:3, :3] / T.scale
-    e1, e2 = _basis(up)
-    r = R @ e1
-    Ry = yaw_about(up, float(np.arctan2(r @ e2, r @ e1)))
+    Ry = yaw_about(up, yaw_of(T, up))
     c = np.nanmean(src.reshape(-1, 3), axis=0)
     t = T(c[None])[0] - T.scale * Ry @ c
     return SimilarityTransform.from_parts(T.scale, Ry, t)

@@ -223,8 +223,7 @@ def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float =
     offsets = np.where(far, fractions, offsets)
     for f in range(1, F):
         if told[f] and not sd[f] <= MAX_SIGMA_FRAMES:
-            warnings.append(f"camera {tracks.camera_names[f]!r}: little motion to tell its time "
-                            f"offset: {offsets[f]:+.2f} +- {sd[f]:.2f} frames")
+            warnings.append(_little_motion(tracks.camera_names[f], offsets[f], sd[f]))
     ratios = np.where(told, r["ratios"], 1.0)
     return SyncEstimate(list(tracks.camera_names), tracks.rate, np.where(told, offsets, 0.0),
                         np.where(told, sd, np.nan), ratios, np.where(told, r["sigma_ratios"], np.nan),
@@ -280,15 +279,24 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
     # the adjustment's own deviation (the windows' scatter of the search is not used: with drift
     # and fewer than 3 windows it is infinite, and the adjustment's is calibrated, bundle.SD_SCALE)
     sd = np.where(told, r["sigma_offsets"], np.nan)
-    warn = [f"camera {est.camera_names[f]!r}: little motion to tell its time offset: "
-            f"{r['offsets'][f]:+.2f} +- {sd[f]:.2f} frames (a camera pose can stand in for part "
-            "of the shift)" for f in range(1, len(sd)) if told[f] and sd[f] > MAX_SIGMA_FRAMES]
+    warn = [_little_motion(est.camera_names[f], r["offsets"][f], sd[f]) +
+            " (a camera pose can stand in for part of the shift)"
+            for f in range(1, len(sd)) if told[f] and sd[f] > MAX_SIGMA_FRAMES]
     # the affine stage's own "little motion" warnings are replaced by the adjustment's
-    kept = [w for w in est.warnings if "': little motion to tell its time offset: " not in w]
+    kept = [w for w in est.warnings if _LITTLE_MOTION not in w]
     return replace(est, offsets_frames=np.where(told, r["offsets"], 0.0),
                    rate_ratios=np.where(told, r["ratios"], 1.0), rms_px=r["rms_px"],
                    uncertainty_frames=sd, warnings=kept + warn,
                    rate_uncertainty=np.where(told, r["sigma_ratios"], np.nan))
+
+
+_LITTLE_MOTION = ": little motion to tell its time offset: "
+
+
+def _little_motion(name, offset, sd) -> str:
+    """The warning for a camera whose offset the tracks barely tell (one wording for every stage, so
+    that a later stage can replace an earlier one's)."""
+    return f"camera {name!r}{_LITTLE_MOTION}{offset:+.2f} +- {sd:.2f} frames"
 
 
 def _pick(cameras, told):
