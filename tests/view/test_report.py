@@ -7,7 +7,8 @@ import copy
 import pytest
 
 from factorcap.errors import InputError
-from factorcap.view.report import report_html, verdict, write_report_html
+from factorcap.view.report import report_html, write_report_html
+from factorcap.view.verdict import verdict
 
 from view_helpers import sample_report  # noqa: F401  (fixture)
 

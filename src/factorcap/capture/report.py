@@ -5,7 +5,8 @@ Schema::
     {"factorcap_version", "model", "n_cameras", "n_frames", "n_points", "units", "up_axis",
      "singular_values": [...],                      # of W~ (Eq. 4); a rank-3 gap is the model's check
      "cameras": [{"name", "axis": [3], "image_down": [3], "scale", "rank3_rms_px",
-                  "reprojection_rms_px", "n_observations", "n_rejected"}],
+                  "reprojection_rms_px", "n_observations", "n_rejected",
+                  "subject_extent_px"}],                 # median bounding-box diagonal of the subject
      "points": [{"label", "reprojection_rms_px", "n_frames_missing", "n_rejected"}],
      "reprojection_rms_per_frame_px": [...],
      "rejected": {"n", "per_frame": [...], "listed", "items": [[camera, frame, label, px], ...]},
@@ -16,11 +17,13 @@ Schema::
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["build_report", "format_report", "rejected_observations", "ReportCamera", "pinhole_report_cameras"]
+__all__ = ["build_report", "format_report", "rejected_observations", "ReportCamera", "pinhole_report_cameras",
+           "subject_extent_px"]
 
 MAX_LISTED = 5000  # rejected observations listed one by one (the worst first)
 
@@ -40,6 +43,21 @@ def pinhole_report_cameras(cameras, points) -> list:
     centroid = np.nanmean(np.asarray(points, float).reshape(-1, 3), axis=0)
     return [ReportCamera(c.name, c.axis, c.image_down,
                          float(c.K[0, 0] / max((c.R @ centroid + c.t)[2], 1e-12))) for c in cameras]
+
+
+def subject_extent_px(xy, at_most: int = 2000) -> np.ndarray:
+    """Size of the subject in each camera's images: the median over frames of the diagonal of the
+    bounding box of the frame's observed points, px, shape (n_cameras,) (NaN where a camera sees no
+    frame with two points). The scale against which the report's pixel residuals are judged."""
+    xy = np.asarray(xy, float)
+    if xy.shape[1] > at_most:  # the median of evenly spaced frames: long clips cost no more
+        xy = xy[:, np.linspace(0, xy.shape[1] - 1, at_most).astype(int)]
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # frames with no observation: NaN
+        span = np.nanmax(xy, axis=2) - np.nanmin(xy, axis=2)  # (C, T, 2)
+        diag = np.hypot(span[..., 0], span[..., 1])
+        diag[diag <= 0] = np.nan
+        return np.nanmedian(diag, axis=1)
 
 
 def _f(x):
@@ -137,6 +155,7 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
     sums = _residual_sums(resid, info["weights"])
     n_cam, n_obs_cam = sums["n_cam"], sums["n_obs_cam"]
     cam_rms = np.sqrt(sums["r2_cam"] / np.maximum(n_cam, 1))
+    extent = subject_extent_px(tracks.xy)
     cams = []
     for f, cam in enumerate(cameras):
         cams.append({
@@ -148,6 +167,7 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
             "reprojection_rms_px": _f(cam_rms[f]) if n_cam[f] else None,
             "n_observations": int(n_obs_cam[f]),
             "n_rejected": int(rej[f].sum()),
+            "subject_extent_px": _f(extent[f]) if f < len(extent) else None,
         })
     P = mm.n_points
     grid_s = _on_grid(mm, sums["r2_col"])
@@ -163,7 +183,7 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
                   "n_frames_missing": int(missing[:, p].sum()), "n_rejected": int(rej_point[p])}
                  for p in range(P)]
     unsolved = int(n_obs_cam.sum() - n_cam.sum())
-    warnings = _warnings(handedness, sv, cams, info, affine_warnings)
+    warns = _warnings(handedness, sv, cams, info, affine_warnings)
     return {
         "factorcap_version": __version__,
         "model": model,
@@ -191,7 +211,7 @@ def build_report(tracks, mm, cameras, info, resid, motion, model, handedness, he
         "handedness": handedness,
         "heading_from": heading_from,
         "upgrade": {k: v for k, v in info["upgrade"].items()},
-        "warnings": warnings,
+        "warnings": warns,
     }
 
 

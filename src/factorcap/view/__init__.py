@@ -6,7 +6,8 @@
 - :mod:`~factorcap.view.scene`  motions made upright, decimated if huge, laid out side by side
 - :mod:`~factorcap.view.html`   one self-contained offline HTML viewer
 - :mod:`~factorcap.view.render` headless PNG / GIF / MP4 (matplotlib Agg, imageio-ffmpeg)
-- :mod:`~factorcap.view.report` visual quality report of a recovery
+- :mod:`~factorcap.view.report` visual quality report of a recovery; its verdict in words is
+  :mod:`~factorcap.view.verdict`
 
 Submodules are imported on first use so that ``import factorcap`` stays fast.
 """
@@ -20,7 +21,7 @@ __all__ = ["body_model", "body_solids", "write_viewer_html", "viewer_html", "ren
 
 _WHERE = {"body_model": "..body.model", "body_solids": "..body.solids", "write_viewer_html": "html", "viewer_html": "html",
           "render": "render", "write_report_html": "report", "report_html": "report",
-          "verdict": "report"}
+          "verdict": "verdict"}
 
 
 def __getattr__(name):

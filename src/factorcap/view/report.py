@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
 from ..io import atomic_text
+from .verdict import bad_runs, flagged_cameras, flagged_points, num, px_limits, verdict
 
 __all__ = ["verdict", "report_html", "write_report_html"]
 
@@ -31,147 +31,9 @@ th{text-align:left}td:first-child{text-align:left}.flag{color:#c33;font-weight:6
 svg{background:#fafbfd;border:1px solid #e3e6ee}small{color:#667}"""
 
 
-def _num(x, default=np.nan) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return default
-    return v if math.isfinite(v) else default
-
-
-def _flagged_cameras(cams):
-    r = np.array([_num(c.get("rank3_rms_px")) for c in cams])
-    ok = np.isfinite(r)
-    if ok.sum() < 1:
-        return []
-    med = float(np.median(r[ok]))
-    lim = max(3.0 * med, 2.0)
-    return [i for i in range(len(cams)) if ok[i] and r[i] > lim and (ok.sum() > 1 or r[i] > 5.0)]
-
-
-def _flagged_points(points):
-    r = np.array([_num(p.get("reprojection_rms_px")) for p in points])
-    ok = np.isfinite(r)
-    if not ok.any():
-        return []
-    lim = max(3.0 * float(np.median(r[ok])), 5.0)
-    return [i for i in range(len(points)) if ok[i] and r[i] > lim]
-
-
-def _bad_runs(per_frame):
-    r = np.array([_num(x) for x in per_frame])
-    ok = np.isfinite(r)
-    if not ok.any():
-        return []
-    lim = max(3.0 * float(np.median(r[ok])), 5.0)
-    bad = ok & (r > lim)
-    runs, start = [], None
-    for i, b in enumerate(np.append(bad, False)):
-        if b and start is None:
-            start = i
-        elif not b and start is not None:
-            runs.append((start, i - 1))
-            start = None
-    return runs
-
-
-def verdict(report: dict) -> tuple[str, list[str]]:
-    """Judge a recovery in words.
-
-    Parameters
-    ----------
-    report : dict
-        The recovery report (schema in the module docstring; missing keys are skipped).
-
-    Returns
-    -------
-    level : str
-        ``"good"``, ``"caveats"`` or ``"poor"``.
-    sentences : list of str
-        The findings, most important first.
-    """
-    if not isinstance(report, dict):
-        raise InputError(f"a recovery report must be a JSON object (dict), got {type(report).__name__}")
-    out, severity = [], 0
-    cams = [c for c in report.get("cameras") or [] if isinstance(c, dict)]
-    n_cam = report.get("n_cameras", len(cams) or None)
-    if isinstance(n_cam, int) and n_cam < 3:
-        out.append(f"only {n_cam} cameras: a metric (Euclidean) shape needs at least 3")
-        severity = 2
-    sv = [v for v in (_num(x) for x in report.get("singular_values") or []) if math.isfinite(v)]
-    if len(sv) >= 4 and sv[2] > 0:
-        ratio = sv[3] / sv[2]
-        if ratio > 0.1:
-            out.append(f"the measurement matrix is far from rank 3 (4th singular value is "
-                       f"{100 * ratio:.0f} % of the 3rd): the affine camera model fits poorly "
-                       "(cameras too close, or wrong correspondences)")
-            severity = max(severity, 2 if ratio > 0.3 else 1)
-        else:
-            out.append(f"clear rank-3 structure: the 4th singular value is {100 * ratio:.1f} % "
-                       "of the 3rd")
-    for i in _flagged_cameras(cams):
-        c = cams[i]
-        out.insert(0, f"camera {c.get('name', i + 1)} fits the affine model poorly "
-                      f"(rank-3 residual {_num(c.get('rank3_rms_px')):.1f} px against a median of "
-                      f"{np.nanmedian([_num(k.get('rank3_rms_px')) for k in cams]):.1f} px): "
-                      "subject too close to it, lens distortion, or noisy detections")
-        severity = max(severity, 1)
-    pts = [p for p in report.get("points") or [] if isinstance(p, dict)]
-    reproj = [_num(p.get("reprojection_rms_px")) for p in pts]
-    reproj = [r for r in reproj if math.isfinite(r)]
-    if reproj:
-        med = float(np.median(reproj))
-        out.append(f"median reprojection residual over points: {med:.2f} px")
-        if med > 10:
-            severity = 2
-        elif med > 3:
-            severity = max(severity, 1)
-    bad = _flagged_points(pts)
-    if bad:
-        names = ", ".join(str(pts[i].get("label", i)) for i in bad[:6])
-        out.append(f"{len(bad)} point(s) reproject poorly ({names}{' ...' if len(bad) > 6 else ''}): "
-                   "check their detections or labels")
-        severity = max(severity, 1)
-    runs = _bad_runs(report.get("reprojection_rms_per_frame_px") or [])
-    if runs:
-        desc = ", ".join(f"{a}-{b}" if b > a else f"{a}" for a, b in runs[:5])
-        out.append(f"large residuals in frames {desc}{' ...' if len(runs) > 5 else ''}")
-        severity = max(severity, 1)
-    obs = report.get("observations") or {}
-    total = _num(obs.get("total"), 0.0)
-    if total > 0:
-        unobs = _num(obs.get("unobserved"), 0.0) / total
-        dropped = _num(obs.get("single_camera_dropped"), 0.0)
-        rejected = _num(obs.get("rejected_outliers"), 0.0)
-        if unobs > 0.1:
-            out.append(f"{100 * unobs:.0f} % of the observations are missing")
-            severity = max(severity, 1)
-        if dropped:
-            out.append(f"{int(dropped)} observations seen by one camera only were dropped "
-                       "(those points are missing in the output, not invented)")
-        if rejected:
-            out.append(f"{int(rejected)} observations were rejected as outliers")
-    hand = report.get("handedness") or {}
-    if hand:
-        if hand.get("resolved") is False:
-            out.append("handedness unresolved: the result may be a mirror image; check it and "
-                       "flip it if needed")
-            severity = max(severity, 1)
-        elif hand.get("resolved"):
-            out.append(f"handedness resolved by {hand.get('method', 'the body')}"
-                       + (" (the factorization's mirror image was flipped)" if hand.get("flipped")
-                          else ""))
-    if report.get("units") == "unknown":
-        out.append("scale unknown: give a known length or the subject's height for metric units")
-    for w in report.get("warnings") or []:
-        out.append(str(w))
-        severity = max(severity, 1)
-    return ("good", "caveats", "poor")[severity], out
-
-
 # --- SVG charts --------------------------------------------------------------------------------
 def _bars(values, labels, title, unit="px", flagged=(), log=False, width=940, height=220):
-    vals = [_num(v) for v in values]
+    vals = [num(v) for v in values]
     if not vals:
         return f"<p><small>{html.escape(title)}: no data</small></p>"
     fin = [v for v in vals if math.isfinite(v) and (v > 0 or not log)]
@@ -211,7 +73,7 @@ def _bars(values, labels, title, unit="px", flagged=(), log=False, width=940, he
 
 
 def _line(values, title, unit="px", width=940, height=200, runs=()):
-    vals = np.array([_num(v) for v in values])
+    vals = np.array([num(v) for v in values])
     fin = vals[np.isfinite(vals)]
     if fin.size == 0:
         return f"<p><small>{html.escape(title)}: no data</small></p>"
@@ -247,17 +109,16 @@ def _up_basis(up_axis: str):
     return up, a, b
 
 
-def _cameras_svg(cams, up_axis, size=300):
+def _cameras_svg(cams, up_axis, flagged, size=300):
     """Top and side views of the recovered viewing directions around the subject (at the centre)."""
     dirs = []
     for i, c in enumerate(cams):
-        ax = np.array([_num(x) for x in (c.get("axis") or [])][:3])
+        ax = np.array([num(x) for x in (c.get("axis") or [])][:3])
         if ax.size == 3 and np.isfinite(ax).all() and np.linalg.norm(ax) > 0:
             dirs.append((str(c.get("name", f"cam{i + 1}")), ax / np.linalg.norm(ax), i))
     if not dirs:
         return "<p><small>no camera directions in the report</small></p>"
     up, ha, hb = _up_basis(up_axis)
-    flagged = set(_flagged_cameras(cams))
     c, r = size / 2, size * 0.38
     views = []
     for title in ("seen from above", "seen from the side (height vs distance)"):
@@ -296,7 +157,7 @@ def _table(rows, header):
 
 
 def _fmt(x, digits=2):
-    v = _num(x)
+    v = num(x)
     return "-" if not math.isfinite(v) else f"{v:.{digits}f}"
 
 
@@ -313,7 +174,8 @@ def report_html(report: dict) -> str:
         f"model {report.get('model', '?')}", facts, f"units {report.get('units', '?')}",
         f"up {report.get('up_axis', '?')}", f"factorcap {report.get('factorcap_version', '?')}"))
     sv = report.get("singular_values") or []
-    fc, fp = set(_flagged_cameras(cams)), set(_flagged_points(pts))
+    limits = px_limits(cams)
+    fc, fp = set(flagged_cameras(report, cams, limits)), set(flagged_points(pts, limits))
     parts = [f"<h1>Recovery quality report</h1><p><small>{meta}</small></p>",
              f'<div class="verdict{cls}"><b>{head}.</b><ul>'
              + "".join(f"<li>{html.escape(s)}</li>" for s in sentences) + "</ul></div>",
@@ -332,14 +194,14 @@ def report_html(report: dict) -> str:
              _bars([c.get("rank3_rms_px") for c in cams],
                    [c.get("name", i + 1) for i, c in enumerate(cams)],
                    "rank-3 residual per camera", flagged=fc, height=180),
-             "<h2>Recovered camera directions</h2>", _cameras_svg(cams, report.get("up_axis", "+Y")),
+             "<h2>Recovered camera directions</h2>", _cameras_svg(cams, report.get("up_axis", "+Y"), fc),
              "<h2>Reprojection residual per point</h2>",
              _bars([p.get("reprojection_rms_px") for p in pts],
                    [p.get("label", i) for i, p in enumerate(pts)], "RMS reprojection residual",
                    flagged=fp),
              "<h2>Reprojection residual over time</h2>",
              _line(report.get("reprojection_rms_per_frame_px") or [], "RMS over points, per frame",
-                   runs=_bad_runs(report.get("reprojection_rms_per_frame_px") or [])),
+                   runs=bad_runs(report.get("reprojection_rms_per_frame_px") or [], limits)),
              "<h2>Observations</h2>", _observations(report.get("observations") or {}),
              _bars([p.get("n_rejected") for p in pts], [p.get("label", i) for i, p in enumerate(pts)],
                    "observations rejected as outliers, per point", "", height=200),
@@ -364,11 +226,11 @@ def _observations(obs: dict) -> str:
     keys = [("total", "total 2-D observations"), ("used", "used"),
             ("single_camera_dropped", "seen by one camera only: dropped"),
             ("rejected_outliers", "rejected as outliers"), ("unobserved", "missing (unobserved)")]
-    total = _num(obs.get("total"), 0.0)
+    total = num(obs.get("total"), 0.0)
     rows = []
     for k, name in keys:
         if k in obs:
-            v = _num(obs[k], 0.0)
+            v = num(obs[k], 0.0)
             share = f"{100 * v / total:.1f} %" if total > 0 else "-"
             rows.append(([name, int(v), share], False))
     return _table(rows, ["observations", "count", "share"]) if rows else \
