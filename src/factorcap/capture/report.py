@@ -228,7 +228,9 @@ def _warnings(handedness, sv, cams, info, affine: bool = True) -> list:
                         "camera model fits poorly (cameras too close, or wrong correspondences)")
     worst = max(cams, key=lambda c: c["rank3_rms_px"] or 0)
     med = np.median([c["rank3_rms_px"] or 0 for c in cams])
-    if affine and worst["rank3_rms_px"] and worst["rank3_rms_px"] > max(3 * med, 5.0):
+    extent = [c.get("subject_extent_px") for c in cams if c.get("subject_extent_px")]
+    floor = 0.005 * float(np.median(extent)) if extent else 5.0  # px: 0.5 % of the subject's size
+    if affine and worst["rank3_rms_px"] and worst["rank3_rms_px"] > max(3 * med, floor):
         warnings.append(f"camera {worst['name']} fits the affine model poorly "
                         f"({worst['rank3_rms_px']:.1f} px rank-3 residual): subject too close to it?")
     if info["upgrade"]["psd_repaired"]:
