@@ -14,12 +14,16 @@ and the ratios auto / affine and pinhole / affine, then the same in memory (``ca
 reading or writing files). The load average is printed with them: on a busy machine the ratios
 are not the machine's.
 
-Run: ``python benchmarks/bench_auto.py [--repeat 3] [--frames 200]``
+``--no-size`` writes the tracks without their image sizes (as OpenPose JSON or a DeepLabCut CSV
+come): the principal point is then estimated (``capture/selfcal/rigid_pp.py``), which costs more.
+
+Run: ``python benchmarks/bench_auto.py [--repeat 3] [--frames 200] [--no-size]``
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import subprocess
 import sys
@@ -52,6 +56,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--frames", type=int, default=200, help="first frames of each motion")
+    ap.add_argument("--no-size", action="store_true", help="tracks without image sizes")
     args = ap.parse_args()
     print(f"load average at the start: {os.getloadavg()[0]:.2f}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -59,11 +64,14 @@ def main():
             m = load(rel)
             m = m.frames(0, min(args.frames, m.n_frames))
             sc = make_scene(m, 3, "perspective", noise_px=1.0, seed=1)
+            if args.no_size:
+                sc.tracks = dataclasses.replace(sc.tracks, image_sizes=None)
             path = Path(tmp) / "tracks.csv"
             write_tracks(sc.tracks, path)
             cli = {k: cli_seconds(path, k, Path(tmp) / f"{k}.c3d", args.repeat) for k in MODELS}
             mem = {k: best_of(lambda k=k: capture(sc.tracks, model=k), args.repeat)[0] for k in MODELS}
-            name = f"{Path(rel).stem[:28]} ({m.n_frames} x {m.n_points} x 3)"
+            name = (f"{Path(rel).stem[:28]} ({m.n_frames} x {m.n_points} x 3"
+                    f"{', no image size' if args.no_size else ''})")
             print(f"{name}\n  command line: affine {cli['weak-perspective']:.2f} s, auto {cli['auto']:.2f} s "
                   f"({cli['auto'] / cli['weak-perspective']:.2f}x), pinhole {cli['pinhole']:.2f} s "
                   f"({cli['pinhole'] / cli['weak-perspective']:.2f}x)")
