@@ -224,7 +224,7 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
         # normal equations: U (n, n), V (N, 3, 3), W (N, n, 3), gradients
         U = np.zeros((n, n))
         gc = np.zeros(n)
-        Wb = np.zeros((N, n, 3))
+        Wt = np.zeros((n, N, 3))  # W^T of the Schur step, camera parameter first: (n, 3N) free
         Jpw = Jp * w[:, None, None]
         JpJp = Jpw.transpose(0, 2, 1) @ Jp  # (n_obs, 3, 3)
         Jpe = (Jpw.transpose(0, 2, 1) @ e[..., None])[..., 0]  # (n_obs, 3)
@@ -238,26 +238,26 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
             U[np.ix_(ix, ix)] += Aw.T @ A
             gc[ix] += Aw.T @ e[s].ravel()
             ps = pt[s]
-            block = Jw.transpose(0, 2, 1) @ Jp[s]  # (n_i, p, 3)
+            block = (Jw.transpose(0, 2, 1) @ Jp[s]).transpose(1, 0, 2)  # (p, n_i, 3)
             if np.all(np.diff(ix) == 1):  # the camera's own columns: a slice (no shared focal)
-                Wb[ps, ix[0]:ix[-1] + 1, :] += block
+                Wt[ix[0]:ix[-1] + 1, ps, :] += block
             else:
-                Wb[ps[:, None], ix[None, :], :] += block
+                Wt[ix[:, None], ps[None, :], :] += block
             Vb[ps] += JpJp[s]
             gp[ps] += Jpe[s]
-        Wflat = Wb.transpose(1, 0, 2).reshape(n, -1)
+        Wflat = Wt.reshape(n, -1)
         if penalty is not None:
             V0 = np.linalg.inv(Vb + 1e-12 * np.eye(3))
-            Hp, gpen = penalty.normal(par, X, -(V0 @ Wb.transpose(0, 2, 1)), -(V0 @ gp[..., None])[..., 0])
+            Hp, gpen = penalty.normal(par, X, -(V0 @ Wt.transpose(1, 2, 0)), -(V0 @ gp[..., None])[..., 0])
             U, gc = U + Hp, gc + gpen
         improved = False
         for _ in range(10):
             Ud = U + lam * np.diag(np.diag(U) + 1e-9 * np.trace(U) / n)
             Vd = Vb + lam * (Vb * np.eye(3) + 1e-12 * np.eye(3))
             Vinv = np.linalg.inv(Vd)
-            WV = Wb @ Vinv
-            S = Ud - WV.transpose(1, 0, 2).reshape(n, -1) @ Wflat.T
-            rhs = gc - WV.transpose(1, 0, 2).reshape(n, -1) @ gp.ravel()
+            WV = (Wt[:, :, None, :] @ Vinv).reshape(n, -1)  # W V^-1, (n, 3N)
+            S = Ud - WV @ Wflat.T
+            rhs = gc - WV @ gp.ravel()
             try:
                 dc = np.linalg.solve(S, -rhs)
             except np.linalg.LinAlgError:
