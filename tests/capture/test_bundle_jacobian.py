@@ -40,3 +40,13 @@ def test_jacobians_match_finite_differences(rng, options):
         e[j] = h
         fd = (_project(par, cam, X + e, by_cam=by)[0] - _project(par, cam, X - e, by_cam=by)[0]) / (2 * h)
         np.testing.assert_allclose(Jp[:, :, j], fd, rtol=1e-5, atol=1e-3)
+
+
+def test_closed_form_3x3_inverse_matches_lapack(rng):
+    from factorcap.capture.selfcal.bundle import _inv3
+
+    J = rng.normal(size=(500, 4, 3)) * rng.uniform(1e-3, 1e3, size=(500, 1, 1))
+    A = J.transpose(0, 2, 1) @ J + 1e-9 * np.eye(3)  # the points' Gauss-Newton blocks: SPD
+    got, want = _inv3(A), np.linalg.inv(A)
+    assert np.allclose(got @ A, np.eye(3), atol=1e-6)
+    assert np.allclose(got, want, rtol=1e-6, atol=1e-12 * np.abs(want).max())

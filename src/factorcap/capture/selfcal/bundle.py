@@ -141,6 +141,22 @@ def _project(par, cam, X, jac=False, by_cam=None):
     return u, z, Jc[:, :, par.used], Jp
 
 
+def _inv3(A):
+    """Inverses of symmetric 3 x 3 matrices A (N, 3, 3) by their adjugates (a few array operations
+    instead of a LAPACK call per matrix; the points' blocks of the normal equations, damped)."""
+    a, b, c = A[:, 0, 0], A[:, 0, 1], A[:, 0, 2]
+    d, e, f = A[:, 1, 1], A[:, 1, 2], A[:, 2, 2]
+    out = np.empty_like(A)
+    out[:, 0, 0] = d * f - e * e
+    out[:, 0, 1] = out[:, 1, 0] = c * e - b * f
+    out[:, 0, 2] = out[:, 2, 0] = b * e - c * d
+    out[:, 1, 1] = a * f - c * c
+    out[:, 1, 2] = out[:, 2, 1] = b * c - a * e
+    out[:, 2, 2] = a * d - b * b
+    det = a * out[:, 0, 0] + b * out[:, 0, 1] + c * out[:, 0, 2]
+    return out / det[:, None, None]
+
+
 def _robust(e2, loss, s):
     """Cost (n,) and IRLS weight (n,) of squared residual norms ``e2``."""
     if loss == "linear":
@@ -247,14 +263,14 @@ def bundle_adjust(cameras, xy, weights, X, *, shared_focal=False, free_principal
             gp[ps] += Jpe[s]
         Wflat = Wt.reshape(n, -1)
         if penalty is not None:
-            V0 = np.linalg.inv(Vb + 1e-12 * np.eye(3))
+            V0 = _inv3(Vb + 1e-12 * np.eye(3))
             Hp, gpen = penalty.normal(par, X, -(V0 @ Wt.transpose(1, 2, 0)), -(V0 @ gp[..., None])[..., 0])
             U, gc = U + Hp, gc + gpen
         improved = False
         for _ in range(10):
             Ud = U + lam * np.diag(np.diag(U) + 1e-9 * np.trace(U) / n)
             Vd = Vb + lam * (Vb * np.eye(3) + 1e-12 * np.eye(3))
-            Vinv = np.linalg.inv(Vd)
+            Vinv = _inv3(Vd)
             WV = (Wt[:, :, None, :] @ Vinv).reshape(n, -1)  # W V^-1, (n, 3N)
             S = Ud - WV @ Wflat.T
             rhs = gc - WV @ gp.ravel()
