@@ -1,8 +1,11 @@
 """Choosing the placement of an upright primitive from the clips only: a held-out test, two guards, a blend.
 
 The candidates (:func:`candidates`) are yaw-only placements of ``B`` after ``A``: least jerk
-(:mod:`factorcap.compose.minjerk`), the boundary fit without its tilt, the trunk heading carried across
-the gap, the directions of travel lined up (:mod:`factorcap.compose.placement`), and, for gaps of
+(:mod:`factorcap.compose.minjerk`), trajectory continuity (:mod:`factorcap.compose.continuity`: every
+point's last and first frames on one cubic, in the settings :data:`CONTINUITY`; the ``-h`` ones keep
+their own height instead of the floor rule, in the test and in connect when both blended candidates do),
+the boundary fit without its tilt, the trunk heading carried across the gap, the directions of travel
+lined up (:mod:`factorcap.compose.placement`), and, for gaps of
 :data:`GRAPH_MIN_GAP_S` or more, the placement borrowed from the clips' best-matching stretch
 (:func:`factorcap.compose.graph.graph_placement`). :func:`choose_upright` scores each by placing each
 clip's own later part after its earlier part across the same gap (the truth known: where it was), and:
@@ -28,11 +31,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..transforms import SimilarityTransform
+from .continuity import continuity_placement
 from .placement import (heading_angles, heading_check, quiet_nan, seam_floor_shift, trunk_weights, upright_of,
                         upright_placement, yaw_about, yaw_of)
 
 __all__ = ["choose_upright", "candidates", "HELD_OUT_CUTS", "GRAPH_MIN_GAP_S", "GRAPH_COST_RATIO",
-           "HEADING_OVERRIDE", "BLEND_POWER", "BLEND_MAX_TURN_DEG"]
+           "HEADING_OVERRIDE", "BLEND_POWER", "BLEND_MAX_TURN_DEG", "CONTINUITY", "CONTINUITY_MAX_GAP_S"]
 
 # where each clip is cut for the held-out test of the placements (fractions of its length)
 HELD_OUT_CUTS = (1 / 3, 1 / 2)
@@ -61,6 +65,18 @@ BLEND_POWER = 1.0
 # disagree is neither): on the tuning files a jump-twist window was turned 111 deg by the blend (78 deg
 # by the best alone); with the rule, rebuild and B landing on the tuning files are unchanged
 BLEND_MAX_TURN_DEG = 30.0
+# the continuity placements (compose/continuity.py) among the candidates: (frames fitted on each side,
+# degree, trunk-weighted, own height: kept instead of the floor rule). Chosen on the tuning files
+# (offline, the choice with these candidates, rebuild median at g = 15 / 30 / 60 frames, mm): without
+# them 1.29 / 3.92 / 19.33; 4, 8, 8w, 16 frames on the floor 1.28 / 3.60 / 19.29; the same with their
+# own height only 1.17 / 3.87 / 20.62; both (these eight) 1.13 / 3.59 / 19.01. Alone (one setting, no
+# choice) B landed best with 4-8 frames and degree 3 (degree 2: up to 3x further off; 4 and 5: no nearer)
+CONTINUITY = tuple((f, 3, w, h) for h in (False, True) for f, w in ((4, False), (8, False), (8, True), (16, False)))
+# ... for gaps shorter than this only: at 0.5 s (60 frames) the tuning files' rebuild median went 19.3 ->
+# 18.9 mm through the CLI but the mean 98.7 -> 100.9 (offline), auto not worse than linear 33 -> 32 of 36,
+# and the karate kata 78.9 -> 101.5 mm (near-identical continuity settings blended, 10.8 -> 68.4 mm in
+# one window); so the long gaps keep the earlier candidates (the borrowed placement's domain)
+CONTINUITY_MAX_GAP_S = 0.4
 
 
 def _travel_yaw(labels, A, B, up, k):
@@ -75,15 +91,16 @@ def candidates(T_fit, A, B, gap, up, labels, rate, extra=()):
     """The yaw-only placements of ``B`` after ``A`` by name (see :func:`choose_upright`).
 
     Returns ``(cands, info)``: name -> SimilarityTransform, and ``info`` with ``least_jerk`` (its
-    record) and ``graph`` (the borrowed placement's record: ``cost`` of its stretch, motion units;
-    empty when not a candidate). ``extra``: more clips (A's units) the graph placement may borrow from.
+    record), ``graph`` (the borrowed placement's record: ``cost`` of its stretch, motion units;
+    empty when not a candidate) and ``own_height`` (the names that keep their own height).
+    ``extra``: more clips (A's units) the graph placement may borrow from.
     """
     from .graph import graph_placement
     from .minjerk import least_jerk_placement
 
     k = max(3, int(round(0.25 * rate)))
     w = trunk_weights(A, up) * trunk_weights(B, up)
-    cands, grec = {}, {}
+    cands, grec, own = {}, {}, set()
     T_lj, lj = least_jerk_placement(A, B, gap, up, T_fit.scale, w)
     if T_lj is not None:
         cands["least-jerk"] = T_lj
@@ -96,7 +113,14 @@ def candidates(T_fit, A, B, gap, up, labels, rate, extra=()):
     q = _travel_yaw(labels, A, B, up, k)
     if q is not None:
         cands["travel"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False, yaw=q)[0]
-    return cands, {"least_jerk": lj, "graph": grec}
+    for frames, degree, weighted, own_height in CONTINUITY if gap < CONTINUITY_MAX_GAP_S * rate else ():
+        T_c, _ = continuity_placement(A, B, gap, up, T_fit.scale, w if weighted else None, frames, degree)
+        if T_c is not None:
+            name = f"continuity-{frames}{'w' if weighted else ''}{'-h' if own_height else ''}"
+            cands[name] = T_c
+            if own_height:
+                own.add(name)
+    return cands, {"least_jerk": lj, "graph": grec, "own_height": own}
 
 
 def _held_out_errors(A, B, gap, up, labels, rate, refit, scale=1.0, min_frames=30):
@@ -124,7 +148,7 @@ def _held_out_errors(A, B, gap, up, labels, rate, refit, scale=1.0, min_frames=3
             costs.append(float(info["graph"]["cost"]))
         for name, T in cands.items():  # placed as connect places it: on L's floor at the seam
             X = T(R)
-            shift = seam_floor_shift(L, X, up)
+            shift = np.nan if name in info["own_height"] else seam_floor_shift(L, X, up)
             e = np.nanmedian(np.linalg.norm(X + (shift if np.isfinite(shift) else 0.0) * up - R, axis=-1))
             errs.setdefault(name, []).append(float(e) if np.isfinite(e) else np.inf)
     return {name: float(np.mean(v)) for name, v in errs.items()}, costs
@@ -189,7 +213,8 @@ def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate:
         ``weights``) when blended, ``heading_check`` of the result, ``candidates`` (each candidate's
         check), ``held_out_error`` (per candidate scored, motion units), ``graph_guard`` (the seam's
         match cost, the test's median, ``scored``), ``heading_override`` (True when the test overrode
-        the heading check) and ``least_jerk`` (its record). The floor rule of
+        the heading check), ``least_jerk`` (its record) and ``own_height`` (True: connect keeps the
+        placement's height instead of the floor rule). The floor rule of
         :func:`factorcap.compose.connect.connect` sets the height of every placement (tuning files:
         see minjerk.py).
     """
@@ -225,6 +250,7 @@ def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate:
             T = _blend(cands[ranked[0]], cands[ranked[1]], w[0], w[1], B[:60], up)
             rec["blend"] = {"of": ranked[:2], "weights": [x / sum(w) for x in w]}
             chosen = "blend"
-    rec["method"] = chosen
+    rec["method"] = chosen  # own height only when every candidate blended keeps its own
+    rec["own_height"] = all(n in info["own_height"] for n in rec.get("blend", {}).get("of", [chosen]))
     rec["heading_check"] = heading_check(labels, A, T(B), up, k, gap)
     return T, rec

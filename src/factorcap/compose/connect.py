@@ -391,7 +391,7 @@ def _align_seam(frame: _Frame, i, cur, seam: _Seam, stats, prev_info, *, align, 
             "mirrored": al.mirrored, "scale": T.scale,
             "scale_source": al.scale_source, "seam_rms": al.rms, "placement": place}
     Bt = T(B)
-    if floor:
+    if floor and not place.get("own_height"):
         Bt = _to_floor(A, Bt, b0, up, info)
     if "heading_check" not in place:
         k = max(3, int(round(0.25 * rate)))
