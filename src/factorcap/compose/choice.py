@@ -32,8 +32,8 @@ import numpy as np
 
 from ..transforms import SimilarityTransform
 from .continuity import continuity_placement
-from .placement import (heading_angles, heading_check, quiet_nan, seam_floor_shift, trunk_weights, upright_of,
-                        upright_placement, yaw_about, yaw_of)
+from .placement import (heading_angles, heading_check, natural_change, quiet_nan, seam_floor_shift, trunk_weights,
+                        upright_of, upright_placement, yaw_about, yaw_of)
 
 __all__ = ["choose_upright", "candidates", "HELD_OUT_CUTS", "GRAPH_MIN_GAP_S", "GRAPH_COST_RATIO",
            "HEADING_OVERRIDE", "BLEND_POWER", "BLEND_MAX_TURN_DEG", "CONTINUITY", "CONTINUITY_MAX_GAP_S"]
@@ -109,10 +109,11 @@ def candidates(T_fit, A, B, gap, up, labels, rate, extra=()):
         if T_g is not None:
             cands["graph"] = T_g
     cands["boundary-yaw"] = upright_of(T_fit, B[:k], up)
-    cands["trunk-heading"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False)[0]
+    cands["trunk-heading"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False, check=False)[0]
     q = _travel_yaw(labels, A, B, up, k)
     if q is not None:
-        cands["travel"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False, yaw=q)[0]
+        cands["travel"] = upright_placement(A, B, gap, up, T_fit.scale, labels, rate, floor=False, yaw=q,
+                                             check=False)[0]
     for frames, degree, weighted, own_height in CONTINUITY if gap < CONTINUITY_MAX_GAP_S * rate else ():
         T_c, _ = continuity_placement(A, B, gap, up, T_fit.scale, w if weighted else None, frames, degree)
         if T_c is not None:
@@ -221,7 +222,8 @@ def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate:
     up = np.asarray(up, float) / np.linalg.norm(up)
     k = max(3, int(round(0.25 * rate)))
     cands, info = candidates(T_fit, A, B, gap, up, labels, rate)
-    checks = {name: heading_check(labels, A, T(B), up, k, gap) for name, T in cands.items()}
+    nat = natural_change(labels, A, B, up, int(gap), k) if gap > 0 else None  # one for every candidate
+    checks = {name: heading_check(labels, A, T(B), up, k, gap, natural=nat) for name, T in cands.items()}
     held, costs = _held_out_errors(A, B, gap, up, labels, rate, refit, T_fit.scale) if refit is not None else ({}, [])
     held = {name: e for name, e in held.items() if name in cands}
     rec = {"candidates": checks, "least_jerk": info["least_jerk"], "heading_override": False}
@@ -252,5 +254,5 @@ def choose_upright(T_fit: SimilarityTransform, A, B, gap: int, up, labels, rate:
             chosen = "blend"
     rec["method"] = chosen  # own height only when every candidate blended keeps its own
     rec["own_height"] = all(n in info["own_height"] for n in rec.get("blend", {}).get("of", [chosen]))
-    rec["heading_check"] = heading_check(labels, A, T(B), up, k, gap)
+    rec["heading_check"] = heading_check(labels, A, T(B), up, k, gap, natural=nat)
     return T, rec

@@ -32,7 +32,7 @@ from ..markersets import body_axes
 from ..transforms import SimilarityTransform
 
 __all__ = ["is_upright", "upright_of", "upright_placement", "yaw_about", "heading_angles", "HEADING_TOLERANCE_DEG",
-           "tilt_deg", "heading_check", "trunk_weights", "seam_floor_shift", "yaw_of"]
+           "tilt_deg", "heading_check", "natural_change", "trunk_weights", "seam_floor_shift", "yaw_of"]
 
 HEADING_TOLERANCE_DEG = 60.0
 
@@ -182,7 +182,7 @@ def _angle_diff(a, b) -> float:
 
 @quiet_nan
 def upright_placement(A, B, gap: int, up, scale: float, labels, rate: float, floor: bool = True,
-                      yaw: float | None = None):
+                      yaw: float | None = None, check: bool = True):
     """Yaw-only similarity putting upright ``B`` after upright ``A`` across ``gap`` frames.
 
     Parameters
@@ -206,15 +206,17 @@ def upright_placement(A, B, gap: int, up, scale: float, labels, rate: float, flo
     yaw : float, optional
         The turn (radians) when already known (e.g. from the directions of travel); the trunk
         heading then only places B on the ground plane.
+    check : bool
+        Make the heading check (the record's ``heading_check``); the placement does not depend on it.
 
     Returns
     -------
     transform : SimilarityTransform
         ``x -> s R(yaw) x + t`` mapping B's frame onto A's.
     record : dict
-        ``method`` ("upright"), ``yaw_deg``, ``turn_rate_deg_s``, and ``heading_check``: the facing
-        and travel directions of A's end against B's start after placement (degrees apart) and
-        ``agree``.
+        ``method`` ("upright"), ``yaw_deg``, ``turn_rate_deg_s``, and (when ``check``)
+        ``heading_check``: the facing and travel directions of A's end against B's start after
+        placement (degrees apart) and ``agree``.
     """
     up = np.asarray(up, float) / np.linalg.norm(up)
     wa, wb = trunk_weights(A, up), trunk_weights(B, up)
@@ -233,9 +235,10 @@ def upright_placement(A, B, gap: int, up, scale: float, labels, rate: float, flo
     if np.isfinite(shift):
         t = t - up * (t @ up) + up * shift
     T = SimilarityTransform.from_parts(scale, R, t)
-    check = heading_check(labels, A, T(B), up, kq, gap)
-    return T, {"method": "upright", "yaw_deg": float(np.degrees(q)),
-               "turn_rate_deg_s": float(np.degrees(omega) * rate), "heading_check": check}
+    rec = {"method": "upright", "yaw_deg": float(np.degrees(q)), "turn_rate_deg_s": float(np.degrees(omega) * rate)}
+    if check:
+        rec["heading_check"] = heading_check(labels, A, T(B), up, kq, gap)
+    return T, rec
 
 
 def _angle_series(labels, P, up, k):
@@ -256,6 +259,12 @@ def _angle_series(labels, P, up, k):
     return face, travel
 
 
+def natural_change(labels, A, B, up, lag, k):
+    """The clips' own change of direction over ``lag`` frames: :func:`_natural_change` of A's last
+    300 frames and B's first 300 (B in any frame turned about up from A's)."""
+    return _natural_change(labels, [A[-300:], B[:300]], up, lag, k)
+
+
 def _natural_change(labels, clips, up, lag, k):
     """How much the facing and travel directions of the clips themselves change over ``lag``
     frames: the 90th percentile of the absolute change (degrees), per cue (NaN when unknown)."""
@@ -273,12 +282,14 @@ def _natural_change(labels, clips, up, lag, k):
 
 
 @quiet_nan
-def heading_check(labels, A, Bt, up, k, gap: int | None = None) -> dict:
+def heading_check(labels, A, Bt, up, k, gap: int | None = None, natural=None) -> dict:
     """Facing and travel directions of A's end against placed B's start (degrees apart).
 
     They agree when each is within :data:`HEADING_TOLERANCE_DEG`, or, given ``gap`` (frames), within
     30 degrees more than the clips' own change over ``gap`` frames (90th percentile): a body that
-    turns fast may face another way after the gap.
+    turns fast may face another way after the gap. ``natural``: that change (facing, travel;
+    degrees, :func:`natural_change`) when already known: it does not depend on where B is placed
+    (a turn about up shifts every angle of B alike), so one value serves every candidate of a seam.
     """
     fa, ta = heading_angles(labels, A, up, True, k)
     fb, tb = heading_angles(labels, Bt, up, False, k)
@@ -286,7 +297,7 @@ def heading_check(labels, A, Bt, up, k, gap: int | None = None) -> dict:
            "travel_diff_deg": None if ta is None or tb is None else _angle_diff(ta, tb)}
     tol = [HEADING_TOLERANCE_DEG] * 2
     if gap is not None and gap > 0:
-        nat = _natural_change(labels, [A[-300:], Bt[:300]], up, int(gap), k)
+        nat = natural_change(labels, A, Bt, up, int(gap), k) if natural is None else natural
         tol = [max(HEADING_TOLERANCE_DEG, n + 30.0) if np.isfinite(n) else HEADING_TOLERANCE_DEG for n in nat]
     out["tolerance_deg"] = tol
     pairs = [(v, t) for v, t in zip((out["facing_diff_deg"], out["travel_diff_deg"]), tol) if v is not None]
