@@ -14,7 +14,9 @@ the same frames, and gap fill of 5 markers removed for 0.5 / 1 / 2 s (``fill_gap
 
 Per window (``--windows``) or per file: where B lands against the truth ("B mm"), the automatic bridge
 put between A and B at its true place (library call, no placement error: "true-place"), the bridge the
-automatic transition chose (blend / linear / graph) and the placement method.
+automatic transition chose (blend / linear / graph) and the placement method; a window where auto is
+worse than linear also shows the held-out test inside ``auto`` (its errors for blend / linear / graph).
+The summary splits the rebuild into the bridge's own error and what the placement adds.
 
 Constants of the placement (:mod:`factorcap.compose.placement`, :mod:`factorcap.compose.minjerk`), the
 bridges (:mod:`factorcap.compose.transitions`, :mod:`factorcap.compose.graph`) and the fill check were
@@ -143,6 +145,7 @@ def run_window(m, k, g, T, tmp):
             rec["disagree"] = not hc.get("agree", True)
             rec["place"] = seg.get("placement", {}).get("method", "-")
             rec["bridge"] = prov["segments"][1].get("chosen", "-")
+            rec["test"] = {x: prov["segments"][1].get("holdout_error", {}).get(x, np.nan) for x in ("blend", "linear", "graph")}
             tb, _, _ = auto_bridge(A.points, B.points, g, up=m.up_vector)
             rec["true_place"] = float(np.sqrt(np.nanmean(np.linalg.norm(tb - truth.points, axis=-1) ** 2)))
             up = m.up_vector
@@ -173,7 +176,9 @@ def bench_connect(files, n_win, show_windows=False):
                     for r in rows:
                         print(f"    window g={g}: auto {r['auto']['rmse']:7.1f} linear {r['linear']['rmse']:7.1f} "
                               f"true-place {r['auto']['true_place']:7.1f} B {r['auto']['b_mm']:7.1f} mm "
-                              f"rot {r['auto']['rot_deg']:6.1f} deg  {r['auto']['place']} / {r['auto']['bridge']}")
+                              f"rot {r['auto']['rot_deg']:6.1f} deg  {r['auto']['place']} / {r['auto']['bridge']}"
+                              + ("  WORSE than linear; auto's own test: blend {blend:.2f} linear {linear:.2f} graph {graph:.2f}"
+                                 .format(**r['auto']['test']) if r['auto']['rmse'] > r['linear']['rmse'] + 0.05 else ""))
                 refused[g] += len(got) - len(rows)
                 if not rows:
                     continue
@@ -204,6 +209,9 @@ def bench_connect(files, n_win, show_windows=False):
         for r in rows:
             places[r["auto"]["place"]] = places.get(r["auto"]["place"], 0) + 1
         tp = np.array([r["auto"]["true_place"] for r in rows])
+        print(f"  g={g:2d}: the rebuild split: bridge alone (auto at the true place) median {np.median(tp):.1f} mm, "
+              f"what the placement adds (auto - true place) median {np.median(a - tp):.1f} mm, the larger term in "
+              f"{int((a - tp > tp).sum())}/{len(a)} windows")
         print(f"  g={g:2d}: rebuild median {np.median(a):.1f} mm (target {target}), linear {np.median(li):.1f}, "
               f"auto at the true place {np.median(tp):.1f}; B lands median "
               f"{np.median([r['auto']['b_mm'] for r in rows]):.1f} mm; bridges {picks}; placements {places}")
