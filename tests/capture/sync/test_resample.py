@@ -63,3 +63,23 @@ def test_sample_at_one_point_per_time_matches_the_full_sampling():
     full = sample_at(v, t)[np.arange(500), p]
     np.testing.assert_array_equal(sample_at(v, t, p), full)
     assert np.isnan(full).any() and np.isfinite(full).any()
+
+
+def test_a_whole_frame_gives_the_sample_itself_beside_a_gap():
+    """At a sample's own time the sample comes back whatever its neighbours: the linear form gave
+    NaN for every observation whose next frame was missing, so synchronised cameras (offset 0,
+    or a whole number of frames) lost the frame before each gap and the last frame after one."""
+    tr = _tracks(T=30)
+    xy = tr.xy.copy()
+    xy[0, 10, 1] = np.nan  # the reference camera loses a point at frame 10
+    xy[0, 28, 0] = np.nan  # and another at the frame before its last
+    xy[1, 20:23, 2] = np.nan  # camera 2 a three-frame gap
+    tr = Tracks(xy, tr.camera_names, tr.point_labels, rate=tr.rate)
+    np.testing.assert_array_equal(sample_at(xy[0], np.arange(30.0)), xy[0])
+    out = resample_tracks(tr, [0.0, 2.0, 0.0])  # camera 2 started 2 frames late: a whole shift
+    assert out.n_frames == 28 and out.metadata["sync_start_frame"] == 2.0
+    np.testing.assert_array_equal(out.xy[0], xy[0, 2:])
+    np.testing.assert_array_equal(out.xy[1], xy[1, :28])
+    np.testing.assert_array_equal(out.xy[2], xy[2, 2:])
+    assert np.isfinite(out.xy[0, 7, 1]).all() and np.isfinite(out.xy[0, 27, 0]).all()
+    assert np.isfinite(out.xy[1, 19, 2]).all()

@@ -23,7 +23,7 @@ def sample_at(values: np.ndarray, times: np.ndarray, points=None) -> np.ndarray:
 
     Cubic (Catmull-Rom) interpolation where the four neighbouring samples exist, linear where only
     the two around ``times`` do, NaN where one of those is missing or ``times`` lies outside
-    ``[0, T-1]``.
+    ``[0, T-1]``; at a whole frame the sample itself (NaN only where it is missing).
 
     Parameters
     ----------
@@ -72,6 +72,11 @@ def sample_at(values: np.ndarray, times: np.ndarray, points=None) -> np.ndarray:
         cubic = a + 0.5 * ss * (b - c + ss * (2 * c - 5 * a + 4 * b - p3 + ss * (3 * (a - b) + p3 - c)))
         ok = np.isfinite(cubic)
         res[j] = np.where(ok, cubic, res[j])
+    # at a sample's own time the sample itself, whether or not its neighbours exist (the linear
+    # form gives NaN there when the next one is missing: every observation before a gap was lost)
+    on = np.abs(s) <= 1e-9
+    res = np.where(on, p1, res)
+    res = np.where(np.abs(s - 1) <= 1e-9, p2, res)
     out[inside] = res
     return out
 
