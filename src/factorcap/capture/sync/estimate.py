@@ -244,10 +244,13 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
         return est
     drift = est.mode == "drift"
     window = max(MIN_WINDOW_FRAMES, int(round(WINDOW_S * tracks.rate)))
-    # only the cameras whose offsets were told: one left at 0 far from its own would pull the others
+    # only the cameras whose offsets were told: one left at 0 far from its own would pull the others;
+    # the bundle adjustment's robust loss: squared errors let the detector's gross errors move a
+    # camera of the real recording 2 frames (whenever another camera was the reference)
     r = _told_only(told, refine_offsets(
         tracks.xy[told], est.offsets_frames[told][1:], drift=drift, window=0.75,
-        window_frames=window, ratios=est.rate_ratios[told][1:], cameras=_pick(cameras, told)))
+        window_frames=window, ratios=est.rate_ratios[told][1:], cameras=_pick(cameras, told),
+        robust_px=2.0 * _loss_sigma(est)))
     sd = np.where(told, r["sigma_offsets"], np.nan)
     return SyncEstimate(est.camera_names, est.rate, np.where(told, r["offsets"], 0.0), sd,
                         np.where(told, r["ratios"], 1.0), np.where(told, r["sigma_ratios"], np.nan),
@@ -266,11 +269,10 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
     told[0] = True
     if not told[1:].any():
         return est
-    sigma = est.rms_px if np.isfinite(est.rms_px) else 1.0
     weights = None if tracks.confidence is None else tracks.confidence[told]
     r = _told_only(told, bundle_offsets(
         tracks.xy[told], est.offsets_frames[told], est.rate_ratios[told], _pick(cameras, told),
-        drift=est.mode == "drift", weights=weights, sigma_px=max(sigma, 0.5)))
+        drift=est.mode == "drift", weights=weights, sigma_px=_loss_sigma(est)))
     if not r["ok"]:  # the search is kept, as uncertain as the distance to the adjustment's optimum
         sd = np.where(told, np.fmax(est.uncertainty_frames, 0.5 * r["moved_by"]), np.nan)
         return replace(est, uncertainty_frames=sd, warnings=list(est.warnings) + [
@@ -291,6 +293,12 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
 
 
 _LITTLE_MOTION = ": little motion to tell its time offset: "
+
+
+def _loss_sigma(est: SyncEstimate) -> float:
+    """Scale of the pinhole stages' robust loss (px; the loss is quadratic up to twice it): the
+    residual RMS of the stage before, at least 0.5 px (1 px when it is unknown)."""
+    return max(est.rms_px if np.isfinite(est.rms_px) else 1.0, 0.5)
 
 
 def _little_motion(name, offset, sd) -> str:

@@ -76,12 +76,16 @@ def window_energies(rows: np.ndarray, mask: np.ndarray, starts: np.ndarray):
     return energy, count
 
 
-def reprojection_energies(cameras):
+def reprojection_energies(cameras, scale_px=None):
     """Like :func:`window_energies`, for KNOWN pinhole cameras: the squared reprojection errors
     of the columns triangulated (linear DLT, one Gauss-Newton step) from every camera, per window.
 
     Unlike the affine rank-3 residual this has no model misfit under perspective, so its minimum
     has no bias from the subject moving in depth; it needs the cameras (a self-calibration).
+
+    With ``scale_px`` each camera's error ``e`` counts as the soft-L1 loss ``2 c^2 (sqrt(1 +
+    e^2 / c^2) - 1)`` with ``c = scale_px`` (the bundle adjustment's loss): squared below ``c``,
+    linear beyond, so that a detector's gross errors do not decide the offset.
     """
     from ..calibrated.dlt import (projection_matrices, reprojection_errors, solve_columns,
                                   undistort_pixels)
@@ -98,7 +102,11 @@ def reprojection_energies(cameras):
             X = solve_columns(P, und, np.ones(und.shape[:2]), 1)  # linear DLT + one Gauss-Newton step
             good = np.isfinite(X).all(axis=1)
             err = reprojection_errors(P, und, X)
-            e2[ok] = np.where(good, np.nansum(err ** 2, axis=0), 0.0)
+            if scale_px:
+                err2 = 2 * scale_px ** 2 * (np.sqrt(1 + (err / scale_px) ** 2) - 1)
+            else:
+                err2 = err ** 2
+            e2[ok] = np.where(good, np.nansum(err2, axis=0), 0.0)
             ok[np.flatnonzero(ok)[~good]] = False
         return np.add.reduceat(e2, starts), np.add.reduceat(ok.astype(np.float64), starts)
 
@@ -220,7 +228,8 @@ def _frames(T, lags, margin, P, seed, max_columns):
 
 def refine_offsets(xy: np.ndarray, lags, drift: bool = False, window: float = 1.5,
                    max_rate_error: float = 0.005, sigma: float = SMOOTH_FRAMES, sweeps: int = 4,
-                   window_frames: int = 60, ratios=None, cameras=None, seed: int = 0):
+                   window_frames: int = 60, ratios=None, cameras=None, robust_px=None,
+                   seed: int = 0):
     """Offsets (and rate ratios) of cameras 2..F around the coarse ``lags``.
 
     Parameters
@@ -240,6 +249,9 @@ def refine_offsets(xy: np.ndarray, lags, drift: bool = False, window: float = 1.
     cameras : list of PinholeCamera, optional
         Known (e.g. self-calibrated) cameras: the reprojection error of the DLT triangulation is
         minimised instead of the rank-3 residual (:func:`reprojection_energies`).
+    robust_px : float, optional
+        With ``cameras``: the scale of the soft-L1 loss of the reprojection errors (px; default
+        squared errors).
 
     Returns
     -------
@@ -258,7 +270,7 @@ def refine_offsets(xy: np.ndarray, lags, drift: bool = False, window: float = 1.
     ratios = np.ones(F - 1) if ratios is None else np.asarray(ratios, dtype=np.float64).copy()
     shifts = mid - (mid - lags) * ratios  # offset at ``mid`` from the offset at frame 0
     lags = shifts.copy()
-    energies = window_energies if cameras is None else reprojection_energies(cameras)
+    energies = window_energies if cameras is None else reprojection_energies(cameras, robust_px)
     # windows of ``window_frames`` reference frames, as column indices (columns ordered by frame)
     wid = (frames - frames[0]) // max(int(window_frames), 1)
     starts = np.flatnonzero(np.diff(np.concatenate([[-1], wid]))) * P
