@@ -21,6 +21,7 @@ __all__ = [
     "demo_motion",
     "walk_motion",
     "virtual_rig",
+    "turned_rig",
     "project_motion",
     "Scene",
     "make_scene",
@@ -248,6 +249,32 @@ def virtual_rig(n_cameras: int = 3, model: str = "weak-perspective", *, target=(
         A = s * R[:2]
         cams.append(AffineCamera(A, centre - A @ target, name, (float(w), float(h))))
     return cams
+
+
+def turned_rig(rig: list, offset_px) -> list:
+    """Pinhole cameras turned about their centres so that what each saw at its principal point
+    appears ``offset_px`` (x right, y down) from it: a subject off-centre in every image.
+
+    Parameters
+    ----------
+    rig : list of PinholeCamera
+    offset_px : (float, float)
+        Where the old optical axis lands (px from the principal point); each camera turns by
+        ``atan(offset / focal)`` about its own y axis, then its x axis.
+
+    Returns
+    -------
+    list of PinholeCamera
+    """
+    out = []
+    for cam in rig:
+        a = np.arctan2(-float(offset_px[0]), cam.K[0, 0])
+        b = np.arctan2(float(offset_px[1]), cam.K[1, 1])
+        Ry = np.array([[np.cos(a), 0, -np.sin(a)], [0, 1, 0], [np.sin(a), 0, np.cos(a)]])
+        Rx = np.array([[1, 0, 0], [0, np.cos(b), np.sin(b)], [0, -np.sin(b), np.cos(b)]])
+        R = Rx @ Ry @ cam.R
+        out.append(PinholeCamera(cam.K, R, -R @ cam.center, cam.dist, cam.name, cam.size, cam.fisheye))
+    return out
 
 
 def project_motion(motion: Motion, rig: list, *, noise_px: float = 1.0, missing: float = 0.0,

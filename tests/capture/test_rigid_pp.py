@@ -79,7 +79,7 @@ def test_rigid_lengths_reach_true_camera_dlt_without_image_size(walk):
     scene, dlt = walk
     bare = _without_sizes(scene.tracks)
     rec = recover(bare)
-    cal = self_calibrate(bare, rec)
+    cal = self_calibrate(bare, rec, infer_size=False)  # the lengths alone, no standard size tried
     ours = aligned_error(cal.motion, scene.truth).rmse
     # the principal points left at the median detection: 1.28x here (this: 1.01x)
     median = aligned_error(self_calibrate(bare, rec, rigid_lengths=False).motion, scene.truth).rmse
@@ -95,7 +95,7 @@ def test_rigid_lengths_reach_true_camera_dlt_without_image_size(walk):
 def test_a_known_image_size_keeps_its_principal_point(walk):
     scene, _ = walk
     some = _without_sizes(scene.tracks, keep=(0,))
-    cal = self_calibrate(some, recover(some))
+    cal = self_calibrate(some, recover(some), infer_size=False)
     centre = np.asarray(scene.tracks.image_sizes[0], float) / 2
     cam0 = next(c for c in cal.cameras if c.name == scene.tracks.camera_names[0])
     np.testing.assert_allclose(cam0.K[:2, 2], centre, atol=1e-3)

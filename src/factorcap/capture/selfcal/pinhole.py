@@ -22,9 +22,13 @@ The factorization (paper section 2) is exact only for distant cameras. Here its 
    The subset's cameras then take one Gauss-Newton step on every column (at most 20,000; without
    ``extra_tracks``), the observations the triangulation rejects left out: a subset leaves the
    cameras of a subject crossing a large volume (a walk) weakly determined.
-   Without an image size, the principal points (at the median detection until then) are refined
-   with the cameras instead, by the reprojection and the constancy of the most rigid point pairs'
-   lengths on whole frames (:func:`factorcap.capture.selfcal.rigid_pp.principal_points_by_lengths`).
+   Without an image size, the principal points (at the median detection until then) are first
+   tested against the centres of the standard image sizes that hold the detections
+   (:func:`factorcap.capture.selfcal.pp_sizes.infer_image_size`); when one fits as well, the
+   self-calibration is run again from that size's centre. Either way the principal points of the
+   cameras without a size are then refined with the cameras, by the reprojection and the constancy
+   of the most rigid point pairs' lengths on whole frames
+   (:func:`factorcap.capture.selfcal.rigid_pp.principal_points_by_lengths`).
 3. **Mirror.** ``(M, S)`` and ``(-M, -S)`` fit an affine camera equally, but from the wrong mirror no
    finite pinhole fits (near and far are swapped). When the body did not decide the mirror, both are
    adjusted and the better fit is kept.
@@ -53,6 +57,7 @@ from .bundle import bundle_adjust
 from .columns import affine_residual, select_columns
 from .swaps import find_swaps, undo_swaps
 from .rigid_pp import principal_points_by_lengths
+from .pp_sizes import INFERRED_PRIOR_FRACTION, infer_image_size, inferred_size_report, sizes_with
 from ..affine.measurement import measurement_matrix
 from ..affine.orient import camera_up, world_frame
 from ..recovery import Recovery
@@ -206,7 +211,7 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                    free_principal_point: bool = False, distortion: bool = False, robust: bool = True,
                    confidence_threshold: float = 0.0, budget: int = 2000, extra_tracks=None,
                    rejection: str = "leave-one-out", rigid_lengths: bool = True,
-                   progress=None) -> Recovery:
+                   infer_size: bool = True, progress=None, _inferred=None) -> Recovery:
     """Pinhole cameras and a re-triangulated motion from tracks and their affine recovery.
 
     Parameters
@@ -242,7 +247,14 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
         Where a camera's image size is unknown, refine its principal point (from the median
         detection) by the reprojection and the constancy of the most rigid point pairs' lengths
         (:func:`factorcap.capture.selfcal.rigid_pp.principal_points_by_lengths`).
+    infer_size : bool
+        With ``rigid_lengths``, first test whether the unknown principal points sit at the centre of
+        a standard image size (:func:`factorcap.capture.selfcal.pp_sizes.infer_image_size`); if one
+        fits as well as the median detection, calibrate as if that size were given.
     progress : callable(i, n), optional
+    _inferred : ndarray of bool, shape (F,), optional
+        Internal: cameras whose image size in ``tracks`` was inferred (their principal points are
+        refined by the lengths from its centre).
 
     Returns
     -------
@@ -282,11 +294,29 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                             residual=None if res is None else res[sub], extra=extra, budget=budget)
     cams = fit["cameras"]
     tr, xy, w, fit["swaps"] = _undo_side_swaps(cams, tr, mm, xy, w, robust)
-    known = _known_sizes(tracks)
+    known = _known_sizes(tracks) if _inferred is None else _known_sizes(tracks) & ~_inferred
     fit["lengths"] = {}
+    fit["size_test"] = None
+    if (not known.all() and not free_principal_point and rigid_lengths and infer_size
+            and _inferred is None):
+        size, inferred = infer_image_size(cams, xy, w, mm.frame, mm.point, known=known, robust=robust,
+                                          bundle_options={"shared_focal": shared_focal,
+                                                          "distortion": distortion,
+                                                          "focal_range": focal_limits(tr, F)})
+        if size is not None:
+            sizes = sizes_with(tracks.image_sizes, known, size)
+            # calibrated as if the size were given, then its centre refined by the lengths
+            out = self_calibrate(replace(tracks, image_sizes=sizes, metadata=dict(tracks.metadata)),
+                                 recovery, shared_focal=shared_focal, distortion=distortion,
+                                 robust=robust, confidence_threshold=confidence_threshold,
+                                 budget=budget, extra_tracks=extra_tracks, rejection=rejection,
+                                 progress=progress, _inferred=~known)
+            return inferred_size_report(out, known, inferred)
+        fit["size_test"] = inferred
     if not known.all() and not free_principal_point and rigid_lengths:
         cams, lengths = principal_points_by_lengths(
             cams, xy, w, mm.frame, mm.point, robust=robust, known=known,
+            prior_fraction=None if _inferred is None else INFERRED_PRIOR_FRACTION,
             bundle_options={"shared_focal": shared_focal, "distortion": distortion,
                             "focal_range": focal_limits(tr, F)})
         fit["lengths"] = lengths if lengths["n_pairs"] else {}
@@ -450,6 +480,8 @@ def _report(tracks, recovery, mm, cams, err, rej, w, motion, handed, fit, headin
         "start": fit["start"],
         "start_costs": {k: round(v, 6) for k, v in fit["start_costs"].items()},
     }
+    if fit.get("size_test"):
+        report["pinhole"]["image_size_test"] = fit["size_test"]
     if lengths:
         report["pinhole"]["principal_point_by_lengths"] = {
             "rigid_pairs": lengths["n_pairs"], "log_length_sigma": round(float(lengths["length_sigma"]), 6),

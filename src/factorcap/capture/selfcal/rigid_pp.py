@@ -176,7 +176,8 @@ def _adjust(cams, xy, w, frame, point, cols, pp0, prior, robust, iterations, dam
 
 def principal_points_by_lengths(cams, xy, w, frame, point, *, robust: bool = True,
                                 prior_fraction: float | None = None, known=None,
-                                bundle_options=None):
+                                bundle_options=None, budget: int = BUDGET,
+                                iterations: int = ITERATIONS, final_budget: int = FINAL_BUDGET):
     """Cameras with their principal points refined by the reprojection and rigid-length constancy.
 
     First on the columns of whole frames evenly spread (at most ``BUDGET``) until converged, then,
@@ -203,6 +204,8 @@ def principal_points_by_lengths(cams, xy, w, frame, point, *, robust: bool = Tru
     bundle_options : dict, optional
         More arguments of :func:`factorcap.capture.selfcal.bundle.bundle_adjust` (``focal_range``,
         ``shared_focal``, ``distortion``).
+    budget, iterations, final_budget : int
+        Columns and iterations of the first adjustment, columns of the final steps (0: none).
 
     Returns
     -------
@@ -217,10 +220,10 @@ def principal_points_by_lengths(cams, xy, w, frame, point, *, robust: bool = Tru
     if known is not None:
         prior = np.where(known, 1e-6, prior)
     opts = bundle_options or {}
-    first, final = _frames_within(frame, BUDGET), _frames_within(frame, FINAL_BUDGET)
-    out, n_pairs, sigma_g = _adjust(cams, xy, w, frame, point, first, pp0, prior, robust, ITERATIONS,
+    first, final = _frames_within(frame, budget), _frames_within(frame, final_budget)
+    out, n_pairs, sigma_g = _adjust(cams, xy, w, frame, point, first, pp0, prior, robust, iterations,
                                     1e-3, opts)
-    if n_pairs and final.size > first.size:
+    if n_pairs and final_budget and final.size > first.size:
         out, _, _ = _adjust(out, xy, w, frame, point, final, pp0, prior, robust, FINAL_ITERATIONS, 1e-8,
                             opts)
     return out, {"n_pairs": n_pairs, "length_sigma": sigma_g,
