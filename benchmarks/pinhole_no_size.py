@@ -4,7 +4,8 @@ For real motions of ``../shared/data`` seen by virtual pinhole rigs (3 and 4 cam
 f 1000-1500 px, 1920 x 1080, principal point at the image centre, 1 px noise), this prints the
 self-calibrated RMSE over the RMSE of the DLT with the TRUE cameras for
 
-- ``size``: the image size known (the principal point at its centre);
+- ``size``: the image size known (the principal point at its centre; with ``--shift``, the size
+  centred on the moved principal point);
 - ``no size``: the tracks without an image size, as ``recover`` does it: the centre of a standard
   image size when one fits the detections as well as their median
   (:mod:`factorcap.capture.selfcal.pp_sizes`), else the principal point started at the median
@@ -16,17 +17,18 @@ self-calibrated RMSE over the RMSE of the DLT with the TRUE cameras for
   valley of the reprojection);
 
 and the largest principal-point error (px). ``--aim X,Y,Z`` (m) aims the cameras that far from the
-subject's centre, so that the subject is off-centre in every image; ``--turn DX,DY`` (px) turns
+subject's centre, so that the subject is off-centre in every image; ``--turn=DX,DY`` (px) turns
 every camera about its centre so that the subject's centre appears that far from the image centre
 (``-400,-190``: the subject in the top-left 1280 x 720 of the 1920 x 1080 image); ``--shift DX,DY``
 (px) moves the detections and the principal points (``25,-15``: a principal point off the image
-centre, as real cameras have; ``-240,0 --image 1440,1080``: a crop to 1440 x 1080, not a standard
-size). Detections outside the image (``--image``, default 1920 x 1080) are dropped.
+centre, as real cameras have; ``--shift=-240,0 --image 1440,1080``: a crop to 1440 x 1080, not a
+standard size). Detections outside the image (``--image``, default 1920 x 1080) are dropped.
 
-The constants of :mod:`factorcap.capture.selfcal.rigid_pp` were chosen on the TUNING half of
+The constants of :mod:`factorcap.capture.selfcal.rigid_pp` and
+:mod:`factorcap.capture.selfcal.pp_sizes` were chosen on the TUNING half of
 ``factorcap.testing.MOTION_FILES`` (``--motions tuning``); ``--motions held-out`` runs the others.
 
-Run: ``python benchmarks/pinhole_no_size.py [--aim 0.6,0.3,0.4 | --turn -400,-190 | --shift 25,-15]
+Run: ``python benchmarks/pinhole_no_size.py [--aim 0.6,0.3,0.4 | --turn=-400,-190 | --shift 25,-15]
 [--motions karate jumptwist | all | tuning | held-out] [--quick]`` (``--quick``: ``no size`` and
 ``lengths`` only).
 """

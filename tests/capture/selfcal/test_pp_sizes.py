@@ -93,6 +93,7 @@ def test_a_subject_in_the_top_left_of_1920x1080_is_not_given_1280x720():
     assert not is_mirrored(cal.motion, truth)
     assert all("1920x1080" in c["principal_point_from"] for c in cal.report["cameras"])
     assert any("standard size 1920x1080" in w for w in cal.report["warnings"])
+    assert all(c.size is None for c in cal.cameras)  # tested, not given
 
 
 @needs_data

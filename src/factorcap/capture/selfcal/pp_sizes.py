@@ -24,11 +24,13 @@ is near, not at, the centre).
 
 ``TOLERANCE`` was chosen on the tuning motions of ``benchmarks/pinhole_no_size.py``: with the
 principal points at the 1920 x 1080 centre the best standard size cost at most 1.0046x the median
-detection's (a walk crossing the room), with 1440 x 1080 images (``--shift -240,0``, not a standard
+detection's (a walk crossing the room), with 1440 x 1080 images (``--shift=-240,0``, not a standard
 size) the best standard size at least 1.0218x.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -36,8 +38,8 @@ from ...cameras import PinholeCamera
 from ..calibrated.triangulate import triangulate_columns
 from .rigid_pp import _frames_within, _robust_std, principal_points_by_lengths, rigid_rows
 
-__all__ = ["STANDARD_SIZES", "INFERRED_PRIOR_FRACTION", "Evaluation", "infer_image_size", "inferred_size_report", "sizes_with",
-           "standard_sizes", "turned_to"]
+__all__ = ["STANDARD_SIZES", "INFERRED_PRIOR_FRACTION", "Evaluation", "infer_image_size",
+           "inferred_size_report", "sizes_with", "standard_sizes", "turned_to"]
 
 # width x height (px); the portrait forms are added
 STANDARD_SIZES = ((640, 480), (1280, 720), (1920, 1080), (2560, 1440), (3840, 2160))
@@ -49,8 +51,9 @@ EVAL_BUDGET = 20_000  # columns (whole frames) every hypothesis is scored on
 # width of the principal-point prior at the chosen size's centre when the lengths then refine it,
 # times the diagonal of the detections' extent (rigid_pp's PRIOR_FRACTION is 0.01 at the median
 # detection); chosen on the tuning motions of benchmarks/pinhole_no_size.py: 0.01 / 0.005 gave,
-# with the principal points 29 px off the centre (--shift 25,-15), median 1.044 / 1.03x and worst
-# 1.10 / 1.08x; the subject in the top-left of the image (--turn -400,-190) 1.02 / 1.008x, 1.18 / 1.06x
+# with the principal points 29 px off the centre (--shift 25,-15), median 1.044 / 1.032x; the
+# subject in the top-left of the image (--turn=-400,-190) median 1.020 / 1.008x, worst 1.18 / 1.06x;
+# kept at the centre (no refinement) the first case reached 1.73x
 INFERRED_PRIOR_FRACTION = 0.005
 
 
@@ -210,7 +213,9 @@ def sizes_with(image_sizes, known, size) -> np.ndarray:
 def inferred_size_report(result, known, inferred):
     """``result`` (calibrated with an inferred image size) with its report saying so: per camera of
     unknown size (``known`` (F,) False) where its principal point came from, the test's costs in
-    ``report["pinhole"]["image_size_test"]``, and a warning."""
+    ``report["pinhole"]["image_size_test"]``, and a warning. Those cameras keep no image size
+    (``size`` None: it was not given, only its centre tested)."""
+    result.cameras[:] = [c if k else replace(c, size=None) for c, k in zip(result.cameras, known)]
     report = result.report
     size = inferred["chosen"]
     refined = bool(report["pinhole"].get("principal_point_by_lengths"))
