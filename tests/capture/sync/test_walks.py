@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from factorcap.capture.sync import estimate_offsets
+from factorcap.capture.sync import sample_at
 from factorcap.synth import make_scene, walk_motion
 
 
@@ -51,3 +52,35 @@ def test_a_walk_from_standing_gets_its_offsets(seed):
     assert est.determined.all(), est.warnings
     assert np.abs(est.offsets_frames - off * m.rate).max() <= 1.0
     assert np.abs(est.coarse_frames - off * m.rate).max() <= 0.25
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_repeat_keeps_the_better_fitting_lag_not_zero(seed):
+    """Of two lags a gait cycle apart, the better-fitting one is used (not told, half their distance
+    as the deviation): either gives tracks the cameras can explain, 0 neither, so the 3-D result is
+    as good as from the synchronised tracks (it was several times worse with the offset left at 0)."""
+    from factorcap.capture import capture
+    from factorcap.capture.sync import synchronise
+    from factorcap.evaluate import aligned_error
+
+    rng = np.random.default_rng(seed)
+    m = walk_motion(duration=4.0 + seed, phase=rng.uniform(0, 2 * np.pi))
+    off = np.concatenate([[0.0], rng.uniform(-0.6, 0.6, 2)])
+    sc = make_scene(m, 3, "perspective", seed=seed, offsets=off)
+    est = estimate_offsets(sc.tracks, max_offset=1.5)
+    ambiguous = [f for f in (1, 2) if not est.determined[f]]
+    assert ambiguous  # the test's premise: the periodic walk leaves a camera untold
+    for f in ambiguous:
+        text = next(w for w in est.warnings if f"'cam{f + 1}'" in w)
+        a, b = (int(v) for v in re.findall(r"([+-]\d+) or ([+-]\d+) frames", text)[0])
+        assert f"the better-fitting {a:+d} is used" in text
+        assert abs(est.offsets_frames[f] - a) <= 1.0
+        assert abs(est.uncertainty_frames[f] - abs(a - b) / 2) <= 1e-9
+    out, _ = synchronise(sc.tracks, "auto", 1.5)
+    start = out.metadata.get("sync_start_frame", 0.0)
+    got = capture(out, model="pinhole").motion
+    truth = got.with_points(sample_at(sc.truth.points, start + np.arange(out.n_frames)))
+    ref = capture(make_scene(m, 3, "perspective", seed=seed).tracks, model="pinhole").motion
+    e_sync = aligned_error(got, truth).rmse
+    e_ref = aligned_error(ref, ref.with_points(sc.truth.points)).rmse
+    assert e_sync <= 1.1 * e_ref + 1e-3, (e_sync, e_ref)

@@ -30,6 +30,9 @@ __all__ = ["SyncEstimate", "SYNC_MODES", "estimate_offsets", "refine_with_camera
 SYNC_MODES = ("off", "auto", "drift")
 MAX_SIGMA_FRAMES = 0.5  # an offset less certain than this is "too little motion to tell"
 DISTINCT = 0.8  # the best lag's residual must be below this fraction of another basin's minimum
+# a repeat (two lags a cycle apart) is told from a static pose by movement this many times the noise
+# (a static pose: about 1; a real movement: tens to hundreds)
+MOVES = 5.0
 SAME_VIEW = 1e-7  # third eigenvalue over trace below this: the two cameras saw the same image
 SNAP_SIGMAS, SNAP_MAX = 2.0, 0.25  # an offset within 2 sd of 0 and under 0.25 frame is taken as 0
 WINDOW_S = 1.0  # time windows of the refinement, each with its own affine cameras (s)
@@ -48,11 +51,15 @@ class SyncEstimate:
     offsets_frames : ndarray, shape (F,)
         Reference-clock instant of each camera's frame 0, in reference frames (+: started later).
     uncertainty_frames : ndarray, shape (F,)
-        One standard deviation (NaN where the offset could not be told).
+        One standard deviation (NaN where the offset could not be told; for two lags a repeat apart
+        half their distance).
     rate_ratios, rate_uncertainty : ndarray, shape (F,)
         Each camera's frame rate over the reference's (1 unless ``drift``), and its uncertainty.
     determined : ndarray of bool, shape (F,)
-        False where the recording gave too little motion to tell; that offset is left at 0.
+        False where the recording gave too little motion to tell: that offset is left at 0 (a
+        static pose), or, where two lags a repeat apart fit nearly as well (a gait cycle), set to
+        the better-fitting one with half their distance as its uncertainty: either gives tracks the
+        cameras can explain, 0 neither. The pinhole stages leave undetermined cameras as they are.
     warnings : list of str
     mode : {"auto", "drift"}
     """
@@ -131,14 +138,16 @@ def check_sync_input(tracks: Tracks) -> np.ndarray:
 
 
 def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
-    """Integer lags of cameras 2..F against the first (F - 1,), which could be told (F,), and the
-    fractional lags of the two-camera epipolar test (F,)."""
+    """Integer lags of cameras 2..F against the first (F - 1,), which could be told (F,), the
+    fractional lags of the two-camera epipolar test (F,) and, per camera, half the distance to a
+    rival lag that fits nearly as well (F,; NaN: none; the lag is then kept although not told)."""
     xy, names = tracks.xy, tracks.camera_names
     F, T = xy.shape[:2]
     min_overlap = max(8, T // 2)
     max_lag = int(np.ceil(max_offset * tracks.rate))
     max_lag = max(1, min(max_lag, T - min_overlap))
     lags, told, fractions = np.zeros(F - 1), np.ones(F, dtype=bool), np.zeros(F)
+    ambiguity = np.full(F, np.nan)
     conf = tracks.confidence
     for f in range(1, F):
         c = _checked_lag(xy, names, f, max_lag, min_overlap, max_offset,
@@ -146,16 +155,34 @@ def _coarse_all(tracks: Tracks, max_offset: float, warnings: list):
         if np.isfinite(c["distinct"]) and c["distinct"] > DISTINCT:
             told[f] = False
             rate = tracks.rate
-            pair = ("" if c["rival"] is None else
-                    f": {c['lag']:+d} or {c['rival']:+d} frames ({c['lag'] / rate:+.2f} or "
-                    f"{c['rival'] / rate:+.2f} s) fit nearly as well")
+            pair, kept = "", "left at 0"
+            if c["rival"] is not None and min(motion_over_noise(xy[0]), motion_over_noise(xy[f])) > MOVES:
+                pair = (f": {c['lag']:+d} or {c['rival']:+d} frames ({c['lag'] / rate:+.2f} or "
+                        f"{c['rival'] / rate:+.2f} s) fit nearly as well")
+                kept = f"the better-fitting {c['lag']:+d} is used"
+                ambiguity[f] = 0.5 * abs(c["lag"] - c["rival"])
             warnings.append(
                 f"camera {names[f]!r}: too little motion to tell its time offset{pair} (a static "
-                "pose, or a repeated movement such as a gait cycle); left at 0 -- record a clear "
+                f"pose, or a repeated movement such as a gait cycle); {kept} -- record a clear "
                 "movement, lower --max-offset below the repeat or give the offset")
-        lags[f - 1] = c["lag"] if told[f] else 0.0
-        fractions[f] = c["fraction"] if told[f] else 0.0
-    return lags, told, fractions
+        kept = told[f] or np.isfinite(ambiguity[f])
+        lags[f - 1] = c["lag"] if kept else 0.0
+        fractions[f] = c["fraction"] if kept else 0.0
+    return lags, told, fractions, ambiguity
+
+
+def motion_over_noise(xy) -> float:
+    """How far one camera's points move over the take against their frame-to-frame noise: the
+    median over points and coordinates of the temporal standard deviation over the noise's
+    (1.4826 MAD of the second differences / sqrt 6). About 1 for a static pose, far above for a
+    movement; xy (T, P, 2), NaN = unobserved."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        d2 = xy[2:] - 2 * xy[1:-1] + xy[:-2]
+        noise = 1.4826 * np.nanmedian(np.abs(d2 - np.nanmedian(d2, axis=0)), axis=0) / np.sqrt(6)
+        spread = np.nanstd(xy, axis=0)
+        ratio = np.nanmedian(spread / np.where(noise > 0, noise, np.nan))
+    return float(ratio) if np.isfinite(ratio) else 0.0
 
 
 def _checked_lag(xy, names, f, max_lag, min_overlap, max_offset, weights=None):
@@ -210,7 +237,8 @@ def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float =
         return SyncEstimate(list(tracks.camera_names), tracks.rate, z, np.full(F, np.nan),
                             np.ones(F), z.copy(), np.zeros(F, dtype=bool),
                             "drift" if drift else "auto", warnings)
-    lags, told, fractions = _coarse_all(tracks, max_offset, warnings)
+    lags, told, fractions, ambiguity = _coarse_all(tracks, max_offset, warnings)
+    kept = told | np.isfinite(ambiguity)  # the ambiguous cameras' offsets are used, not told
     # the rank-3 refinement starts from the integer lags; where it ends uncertain or more than a
     # frame from the epipolar offsets (no perspective misfit), those are kept: the pinhole stages
     # that follow move about a frame, so a worse start is not recovered
@@ -224,9 +252,9 @@ def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float =
     for f in range(1, F):
         if told[f] and not sd[f] <= MAX_SIGMA_FRAMES:
             warnings.append(_little_motion(tracks.camera_names[f], offsets[f], sd[f]))
-    ratios = np.where(told, r["ratios"], 1.0)
-    return SyncEstimate(list(tracks.camera_names), tracks.rate, np.where(told, offsets, 0.0),
-                        np.where(told, sd, np.nan), ratios, np.where(told, r["sigma_ratios"], np.nan),
+    ratios = np.where(kept, r["ratios"], 1.0)
+    return SyncEstimate(list(tracks.camera_names), tracks.rate, np.where(kept, offsets, 0.0),
+                        np.where(told, sd, ambiguity), ratios, np.where(told, r["sigma_ratios"], np.nan),
                         told, "drift" if drift else "auto", warnings, r["rms_px"],
                         coarse_frames=fractions)
 
@@ -236,7 +264,7 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
 
     The rank-3 residual of affine cameras is biased where the subject moves in depth (up to half a
     frame on the motions measured); pinhole cameras self-calibrated from the tracks synchronised by
-    ``est`` remove that bias. Cameras left undetermined stay at 0.
+    ``est`` remove that bias. Cameras left undetermined stay as they are.
     """
     told = est.determined.copy()
     told[0] = True
@@ -251,16 +279,17 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
         tracks.xy[told], est.offsets_frames[told][1:], drift=drift, window=0.75,
         window_frames=window, ratios=est.rate_ratios[told][1:], cameras=_pick(cameras, told),
         robust_px=2.0 * _loss_sigma(est)))
-    sd = np.where(told, r["sigma_offsets"], np.nan)
-    return SyncEstimate(est.camera_names, est.rate, np.where(told, r["offsets"], 0.0), sd,
-                        np.where(told, r["ratios"], 1.0), np.where(told, r["sigma_ratios"], np.nan),
+    sd = np.where(told, r["sigma_offsets"], est.uncertainty_frames)
+    return SyncEstimate(est.camera_names, est.rate, np.where(told, r["offsets"], est.offsets_frames), sd,
+                        np.where(told, r["ratios"], est.rate_ratios),
+                        np.where(told, r["sigma_ratios"], est.rate_uncertainty),
                         est.determined, est.mode, list(est.warnings), r["rms_px"])
 
 
 def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstimate:
     """The offsets (and rates) of ``est`` as parameters of a bundle adjustment with the cameras
     (:func:`~.bundle.bundle_offsets`): cameras, points and times adjusted together, so that a camera
-    pose that absorbed part of a timing error gives it back. Undetermined cameras stay at 0; when the
+    pose that absorbed part of a timing error gives it back. Undetermined cameras stay as they are; when the
     adjustment does not converge near its start, ``est`` is returned unchanged (noted in its
     warnings)."""
     from dataclasses import replace
@@ -274,22 +303,22 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
         tracks.xy[told], est.offsets_frames[told], est.rate_ratios[told], _pick(cameras, told),
         drift=est.mode == "drift", weights=weights, sigma_px=_loss_sigma(est)))
     if not r["ok"]:  # the search is kept, as uncertain as the distance to the adjustment's optimum
-        sd = np.where(told, np.fmax(est.uncertainty_frames, 0.5 * r["moved_by"]), np.nan)
+        sd = np.where(told, np.fmax(est.uncertainty_frames, 0.5 * r["moved_by"]), est.uncertainty_frames)
         return replace(est, uncertainty_frames=sd, warnings=list(est.warnings) + [
             f"the bundle adjustment of the time offsets did not settle (moved {r['moved']:.2f} "
             "frames); the offsets of the reprojection search are kept"])
     # the adjustment's own deviation (the windows' scatter of the search is not used: with drift
     # and fewer than 3 windows it is infinite, and the adjustment's is calibrated, bundle.SD_SCALE)
-    sd = np.where(told, r["sigma_offsets"], np.nan)
+    sd = np.where(told, r["sigma_offsets"], est.uncertainty_frames)
     warn = [_little_motion(est.camera_names[f], r["offsets"][f], sd[f]) +
             " (a camera pose can stand in for part of the shift)"
             for f in range(1, len(sd)) if told[f] and sd[f] > MAX_SIGMA_FRAMES]
     # the affine stage's own "little motion" warnings are replaced by the adjustment's
     kept = [w for w in est.warnings if _LITTLE_MOTION not in w]
-    return replace(est, offsets_frames=np.where(told, r["offsets"], 0.0),
-                   rate_ratios=np.where(told, r["ratios"], 1.0), rms_px=r["rms_px"],
+    return replace(est, offsets_frames=np.where(told, r["offsets"], est.offsets_frames),
+                   rate_ratios=np.where(told, r["ratios"], est.rate_ratios), rms_px=r["rms_px"],
                    uncertainty_frames=sd, warnings=kept + warn,
-                   rate_uncertainty=np.where(told, r["sigma_ratios"], np.nan))
+                   rate_uncertainty=np.where(told, r["sigma_ratios"], est.rate_uncertainty))
 
 
 _LITTLE_MOTION = ": little motion to tell its time offset: "
