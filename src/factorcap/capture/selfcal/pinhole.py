@@ -113,7 +113,7 @@ def _inliers(cams, xy, w, robust):
 
 
 def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, progress,
-                      robust_affine=False, residual=None, extra=None, budget=2000):
+                      robust_affine=False, residual=None, extra=None, budget=2000, start=None):
     """Screen many starts on a small subset, refine the best, then the full subset BA. A dict.
 
     Starts: the metric affine cameras (both mirrors when undecided) at several focal lengths,
@@ -124,12 +124,32 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
     and the best one is refined on the full subset with the robust loss scaled by the residuals.
     ``extra`` (xy (F, N, 2), weights (F, N)): columns of other recordings by the same cameras,
     triangulated with the best small-subset cameras and added to the full-subset adjustment (at
-    most ``budget`` of them).
+    most ``budget`` of them). ``start`` (cameras, an earlier pass's record): the full subset is
+    started from those cameras, without screening.
     """
     loss = "soft_l1" if robust else "linear"
     F = xy.shape[0]
     focal_range = focal_limits(tracks, F)
     options = {**options, "focal_range": focal_range}
+    if start is None:
+        screened = _screen_starts(affine, tracks, xy, w, X, options, robust, mirrors, progress,
+                                  robust_affine, residual)
+    else:
+        cams0, fit0 = start
+        screened = {"cams": cams0, **{k: fit0[k] for k in ("mirror", "focal_factor", "mirror_costs",
+                                                            "start", "start_costs", "n_starts")}}
+    out = _full_subset(screened["cams"], xy, w, options, robust, loss, extra, budget)
+    if progress is not None:
+        progress(screened["n_starts"] + 6, screened["n_starts"] + 6)
+    return {**out, **{k: v for k, v in screened.items() if k != "cams"}}
+
+
+def _screen_starts(affine, tracks, xy, w, X, options, robust, mirrors, progress, robust_affine,
+                   residual):
+    """The start screening of :func:`_calibrate_subset`: the best small-subset cameras and what was
+    tried (``mirror``, ``focal_factor``, ``mirror_costs``, ``start``, ``start_costs``, ``n_starts``)."""
+    loss = "soft_l1" if robust else "linear"
+    focal_range = options["focal_range"]
     small = select_columns(w > 0, X, budget=300, seed=1, residual=residual)
     starts = candidate_starts(affine, tracks, xy, w, X, small, mirrors, focal_range, robust_affine)
     ba = dict(loss="cauchy" if robust else loss, f_scale=5.0, **options)
@@ -151,8 +171,14 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
     mirror = best["mirror"]
     costs = {m: min(d["cost"] for d in trials if d["mirror"] == m) for m in mirrors}
     costs_start = {d["start"]: min(e["cost"] for e in trials if e["start"] == d["start"]) for d in trials}
-    # the full subset, started from the best small-subset cameras
-    cams = best["cams"]
+    return {"cams": best["cams"], "mirror": mirror, "focal_factor": best["focal_factor"],
+            "mirror_costs": costs, "start": best["start"], "start_costs": costs_start,
+            "n_starts": len(starts)}
+
+
+def _full_subset(cams, xy, w, options, robust, loss, extra, budget):
+    """The full subset's robust adjustment from ``cams`` (two rounds), ``extra`` columns added:
+    ``cameras``, ``sigma_px``, ``n_extra``."""
     n_extra = 0
     if extra is not None:
         xe, we = extra
@@ -171,11 +197,7 @@ def _calibrate_subset(affine, tracks, xy, w, X, *, options, robust, mirrors, pro
         sigma = max(_robust_sigma(cams, xy, w2, Xb), 0.3)
         cams, Xb, _ = bundle_adjust(cams, xy, w2, Xb, loss=loss, f_scale=2.0 * sigma, tol=FINAL_TOL,
                                     **options)
-    if progress is not None:
-        progress(len(starts) + 6, len(starts) + 6)
-    return {"cameras": cams, "mirror": mirror, "focal_factor": best["focal_factor"],
-            "mirror_costs": costs, "sigma_px": sigma, "start": best["start"], "start_costs": costs_start,
-            "n_starts": len(starts), "n_extra": n_extra}
+    return {"cameras": cams, "sigma_px": sigma, "n_extra": n_extra}
 
 
 def _extra_columns(tracks, extra_tracks, confidence_threshold):
@@ -211,7 +233,7 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                    free_principal_point: bool = False, distortion: bool = False, robust: bool = True,
                    confidence_threshold: float = 0.0, budget: int = 2000, extra_tracks=None,
                    rejection: str = "leave-one-out", rigid_lengths: bool = True,
-                   infer_size: bool = True, progress=None, _inferred=None) -> Recovery:
+                   infer_size: bool = True, progress=None, _inferred=None, _start=None) -> Recovery:
     """Pinhole cameras and a re-triangulated motion from tracks and their affine recovery.
 
     Parameters
@@ -255,6 +277,9 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     _inferred : ndarray of bool, shape (F,), optional
         Internal: cameras whose image size in ``tracks`` was inferred (their principal points are
         refined by the lengths from its centre).
+    _start : (list of PinholeCamera, dict), optional
+        Internal: starting cameras and the first pass's subset record (mirror, starts tried): the
+        start screening is skipped.
 
     Returns
     -------
@@ -291,7 +316,8 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     fit = _calibrate_subset(recovery.cameras, tr, xy[:, sub], w[:, sub], X_rec[sub], options=options,
                             robust=robust, mirrors=mirrors, progress=progress,
                             robust_affine=robust and not recovery.report.get("robust", False),
-                            residual=None if res is None else res[sub], extra=extra, budget=budget)
+                            residual=None if res is None else res[sub], extra=extra, budget=budget,
+                            start=_start)
     cams = fit["cameras"]
     tr, xy, w, fit["swaps"] = _undo_side_swaps(cams, tr, mm, xy, w, robust)
     known = _known_sizes(tracks) if _inferred is None else _known_sizes(tracks) & ~_inferred
@@ -299,7 +325,7 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
     fit["size_test"] = None
     if (not known.all() and not free_principal_point and rigid_lengths and infer_size
             and _inferred is None):
-        size, inferred = infer_image_size(cams, xy, w, mm.frame, mm.point, known=known, robust=robust,
+        size, inferred, start = infer_image_size(cams, xy, w, mm.frame, mm.point, known=known, robust=robust,
                                           bundle_options={"shared_focal": shared_focal,
                                                           "distortion": distortion,
                                                           "focal_range": focal_limits(tr, F)})
@@ -310,7 +336,7 @@ def self_calibrate(tracks, recovery: Recovery, *, shared_focal: bool = False,
                                  recovery, shared_focal=shared_focal, distortion=distortion,
                                  robust=robust, confidence_threshold=confidence_threshold,
                                  budget=budget, extra_tracks=extra_tracks, rejection=rejection,
-                                 progress=progress, _inferred=~known)
+                                 progress=progress, _inferred=~known, _start=(start, fit))
             return inferred_size_report(out, known, inferred)
         fit["size_test"] = inferred
     if not known.all() and not free_principal_point and rigid_lengths:

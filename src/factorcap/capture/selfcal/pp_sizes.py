@@ -174,32 +174,37 @@ def infer_image_size(cams, xy, w, frame, point, *, known=None, robust: bool = Tr
     info : dict
         ``costs``: hypothesis ("median detection" or "WxH") -> cost relative to the median
         detection's (1.0); ``chosen``.
+    start : list of PinholeCamera or None
+        With a size: ``cams`` turned about their centres so that the unknown principal points sit
+        at its centre and the subject stays where it was seen (a start for the self-calibration
+        with that size, instead of screening its starts again).
     """
     known = np.zeros(len(cams), bool) if known is None else np.asarray(known, bool)
     sizes = standard_sizes(np.where((w > 0)[..., None], xy, np.nan)[~known])
     info = {"costs": {}, "chosen": "median detection"}
     if not sizes:
-        return None, info
+        return None, info, None
     opts = dict(robust=robust, known=known, bundle_options=bundle_options, budget=SCREEN_BUDGET,
                 iterations=SCREEN_ITERATIONS, final_budget=0)
     base, lengths = principal_points_by_lengths(cams, xy, w, frame, point, **opts)
     if not lengths["n_pairs"]:
-        return None, info
+        return None, info, None
     score = Evaluation(base, xy, w, frame, point, _frames_within(frame, EVAL_BUDGET))
     X, _, _ = triangulate_columns(base, score.xy, score.w, robust=False)
     at = np.nanmedian(X, axis=0)
     median = score(base)
-    costs = {}
+    costs, starts = {}, {}
     for W, H in sizes:
         start = [c if k else turned_to(c, (W / 2.0, H / 2.0), at) for c, k in zip(base, known)]
         out, _ = principal_points_by_lengths(start, xy, w, frame, point, **opts)
         costs[(W, H)] = score(out) / median
+        starts[(W, H)] = [c if k else turned_to(c, (W / 2.0, H / 2.0), at) for c, k in zip(cams, known)]
     info["costs"] = {"median detection": 1.0, **{f"{W}x{H}": round(v, 6) for (W, H), v in costs.items()}}
     best = min(costs, key=costs.get)
     if not costs[best] <= 1.0 + TOLERANCE:
-        return None, info
+        return None, info, None
     info["chosen"] = f"{best[0]}x{best[1]}"
-    return best, info
+    return best, info, starts[best]
 
 
 def sizes_with(image_sizes, known, size) -> np.ndarray:

@@ -76,6 +76,24 @@ class SyncEstimate:
     rms_px: float = float("nan")
     measured_frames: np.ndarray | None = None  # the offsets before not-significant ones were set to 0
     coarse_frames: np.ndarray | None = None  # the two-camera epipolar (pinhole) offsets, (F,)
+    # half the distance to a rival lag a repeat away, (F,), NaN where none: the camera is refined
+    # about its lag by the pinhole stages but stays undetermined, at least this uncertain
+    ambiguity_frames: np.ndarray | None = None
+
+    def refined(self) -> np.ndarray:
+        """The cameras the pinhole stages refine (F,): the reference, the told and the ambiguous."""
+        out = self.determined.copy()
+        if self.ambiguity_frames is not None:
+            out |= np.isfinite(self.ambiguity_frames)
+        out[0] = True
+        return out
+
+    def floored(self, sd) -> np.ndarray:
+        """Deviations ``sd`` (F,) with the ambiguous cameras' at least their ambiguity."""
+        if self.ambiguity_frames is None:
+            return sd
+        amb = np.isfinite(self.ambiguity_frames)
+        return np.where(amb, np.fmax(sd, np.where(amb, self.ambiguity_frames, 0.0)), sd)
 
     @property
     def offsets_s(self) -> np.ndarray:
@@ -256,7 +274,7 @@ def estimate_offsets(tracks: Tracks, *, drift: bool = False, max_offset: float =
     return SyncEstimate(list(tracks.camera_names), tracks.rate, np.where(kept, offsets, 0.0),
                         np.where(told, sd, ambiguity), ratios, np.where(told, r["sigma_ratios"], np.nan),
                         told, "drift" if drift else "auto", warnings, r["rms_px"],
-                        coarse_frames=fractions)
+                        coarse_frames=fractions, ambiguity_frames=ambiguity)
 
 
 def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstimate:
@@ -266,8 +284,7 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
     frame on the motions measured); pinhole cameras self-calibrated from the tracks synchronised by
     ``est`` remove that bias. Cameras left undetermined stay as they are.
     """
-    told = est.determined.copy()
-    told[0] = True
+    told = est.refined()
     if not told[1:].any():
         return est
     drift = est.mode == "drift"
@@ -279,11 +296,12 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
         tracks.xy[told], est.offsets_frames[told][1:], drift=drift, window=0.75,
         window_frames=window, ratios=est.rate_ratios[told][1:], cameras=_pick(cameras, told),
         robust_px=2.0 * _loss_sigma(est)))
-    sd = np.where(told, r["sigma_offsets"], est.uncertainty_frames)
+    sd = est.floored(np.where(told, r["sigma_offsets"], est.uncertainty_frames))
     return SyncEstimate(est.camera_names, est.rate, np.where(told, r["offsets"], est.offsets_frames), sd,
                         np.where(told, r["ratios"], est.rate_ratios),
                         np.where(told, r["sigma_ratios"], est.rate_uncertainty),
-                        est.determined, est.mode, list(est.warnings), r["rms_px"])
+                        est.determined, est.mode, list(est.warnings), r["rms_px"],
+                        coarse_frames=est.coarse_frames, ambiguity_frames=est.ambiguity_frames)
 
 
 def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstimate:
@@ -294,8 +312,7 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
     warnings)."""
     from dataclasses import replace
 
-    told = est.determined.copy()
-    told[0] = True
+    told = est.refined()
     if not told[1:].any():
         return est
     weights = None if tracks.confidence is None else tracks.confidence[told]
@@ -309,10 +326,10 @@ def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
             "frames); the offsets of the reprojection search are kept"])
     # the adjustment's own deviation (the windows' scatter of the search is not used: with drift
     # and fewer than 3 windows it is infinite, and the adjustment's is calibrated, bundle.SD_SCALE)
-    sd = np.where(told, r["sigma_offsets"], est.uncertainty_frames)
+    sd = est.floored(np.where(told, r["sigma_offsets"], est.uncertainty_frames))
     warn = [_little_motion(est.camera_names[f], r["offsets"][f], sd[f]) +
             " (a camera pose can stand in for part of the shift)"
-            for f in range(1, len(sd)) if told[f] and sd[f] > MAX_SIGMA_FRAMES]
+            for f in range(1, len(sd)) if est.determined[f] and sd[f] > MAX_SIGMA_FRAMES]
     # the affine stage's own "little motion" warnings are replaced by the adjustment's
     kept = [w for w in est.warnings if _LITTLE_MOTION not in w]
     return replace(est, offsets_frames=np.where(told, r["offsets"], est.offsets_frames),
@@ -384,7 +401,7 @@ def synchronise(tracks: Tracks, sync: str = "auto", max_offset: float = 3.0, cal
         return tracks, None
     seen = tracks.with_confidence_threshold(confidence_threshold)
     est = estimate_offsets(seen, drift=sync == "drift", max_offset=max_offset)
-    if calibrate is not None and est.determined[1:].any():
+    if calibrate is not None and est.refined()[1:].any():
         cameras = calibrate(resample_tracks(tracks, est.offsets_frames, est.rate_ratios))
         est = refine_with_cameras(seen, est, cameras)
         est = adjust_with_cameras(seen, est, cameras)
