@@ -93,3 +93,17 @@ def test_weights_and_nothing_to_test():
     xy = np.full((2, 5, 4, 2), 1.0)
     assert not find_swaps([None, None], xy, None, [(0, 1)]).any()  # two cameras: no test
     assert find_swaps([None] * 3, xy[[0, 0, 1]], None, []).shape == (3, 5, 0)
+
+
+@pytest.mark.parametrize("n_cameras", [3, 4])
+def test_the_screen_loses_no_swap(scene, n_cameras, monkeypatch):
+    # every slot through the exact robust triangulation (no screen) finds the same swaps
+    from factorcap.capture.selfcal import swaps
+
+    sc, pairs = scene
+    sc = make_scene(sc.truth, n_cameras, "perspective", noise_px=1.0, seed=3)
+    xy, planted = plant_swaps(sc.tracks.xy, pairs, 0.05, np.random.default_rng(4))
+    screened = find_swaps(sc.rig, xy, None, pairs)
+    monkeypatch.setattr(swaps, "_could_pass", lambda ol, *a: np.ones(len(ol), dtype=bool))
+    assert np.array_equal(screened, find_swaps(sc.rig, xy, None, pairs))
+    assert (screened & planted).sum() >= 0.8 * planted.sum()

@@ -18,7 +18,8 @@ import numpy as np
 from ...distortion import undistort
 from ..kernels import SYM3_PAIRS, solve_sym3
 
-__all__ = ["undistort_pixels", "reprojection_errors", "projection_matrices", "solve_columns"]
+__all__ = ["undistort_pixels", "reprojection_errors", "projection_matrices", "solve_columns",
+           "refine_columns"]
 
 
 def projection_matrices(cameras):
@@ -130,6 +131,12 @@ def reprojection_errors(P, xy, X) -> np.ndarray:
             r[f] = np.hypot(c[0] / c[2] - xy[f, :, 0], c[1] / c[2] - xy[f, :, 1])
             r[f][~(c[2] > 0)] = np.nan
     return r
+
+
+def refine_columns(P, xy, w, X, steps):
+    """Points ``X`` (N, 3) refined by ``steps`` Gauss-Newton steps on the weighted reprojection error
+    of ``xy`` (F, N, 2) px (NaN = unobserved, weight 0) in ``P`` (F, 3, 4) -> (N, 3)."""
+    return _gauss_newton(P, np.nan_to_num(xy), w, X, steps)
 
 
 def solve_columns(P, xy, w, steps, min_cameras=2):

@@ -28,11 +28,24 @@ from .dlt import projection_matrices, reprojection_errors, solve_columns, undist
 from ..report import rejected_observations
 from ..kernels import outlier_thresholds
 
-__all__ = ["triangulate", "triangulate_columns", "undistort_pixels",
+__all__ = ["triangulate", "triangulate_columns", "for_chunks", "undistort_pixels",
            "reprojection_errors", "outlier_thresholds", "camera_up_axis"]
 
 _CHUNK = 1 << 15  # columns per batch (measured fastest: the temporaries stay in cache)
 _WORKERS = min(4, os.cpu_count() or 1)
+
+
+def for_chunks(fn, n: int, chunk: int = _CHUNK) -> None:
+    """``fn(s)`` for the slices ``s`` of ``range(n)`` in chunks of ``chunk``, in parallel threads
+    (numpy's element-wise kernels release the GIL); ``fn`` writes its results itself."""
+    starts = range(0, n, chunk)
+    parts = [slice(a, min(a + chunk, n)) for a in starts]
+    if len(parts) > 1 and _WORKERS > 1:
+        with ThreadPoolExecutor(_WORKERS) as pool:
+            list(pool.map(fn, parts))
+    else:
+        for s in parts:
+            fn(s)
 
 
 def _ratio(err, thr, active):
@@ -43,6 +56,13 @@ def _ratio(err, thr, active):
     """
     with np.errstate(invalid="ignore"):
         return np.where(active, np.where(np.isfinite(err), err / thr[:, None], np.inf), 0.0)
+
+
+def _inconsistent(err, thr, active):
+    """Columns (N,) where some active camera's error (F, N) exceeds its threshold (F,) or is not
+    finite: ``_ratio(err, thr, active).max(axis=0) > 1`` in one pass."""
+    with np.errstate(invalid="ignore"):
+        return (active & ~(np.isfinite(err) & (err <= thr[:, None]))).any(axis=0)
 
 
 def _best_drop(P, xy, w, active, thr, steps):
@@ -168,19 +188,11 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
     X = np.full((N, 3), np.nan)
     err = np.full((F, N), np.nan)
 
-    def part(a):
-        s = slice(a, min(a + chunk, N))
+    def part(s):
         X[s] = solve_columns(P, und[:, s], w[:, s], steps)
         err[:, s] = reprojection_errors(P, und[:, s], X[s])
 
-    starts = range(0, N, chunk)
-    if len(starts) > 1 and _WORKERS > 1:
-        # numpy's element-wise kernels release the GIL: chunks run in parallel threads
-        with ThreadPoolExecutor(_WORKERS) as pool:
-            list(pool.map(part, starts))
-    else:
-        for a in starts:
-            part(a)
+    for_chunks(part, N, chunk)
     rejected = np.zeros((F, N), dtype=bool)
     if robust and F > 2:
         thr = (outlier_thresholds(err, w) if threshold_px is None
@@ -200,7 +212,7 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
             return X, err, rejected
         # only columns with an inconsistent camera change: after the first test, only they are
         # tested again
-        bad = np.flatnonzero(_ratio(err, thr, active).max(axis=0) > 1.0)
+        bad = np.flatnonzero(_inconsistent(err, thr, active))
         cols = bad[active[:, bad].sum(axis=0) > 2]
         for _ in range(F - 2):
             if cols.size == 0:
@@ -210,10 +222,10 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
             rejected[drop, cols] = True
             X[cols] = Xc
             err[:, cols] = ec
-            still = _ratio(ec, thr, active[:, cols]).max(axis=0) > 1.0
+            still = _inconsistent(ec, thr, active[:, cols])
             cols = cols[still & (active[:, cols].sum(axis=0) > 2)]
         # a column still inconsistent with only two cameras left cannot be trusted: missing
-        lost = bad[(_ratio(err[:, bad], thr, active[:, bad]).max(axis=0) > 1.0)
+        lost = bad[_inconsistent(err[:, bad], thr, active[:, bad])
                    & (active[:, bad].sum(axis=0) <= 2)]
         X[lost] = np.nan
     return X, err, rejected

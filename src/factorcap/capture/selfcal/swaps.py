@@ -13,6 +13,13 @@ ratio of "swapped" against "as labelled" under Gaussian noise of ``sigma_c`` px 
 the robust (MAD) spread of camera ``c``'s residuals against these predictions, so the test scales
 with the noise, not with a pixel number. A second round re-tests the frames where swaps were found.
 
+The predictions come cheaply for every slot (:class:`factorcap.capture.selfcal.leave_out.LeaveOut`:
+the all-camera point and one Gauss-Newton step without ``c``); the log-odds is ``-d . (p_L - p_R) /
+sigma_c^2`` for the observed separation ``d``, so predictions within ``APPROX_PX`` of the exact ones
+move it by at most ``2 APPROX_PX |d| / sigma_c^2``. Only the slots that could then pass half of
+``log_odds`` (:func:`_could_pass`; on clean tracks 0.3-0.6 % of them), or where the robust
+triangulation might reject a camera, are triangulated robustly without ``c`` as before.
+
 Then, per slot (a pair at a frame):
 
 - where a round flagged several cameras (two of four swapped spoil every prediction) or three
@@ -36,6 +43,7 @@ import warnings
 import numpy as np
 
 from ..calibrated.triangulate import triangulate_columns
+from .leave_out import APPROX_PX, LeaveOut
 
 __all__ = ["find_swaps", "undo_swaps"]
 
@@ -51,14 +59,84 @@ RELATIVE = 0.25
 # a slot whose points (swaps undone) lie nearer each other's tracks than this fraction of the
 # distance from their own (as temporal_repair's exchange) had the OTHER cameras swapped
 TRACK_RATIO = 0.5
+# slots whose approximate predictions (:class:`factorcap.capture.selfcal.leave_out.LeaveOut`) could give
+# a log-odds above this fraction of LOG_ODDS (moved by APPROX_PX) are tested with the exact ones
+SCREEN = 0.5
 
 
-def _predict_without(cameras, c, cols, w):
-    """Pixels (N, 2) in camera ``c`` of the columns ``cols`` (F, N, 2) triangulated without it."""
-    wc = w.copy()
-    wc[c] = 0.0
-    X, _, _ = triangulate_columns(cameras, cols, wc, robust=True)
-    return cameras[c].project(X)
+def _spread(ol, orr, pl, pr):
+    """Robust (MAD) spread (px per coordinate) of the residuals (n, 2) of both points, or NaN
+    where fewer than 10 are finite."""
+    r = np.concatenate([ol - pl, orr - pr])
+    r = r[np.isfinite(r).all(axis=1)]
+    return max(1.4826 * float(np.median(np.abs(r))), 1e-6) if r.size >= 20 else np.nan
+
+
+def _sq(a, b):
+    """Squared distances (n,) between the rows of ``a`` and ``b`` (n, 2)."""
+    d = a - b
+    return d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]
+
+
+def _test(ol, orr, pl, pr, sigma, log_odds, fit_sigma):
+    """The swap test of observations ``ol``, ``orr`` (n, 2) against predictions ``pl``, ``pr``:
+    the log-odds (n,) of "swapped" against "as labelled" (NaN where unpredicted) and the swaps (n,)
+    bool (the log-odds above ``log_odds`` and the exchanged observations fitting)."""
+    el, er = _sq(ol, pl), _sq(orr, pr)
+    sl, sr = _sq(orr, pl), _sq(ol, pr)
+    with np.errstate(invalid="ignore"):
+        llr = (el + er - sl - sr) / (2 * sigma ** 2)
+        # each exchanged observation fits (within fit_sigma), or lies at least 1 / RELATIVE
+        # times nearer its prediction than either labelled one did (a far prediction)
+        fits = np.maximum(sl, sr) < np.maximum((fit_sigma * sigma) ** 2,
+                                               RELATIVE ** 2 * np.minimum(el, er))
+        return llr, np.nan_to_num((llr > log_odds) & fits, nan=False).astype(bool)
+
+
+def _could_pass(ol, orr, pl, pr, sigma, log_odds):
+    """Slots (n,) bool whose swap log-odds could exceed ``SCREEN * log_odds`` for predictions
+    within :data:`APPROX_PX` of ``pl``, ``pr`` (n, 2): the log-odds is ``-d . (pl - pr) / sigma^2``
+    for the observed separation ``d = ol - orr``, so it moves by at most ``2 APPROX_PX |d| / sigma^2``.
+    """
+    d, q = ol - orr, pl - pr
+    with np.errstate(invalid="ignore"):
+        llr = -(d[:, 0] * q[:, 0] + d[:, 1] * q[:, 1]) / sigma ** 2
+        return ~(llr + 2 * APPROX_PX * np.hypot(d[:, 0], d[:, 1]) / sigma ** 2
+                 <= SCREEN * log_odds)
+
+
+def _camera_test(lo, c, idx, ol, orr, sigmas, log_odds, fit_sigma):
+    """Swaps (m,) bool of camera ``c`` at the slots whose left then right columns are ``idx``
+    (2 m,), observed ``ol``, ``orr`` (m, 2), against the predictions from the other cameras
+    (:class:`LeaveOut`): the approximate ones, exact (the robust triangulation) where those leave
+    a swap possible (:func:`_could_pass`) or the robust triangulation might reject a camera.
+    ``sigmas[c]``: NaN to be measured here from the residuals (filled in; NaN: too few, no test).
+    """
+    p, err, thr = lo.approximate(c, idx)
+    m = ol.shape[0]
+    exact = np.zeros(m, dtype=bool)
+    measure = not np.isfinite(sigmas[c])
+    # screened with the approximate spread, then again with the one of the exact predictions
+    for first in (True, False):
+        sigma = _spread(ol, orr, p[:m], p[m:]) if first and measure else sigmas[c]
+        if not np.isfinite(sigma):
+            new = ~exact
+        else:
+            new = _could_pass(ol, orr, p[:m], p[m:], sigma, log_odds) & ~exact
+            if first:
+                reject = lo.may_reject(c, idx, err, thr)
+                new |= reject[:m] | reject[m:]
+        if new.any():
+            both = np.concatenate([new, new])
+            p[both] = lo.exact(c, idx[both], thr)
+            exact |= new
+        if first and measure:
+            sigmas[c] = _spread(ol, orr, p[:m], p[m:])
+            if not np.isfinite(sigmas[c]):
+                return np.zeros(m, dtype=bool)
+        elif not new.any():
+            break
+    return _test(ol, orr, p[:m], p[m:], sigmas[c], log_odds, fit_sigma)[1]
 
 
 def _round(cameras, xy, w, pairs, frames, log_odds, fit_sigma, sigmas):
@@ -67,44 +145,23 @@ def _round(cameras, xy, w, pairs, frames, log_odds, fit_sigma, sigmas):
     ``sigmas`` (F,) px: NaN where still to be measured from this round's residuals (filled in).
     """
     F = xy.shape[0]
-    left, right = pairs[:, 0], pairs[:, 1]
-    xl, xr = xy[:, frames][:, :, left], xy[:, frames][:, :, right]  # (F, n, k, 2)
-    wl, wr = w[:, frames][:, :, left], w[:, frames][:, :, right]
+    t = frames[:, None]
+    xl, xr = xy[:, t, pairs[:, 0]], xy[:, t, pairs[:, 1]]  # (F, n, k, 2)
+    wl, wr = w[:, t, pairs[:, 0]], w[:, t, pairs[:, 1]]
     n, k = xl.shape[1], xl.shape[2]
-    cols = np.concatenate([xl.reshape(F, -1, 2), xr.reshape(F, -1, 2)], axis=1)
-    wcols = np.concatenate([wl.reshape(F, -1), wr.reshape(F, -1)], axis=1)
+    lo = LeaveOut(cameras, np.concatenate([xl.reshape(F, -1, 2), xr.reshape(F, -1, 2)], axis=1),
+                  np.concatenate([wl.reshape(F, -1), wr.reshape(F, -1)], axis=1))
     swapped = np.zeros((F, n, k), dtype=bool)
+    seen_l, seen_r = (wl > 0).sum(axis=0), (wr > 0).sum(axis=0)
     for c in range(F):
         both = (wl[c] > 0) & (wr[c] > 0)  # (n, k)
-        others = ((np.delete(wl, c, axis=0) > 0).sum(axis=0) >= 2) & \
-                 ((np.delete(wr, c, axis=0) > 0).sum(axis=0) >= 2)
-        test = both & others
+        test = both & (seen_l - both >= 2) & (seen_r - both >= 2)
         if not test.any():
             continue
         sel = np.flatnonzero(test.ravel())
-        p = _predict_without(cameras, c, cols[:, np.concatenate([sel, sel + n * k])],
-                             wcols[:, np.concatenate([sel, sel + n * k])])
-        pl, pr = p[:sel.size], p[sel.size:]
-        ol, orr = xl[c].reshape(-1, 2)[sel], xr[c].reshape(-1, 2)[sel]
-        if not np.isfinite(sigmas[c]):
-            r = np.concatenate([ol - pl, orr - pr])
-            r = r[np.isfinite(r).all(axis=1)]
-            if r.size < 20:
-                continue
-            sigmas[c] = max(1.4826 * float(np.median(np.abs(r))), 1e-6)
-        sigma = sigmas[c]
-        as_is = np.sum((ol - pl) ** 2, axis=1) + np.sum((orr - pr) ** 2, axis=1)
-        sl, sr = np.sum((orr - pl) ** 2, axis=1), np.sum((ol - pr) ** 2, axis=1)
-        with np.errstate(invalid="ignore"):
-            win = (as_is - sl - sr) / (2 * sigma ** 2) > log_odds
-            # each exchanged observation fits (within fit_sigma), or lies at least 1 / RELATIVE
-            # times nearer its prediction than either labelled one did (a far prediction)
-            fits = np.maximum(sl, sr) < np.maximum(
-                (fit_sigma * sigma) ** 2, RELATIVE ** 2 * np.minimum(np.sum((ol - pl) ** 2, axis=1),
-                                                                     np.sum((orr - pr) ** 2, axis=1)))
-        hit = np.zeros(n * k, dtype=bool)
-        hit[sel] = np.nan_to_num(win & fits, nan=False).astype(bool)
-        swapped[c] = hit.reshape(n, k)
+        hit = _camera_test(lo, c, np.concatenate([sel, sel + n * k]), xl[c].reshape(-1, 2)[sel],
+                           xr[c].reshape(-1, 2)[sel], sigmas, log_odds, fit_sigma)
+        swapped[c].reshape(-1)[sel] = hit
     return swapped
 
 
