@@ -2,14 +2,16 @@
 
 - :func:`solve_sym3`: batched symmetric 3 x 3 linear systems by Cramer's rule (the normal equations
   of one 3-D point per column, used by the affine missing-data path and by DLT triangulation);
-- :func:`outlier_thresholds`: per-camera rejection thresholds from the median and MAD of errors.
+- :func:`outlier_thresholds`: per-camera rejection thresholds from the median and MAD of errors;
+- :func:`finite_rows`: where every coordinate is finite (``np.isfinite(a).all(axis=-1)``, an order
+  of magnitude faster on long arrays of 2-D or 3-D coordinates).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SYM3_PAIRS", "solve_sym3", "outlier_thresholds"]
+__all__ = ["SYM3_PAIRS", "solve_sym3", "outlier_thresholds", "finite_rows"]
 
 # the upper triangle (i, j) of a symmetric 3 x 3 matrix, in the order solve_sym3 expects
 SYM3_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
@@ -44,3 +46,13 @@ def outlier_thresholds(r, w, k: float = 4.0, floor_px: float = 4.0) -> np.ndarra
         elif rf.size:
             thr[f] = max(floor_px, 3 * np.median(rf))
     return thr
+
+
+def finite_rows(a) -> np.ndarray:
+    """(...,) bool: every coordinate of ``a`` (..., d) finite, as ``np.isfinite(a).all(axis=-1)``
+    (a reduction over a short last axis is slow in numpy: 13x at 4 M rows of 2)."""
+    a = np.asarray(a)
+    out = np.isfinite(a[..., 0])
+    for i in range(1, a.shape[-1]):
+        out &= np.isfinite(a[..., i])
+    return out

@@ -26,7 +26,7 @@ from ...motion import Motion
 from ...tracks import Tracks
 from .dlt import projection_matrices, reprojection_errors, solve_columns, undistort_pixels
 from ..report import rejected_observations
-from ..kernels import outlier_thresholds
+from ..kernels import finite_rows, outlier_thresholds
 
 __all__ = ["triangulate", "triangulate_columns", "for_chunks", "undistort_pixels",
            "reprojection_errors", "outlier_thresholds", "camera_up_axis"]
@@ -176,7 +176,7 @@ def triangulate_columns(cameras, xy, weights=None, *, robust: bool = True, thres
     if xy.ndim != 3 or xy.shape[0] != F or xy.shape[2] != 2:
         raise FactorcapError(f"xy must have shape ({F}, n_columns, 2) for {F} cameras, got {xy.shape}")
     N = xy.shape[1]
-    seen = np.isfinite(xy).all(axis=2)
+    seen = finite_rows(xy)
     if weights is None:
         w = seen.astype(np.float64)
     else:

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..kernels import finite_rows
+
 __all__ = ["select_columns", "affine_residual"]
 
 
@@ -38,7 +40,7 @@ def select_columns(observed, points, budget: int = 2000, seed: int = 0, residual
     ndarray of int, sorted column indices (at most ``budget``).
     """
     n_cam = observed.sum(axis=0)
-    ok = np.isfinite(points).all(axis=1) & (n_cam >= 2)
+    ok = finite_rows(points) & (n_cam >= 2)
     cand = np.flatnonzero(ok)
     if cand.size <= budget:
         return cand

@@ -29,7 +29,7 @@ import numpy as np
 from ..calibrated.dlt import (projection_matrices, refine_columns, reprojection_errors,
                               solve_columns, undistort_pixels)
 from ..calibrated.triangulate import for_chunks, triangulate_columns
-from ..kernels import SYM3_PAIRS, outlier_thresholds, solve_sym3
+from ..kernels import SYM3_PAIRS, finite_rows, outlier_thresholds, solve_sym3
 
 __all__ = ["LeaveOut", "STEPS", "NEAR_THRESHOLD", "LONG_STEP", "APPROX_PX"]
 
@@ -106,7 +106,7 @@ class LeaveOut:
 
     def __init__(self, cameras, cols, wcols):
         self.cameras, self.cols = cameras, cols
-        self.w = np.where(np.isfinite(cols).all(axis=-1), np.nan_to_num(wcols), 0.0)
+        self.w = np.where(finite_rows(cols), np.nan_to_num(wcols), 0.0)
         F, N = self.w.shape
         und = (np.stack([undistort_pixels(cols[f], cameras[f]) for f in range(F)])
                if any(np.any(cam.dist) for cam in cameras) else cols)
@@ -122,13 +122,17 @@ class LeaveOut:
 
         for_chunks(part, N)
 
+    def _take(self, a, idx):
+        """``a[..., idx]`` over the columns, a view where ``idx`` (sorted, unique) is all of them."""
+        return a if idx.size == self.w.shape[1] else a[..., idx]
+
     def approximate(self, c, idx):
-        """Camera ``c``'s predictions (n, 2) px of the columns ``idx`` (n,), every camera's error
-        (F, n) px against the point without ``c`` (NaN behind a camera or unobserved) and the
-        rejection thresholds (F,) px that the robust triangulation of these columns without ``c``
-        would compute from them (inf for ``c``)."""
-        err = self.err[c][:, idx]
-        wc = self.w[:, idx].copy()
+        """Camera ``c``'s predictions (n, 2) px of the columns ``idx`` (n,) (sorted, unique), every
+        camera's error (F, n) px against the point without ``c`` (NaN behind a camera or
+        unobserved) and the rejection thresholds (F,) px that the robust triangulation of these
+        columns without ``c`` would compute from them (inf for ``c``)."""
+        err = self._take(self.err[c], idx)
+        wc = self.w[:, idx]  # a copy
         wc[c] = 0.0
         return self.pred[c, idx], err, outlier_thresholds(err, wc)
 
@@ -137,17 +141,16 @@ class LeaveOut:
         some other seen camera's error ``err`` (F, n) is non-finite or near its threshold ``thr``
         (F,) (the robust triangulation without ``c`` may reject it), or camera ``c``'s own error
         is (the Gauss-Newton step from the all-camera point was long)."""
-        seen = self.w[:, idx] > 0
         limit = NEAR_THRESHOLD * thr
         limit[c] = LONG_STEP * np.min(np.delete(thr, c))
         with np.errstate(invalid="ignore"):
             near = ~(err < limit[:, None])
-        return (seen & near).any(axis=0)
+        return (near & (self._take(self.w, idx) > 0)).any(axis=0)
 
     def exact(self, c, idx, thr):
         """Camera ``c``'s predictions (n, 2) px of the columns ``idx`` (n,): the robust
         triangulation without ``c`` with the rejection thresholds ``thr`` (F,) px."""
-        wc = self.w[:, idx].copy()
+        wc = self.w[:, idx]  # a copy
         wc[c] = 0.0
         X, _, _ = triangulate_columns(self.cameras, self.cols[:, idx], wc, robust=True,
                                       threshold_px=thr)

@@ -43,6 +43,7 @@ import warnings
 import numpy as np
 
 from ..calibrated.triangulate import triangulate_columns
+from ..kernels import finite_rows
 from .leave_out import APPROX_PX, LeaveOut
 
 __all__ = ["find_swaps", "undo_swaps"]
@@ -68,7 +69,7 @@ def _spread(ol, orr, pl, pr):
     """Robust (MAD) spread (px per coordinate) of the residuals (n, 2) of both points, or NaN
     where fewer than 10 are finite."""
     r = np.concatenate([ol - pl, orr - pr])
-    r = r[np.isfinite(r).all(axis=1)]
+    r = r[finite_rows(r)]
     return max(1.4826 * float(np.median(np.abs(r))), 1e-6) if r.size >= 20 else np.nan
 
 
@@ -204,7 +205,7 @@ def find_swaps(cameras, xy, weights, pairs, *, log_odds: float = LOG_ODDS,
     xy = np.asarray(xy, dtype=np.float64)
     F, T = xy.shape[:2]
     pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
-    seen = np.isfinite(xy).all(axis=-1)
+    seen = finite_rows(xy)
     w = seen.astype(float) if weights is None else np.where(seen, np.nan_to_num(weights), 0.0)
     swapped = np.zeros((F, T, len(pairs)), dtype=bool)
     if F < 3 or len(pairs) == 0:
