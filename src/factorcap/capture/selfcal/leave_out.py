@@ -26,15 +26,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..calibrated.dlt import (projection_matrices, refine_columns, reprojection_errors,
-                              solve_columns, undistort_pixels)
+from ..calibrated.dlt import projection_matrices, refine_columns, solve_columns, undistort_pixels
 from ..calibrated.triangulate import for_chunks, triangulate_columns
 from ..kernels import SYM3_PAIRS, finite_rows, outlier_thresholds, solve_sym3
 
 __all__ = ["LeaveOut", "STEPS", "NEAR_THRESHOLD", "LONG_STEP", "APPROX_PX"]
 
-# Gauss-Newton steps of the all-camera point (after its DLT); one more without each camera
-STEPS = 2
+# Gauss-Newton steps of the all-camera point (after its DLT); one more without each camera (a second
+# step for the all-camera point leaves the largest gaps to the exact predictions as they are)
+STEPS = 1
 # an error above this fraction of its camera's rejection threshold may be rejected by the robust
 # triangulation (the approximate errors differ from its first pass by ~0.01 px: a margin only)
 NEAR_THRESHOLD = 0.75
@@ -92,6 +92,21 @@ def _without_each(P, und, w, steps):
     return out
 
 
+def _errors_into(P, und, X, err):
+    """Reprojection errors of ``X`` (n, 3) against ``und`` (F, n, 2) px in ``P`` (F, 3, 4),
+    written into ``err`` (F, n) (NaN behind a camera), as :func:`reprojection_errors`; returns the
+    projections (F, n, 2) px."""
+    x = [X[:, i] for i in range(3)]
+    uv = np.empty(und.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for f in range(P.shape[0]):
+            c = [P[f, k, 0] * x[0] + P[f, k, 1] * x[1] + P[f, k, 2] * x[2] + P[f, k, 3] for k in range(3)]
+            uv[f, :, 0], uv[f, :, 1] = c[0] / c[2], c[1] / c[2]
+            err[f] = np.hypot(uv[f, :, 0] - und[f, :, 0], uv[f, :, 1] - und[f, :, 1])
+            err[f][~(c[2] > 0)] = np.nan
+    return uv
+
+
 class LeaveOut:
     """Predictions of every camera's observations of ``cols`` from the other cameras.
 
@@ -114,11 +129,13 @@ class LeaveOut:
         self.pred = np.empty((F, N, 2))
         self.err = np.empty((F, F, N))  # [c, f]: camera f's error against the point without c
 
+        plain = [not np.any(cam.dist) for cam in cameras]
+
         def part(s):
             pts = _without_each(P, und[:, s], self.w[:, s], STEPS)
             for c in range(F):
-                self.err[c][:, s] = reprojection_errors(P, und[:, s], pts[c])
-                self.pred[c, s] = cameras[c].project(pts[c])
+                uv = _errors_into(P, und[:, s], pts[c], self.err[c][:, s])
+                self.pred[c, s] = uv[c] if plain[c] else cameras[c].project(pts[c])
 
         for_chunks(part, N)
 

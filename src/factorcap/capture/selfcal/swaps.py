@@ -145,13 +145,11 @@ def _round(cameras, xy, w, pairs, frames, log_odds, fit_sigma, sigmas):
 
     ``sigmas`` (F,) px: NaN where still to be measured from this round's residuals (filled in).
     """
-    F = xy.shape[0]
-    t = frames[:, None]
-    xl, xr = xy[:, t, pairs[:, 0]], xy[:, t, pairs[:, 1]]  # (F, n, k, 2)
-    wl, wr = w[:, t, pairs[:, 0]], w[:, t, pairs[:, 1]]
-    n, k = xl.shape[1], xl.shape[2]
-    lo = LeaveOut(cameras, np.concatenate([xl.reshape(F, -1, 2), xr.reshape(F, -1, 2)], axis=1),
-                  np.concatenate([wl.reshape(F, -1), wr.reshape(F, -1)], axis=1))
+    F, n, k = xy.shape[0], frames.size, pairs.shape[0]
+    at = (frames[None, :, None], pairs.T[:, None, :])  # (2, n, k): the left, then the right points
+    x2, w2 = xy[:, at[0], at[1]], w[:, at[0], at[1]]  # (F, 2, n, k, 2), (F, 2, n, k)
+    xl, xr, wl, wr = x2[:, 0], x2[:, 1], w2[:, 0], w2[:, 1]
+    lo = LeaveOut(cameras, x2.reshape(F, -1, 2), w2.reshape(F, -1))
     swapped = np.zeros((F, n, k), dtype=bool)
     seen_l, seen_r = (wl > 0).sum(axis=0), (wr > 0).sum(axis=0)
     for c in range(F):
