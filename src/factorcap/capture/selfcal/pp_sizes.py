@@ -45,8 +45,10 @@ __all__ = ["STANDARD_SIZES", "INFERRED_PRIOR_FRACTION", "Evaluation", "infer_ima
 STANDARD_SIZES = ((640, 480), (1280, 720), (1920, 1080), (2560, 1440), (3840, 2160))
 MARGIN = 0.005  # detections this fraction of the image diagonal outside a size still fit in it
 TOLERANCE = 0.01  # a standard size is kept when its cost is at most (1 + this) x the median's
-SCREEN_BUDGET = 2000  # columns (whole frames) of each hypothesis's short adjustment
-SCREEN_ITERATIONS = 10
+# columns (whole frames) and iterations of each hypothesis's short adjustment: halved from 2,000 / 10
+# with the same ratios (to 0.01) and sizes chosen on the tuning and aimed-off rigs, then held-out
+SCREEN_BUDGET = 1000
+SCREEN_ITERATIONS = 5
 EVAL_BUDGET = 20_000  # columns (whole frames) every hypothesis is scored on
 # width of the principal-point prior at the chosen size's centre when the lengths then refine it,
 # times the diagonal of the detections' extent (rigid_pp's PRIOR_FRACTION is 0.01 at the median
