@@ -59,7 +59,8 @@ class SyncEstimate:
         False where the recording gave too little motion to tell: that offset is left at 0 (a
         static pose), or, where two lags a repeat apart fit nearly as well (a gait cycle), set to
         the better-fitting one with half their distance as its uncertainty: either gives tracks the
-        cameras can explain, 0 neither. The pinhole stages leave undetermined cameras as they are.
+        cameras can explain, 0 neither. The pinhole stages refine such a camera about that lag
+        (:meth:`refined`) and leave the static ones at 0.
     warnings : list of str
     mode : {"auto", "drift"}
     """
@@ -230,14 +231,16 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
 
     The rank-3 residual of affine cameras is biased where the subject moves in depth (up to half a
     frame on the motions measured); pinhole cameras self-calibrated from the tracks synchronised by
-    ``est`` remove that bias. Cameras left undetermined stay as they are.
+    ``est`` remove that bias. Cameras left at 0 (a static pose) stay there; a camera between two
+    lags a repeat apart is refined about the better-fitting one and stays undetermined.
     """
     told = est.refined()
     if not told[1:].any():
         return est
     drift = est.mode == "drift"
     window = max(MIN_WINDOW_FRAMES, int(round(WINDOW_S * tracks.rate)))
-    # only the cameras whose offsets were told: one left at 0 far from its own would pull the others;
+    # only the cameras whose offsets were told (or are between two lags a repeat apart): one left at
+    # 0 far from its own would pull the others;
     # the bundle adjustment's robust loss: squared errors let the detector's gross errors move a
     # camera of the real recording 2 frames (whenever another camera was the reference)
     r = _told_only(told, refine_offsets(
@@ -255,7 +258,8 @@ def refine_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstim
 def adjust_with_cameras(tracks: Tracks, est: SyncEstimate, cameras) -> SyncEstimate:
     """The offsets (and rates) of ``est`` as parameters of a bundle adjustment with the cameras
     (:func:`~.bundle.bundle_offsets`): cameras, points and times adjusted together, so that a camera
-    pose that absorbed part of a timing error gives it back. Undetermined cameras stay as they are; when the
+    pose that absorbed part of a timing error gives it back. Cameras left at 0 stay there (see
+    :meth:`SyncEstimate.refined`); when the
     adjustment does not converge near its start, ``est`` is returned unchanged (noted in its
     warnings)."""
     from dataclasses import replace
