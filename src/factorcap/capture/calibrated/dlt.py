@@ -127,10 +127,17 @@ def reprojection_errors(P, xy, X) -> np.ndarray:
     r = np.empty((F, X.shape[0]))
     with np.errstate(divide="ignore", invalid="ignore"):
         for f in range(F):
-            c = [P[f, k, 0] * x[0] + P[f, k, 1] * x[1] + P[f, k, 2] * x[2] + P[f, k, 3] for k in range(3)]
-            r[f] = np.hypot(c[0] / c[2] - xy[f, :, 0], c[1] / c[2] - xy[f, :, 1])
-            r[f][~(c[2] > 0)] = np.nan
+            u, v, z = project_with(P[f], x)
+            r[f] = np.hypot(u - xy[f, :, 0], v - xy[f, :, 1])
+            r[f][~(z > 0)] = np.nan
     return r
+
+
+def project_with(Pf, x):
+    """Pixels ``u``, ``v`` (N,) and depth-like ``z`` (N,) of the points ``x`` (three (N,) arrays of
+    coordinates) by one camera's ``Pf`` (3, 4); the caller silences the division by ``z``."""
+    c = [Pf[k, 0] * x[0] + Pf[k, 1] * x[1] + Pf[k, 2] * x[2] + Pf[k, 3] for k in range(3)]
+    return c[0] / c[2], c[1] / c[2], c[2]
 
 
 def refine_columns(P, xy, w, X, steps):

@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..calibrated.dlt import projection_matrices, refine_columns, solve_columns, undistort_pixels
+from ..calibrated.dlt import (project_with, projection_matrices, refine_columns, solve_columns,
+                              undistort_pixels)
 from ..calibrated.triangulate import for_chunks, triangulate_columns
 from ..kernels import SYM3_PAIRS, finite_rows, outlier_thresholds, solve_sym3
 
@@ -100,10 +101,9 @@ def _errors_into(P, und, X, err):
     uv = np.empty(und.shape)
     with np.errstate(divide="ignore", invalid="ignore"):
         for f in range(P.shape[0]):
-            c = [P[f, k, 0] * x[0] + P[f, k, 1] * x[1] + P[f, k, 2] * x[2] + P[f, k, 3] for k in range(3)]
-            uv[f, :, 0], uv[f, :, 1] = c[0] / c[2], c[1] / c[2]
+            uv[f, :, 0], uv[f, :, 1], z = project_with(P[f], x)
             err[f] = np.hypot(uv[f, :, 0] - und[f, :, 0], uv[f, :, 1] - und[f, :, 1])
-            err[f][~(c[2] > 0)] = np.nan
+            err[f][~(z > 0)] = np.nan
     return uv
 
 
