@@ -35,6 +35,7 @@ from dataclasses import replace
 import numpy as np
 
 from ...cameras import PinholeCamera
+from ...transforms import rotation_between
 from ..calibrated.triangulate import triangulate_columns
 from .rigid_pp import _frames_within, _robust_std, principal_points_by_lengths, rigid_rows
 
@@ -97,10 +98,7 @@ def turned_to(cam, pp, at) -> PinholeCamera:
     a = np.linalg.solve(cam.K, x)
     K[:2, 2] = pp
     b = np.linalg.solve(K, x)
-    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-    v, c = np.cross(a, b), float(a @ b)
-    Vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    R = (np.eye(3) + Vx + Vx @ Vx / (1 + c)) @ cam.R  # the rotation taking a to b
+    R = rotation_between(a, b) @ cam.R
     return PinholeCamera(K, R, -R @ cam.center, cam.dist, cam.name, cam.size, cam.fisheye)
 
 
