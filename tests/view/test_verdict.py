@@ -96,3 +96,11 @@ def test_subject_extent_is_the_median_bounding_box_diagonal():
     assert got.shape == (2,)
     assert np.allclose(got, [50.0, 10.0])
     assert np.isnan(subject_extent_px(np.full((1, 3, 4, 2), np.nan)))[0]
+
+
+def test_a_calibrated_recovery_is_read_as_perspective(sample_report):
+    rep = _with_extent(sample_report, 600.0)
+    rep["model"] = "pinhole (calibrated)"  # what the calibrated path writes
+    rep["singular_values"] = [2.5e4, 1.0e4, 6900.0, 1340.0]
+    text = " | ".join(verdict(rep)[1])
+    assert "affine" not in text and "the cameras see perspective" in text

@@ -37,7 +37,7 @@ def num(x, default=np.nan) -> float:
 CAVEAT_FRACTION, POOR_FRACTION, FLOOR_FRACTION = 0.015, 0.05, 0.005
 _PX_DEFAULTS = (3.0, 10.0, 5.0)
 # models that do not assume affine cameras: their rank-3 departure is perspective, not a misfit
-_PERSPECTIVE_MODELS = ("pinhole", "calibrated")
+_PERSPECTIVE_MODELS = ("pinhole",)  # "pinhole" and "pinhole (calibrated)"
 
 
 def px_limits(cams):
